@@ -1,0 +1,4 @@
+from puu2r_viz.app import main
+
+if __name__ == "__main__":
+    raise SystemExit(main())
