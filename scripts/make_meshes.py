@@ -60,7 +60,7 @@ def _join(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
 
 def base_frame() -> trimesh.Trimesh:
     """Fixed platform: a square ring plate plus a '#' of beams above the four rail lines."""
-    outer, width = Q_MAX + 0.06, 0.05
+    outer, width = Q_MAX + 0.06, 0.04
     z0, z1 = PLATE_Z
     inner = outer - width / 2  # side members and beams end inside the ring: no shared vertex
     parts = [

@@ -1,0 +1,299 @@
+"""3-D view of the 2-(PUU)2R mechanism in a viser scene.
+
+``MechanismView`` builds every scene node once; ``update(points)`` only assigns poses.
+The poses come from a ``MechanismPoints`` (see ``puu2r_viz.model``): the view does no
+kinematics of its own. Mesh local frames are listed in meshes/README.md.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import trimesh
+import viser
+import viser.transforms as vtf
+from numpy.typing import NDArray
+
+MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
+"""The committed meshes (regenerate with ``python scripts/make_meshes.py``)."""
+
+# Dimensions the meshes were generated with (scripts/make_meshes.py); the view scales the
+# arm by L, the lateral bars by r, s and the platform by e when the geometry differs.
+_MESH_L, _MESH_E, _MESH_R, _MESH_S = 1.0, 0.08, 0.06, 0.05
+
+# Rails for drawing (MECHANISM.md "Frames"): direction u_i, zero point c_i / W, and
+# whether the stroke is negative (rails 1, 4), in which case the rail mesh, built along
+# +X for q > 0, is turned by pi about Z.
+_RAIL_U = np.array([[1.0, 0, 0], [0, 1.0, 0], [1.0, 0, 0], [0, 1.0, 0]])
+_RAIL_C = np.array([[0, 1.0, 0], [1.0, 0, 0], [0, -1.0, 0], [-1.0, 0, 0]])
+_RAIL_NEG = np.array([True, False, False, True])
+
+RGB = tuple[int, int, int]
+
+COLORS: dict[str, RGB] = {
+    "base_frame": (118, 126, 138),
+    "rail": (176, 182, 190),
+    "slider": (232, 142, 40),
+    "ujoint": (60, 64, 72),
+    "arm": (70, 120, 190),
+    "lateral_bar": (150, 156, 166),
+    "rjoint": (60, 64, 72),
+    "platform": (40, 160, 150),
+}
+"""Default part colours (RGB 0-255)."""
+
+SATURATED: RGB = (220, 30, 30)
+"""Slider colour when its actuator force is at the limit."""
+
+WARNING_TINT: RGB = (245, 180, 0)
+"""Colour of the moving platform and bars while a warning is shown."""
+
+
+class Geometry(Protocol):
+    """The fields of ``MechanismParams`` the view reads (m)."""
+
+    W: float
+    L: float
+    e: float
+    r: float
+    s: float
+
+
+class Points(Protocol):
+    """The fields of ``puu2r_viz.model.MechanismPoints`` the view reads (base frame, m)."""
+
+    p: NDArray[np.float64]  # (3,)
+    alpha: float
+    R: NDArray[np.float64]  # (2, 3)
+    B: NDArray[np.float64]  # (4, 3)
+    A: NDArray[np.float64]  # (4, 3)
+    n: NDArray[np.float64]  # (4, 3)
+    a: NDArray[np.float64]  # (4, 3)
+    b: NDArray[np.float64]  # (4, 3)
+
+
+@functools.cache
+def load_mesh(name: str, mesh_dir: Path = MESH_DIR) -> trimesh.Trimesh:
+    """One mesh of meshes/ by name (e.g. ``"arm"``), loaded once per process."""
+    path = Path(mesh_dir) / f"{name}.stl"
+    if not path.exists():
+        raise FileNotFoundError(
+            f"{path} is missing: run `python scripts/make_meshes.py --out {mesh_dir}`")
+    mesh = trimesh.load(path, force="mesh")
+    assert isinstance(mesh, trimesh.Trimesh)
+    return mesh
+
+
+def _wxyz_rz(angle: float | NDArray[np.float64]) -> NDArray[np.float64]:
+    """Quaternion(s) (w, x, y, z) of a rotation by angle (rad) about Z; shape (..., 4)."""
+    half = np.asarray(angle, dtype=float) / 2
+    zero = np.zeros_like(half)
+    return np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
+
+
+def _wxyz_from_columns(x: NDArray[np.float64], y: NDArray[np.float64],
+                       z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N, 4) quaternions of the rotations whose columns are x, y, z (each (N, 3))."""
+    return vtf.SO3.from_matrix(np.stack([x, y, z], axis=-1)).wxyz
+
+
+class MechanismView:
+    """The mechanism drawn in a viser scene: base, rails, sliders, U joints, arms,
+    lateral bars, R joints and the moving platform with its tool frame.
+
+    Build once; per frame call ``update(points)`` inside ``server.atomic()``. Every node is
+    created in the constructor: nothing is added afterwards, so the server's scene state
+    does not grow with the number of frames.
+
+    Args:
+        scene: ``server.scene`` (or a client's ``client.scene``).
+        geometry: a ``MechanismParams`` (reads W, L, e, r, s; m).
+        prefix: scene-tree name under which all nodes live, e.g. ``"/robot"`` or ``"/ghost"``.
+        color: one RGB colour for every part (a ghost), or None for the default palette.
+        opacity: 0-1 for a see-through ghost, None for opaque.
+        static_parts: draw the fixed platform and the rails (switch off for a ghost).
+        mesh_dir: where the STL meshes are (default: the repository's meshes/).
+    """
+
+    def __init__(
+        self,
+        scene: viser.SceneApi,
+        geometry: Geometry,
+        *,
+        prefix: str = "/mechanism",
+        color: RGB | None = None,
+        opacity: float | None = None,
+        static_parts: bool = True,
+        mesh_dir: Path = MESH_DIR,
+    ) -> None:
+        self._scene = scene
+        self._prefix = prefix.rstrip("/")
+        self._L = float(geometry.L)
+        self._ghost_color = color
+        self._opacity = opacity
+
+        def mesh_kwargs(part: str) -> dict:
+            m = load_mesh(part, mesh_dir)
+            return dict(vertices=m.vertices, faces=m.faces, opacity=opacity,
+                        cast_shadow=opacity is None, receive_shadow=opacity is None)
+
+        def colour(part: str) -> RGB:
+            return color if color is not None else COLORS[part]
+
+        def name(part: str) -> str:
+            return f"{self._prefix}/{part}"
+
+        ident4 = np.tile([1.0, 0, 0, 0], (4, 1))
+        zeros4 = np.zeros((4, 3))
+        self._slider_wxyz = _wxyz_rz(np.where(_RAIL_NEG, np.pi, 0.0)
+                                     + np.arctan2(_RAIL_U[:, 1], _RAIL_U[:, 0]))
+
+        self.base = self.rails = None
+        if static_parts:
+            self.base = scene.add_mesh_simple(name("base_frame"), color=colour("base_frame"),
+                                              **mesh_kwargs("base_frame"))
+            self.rails = scene.add_batched_meshes_simple(
+                name("rails"), batched_wxyzs=self._slider_wxyz,
+                batched_positions=_RAIL_C * geometry.W, batched_colors=colour("rail"),
+                **mesh_kwargs("rail"))
+
+        self._slider_colors = np.tile(np.array(colour("slider"), np.uint8), (4, 1))
+        self.sliders = scene.add_batched_meshes_simple(
+            name("sliders"), batched_wxyzs=self._slider_wxyz, batched_positions=zeros4,
+            batched_colors=self._slider_colors, **mesh_kwargs("slider"))
+        # Joints 0-3 lower (at A_i), 4-7 upper (at B_i): both U joints of an arm share axes.
+        self.ujoints = scene.add_batched_meshes_simple(
+            name("ujoints"), batched_wxyzs=np.tile([1.0, 0, 0, 0], (8, 1)),
+            batched_positions=np.zeros((8, 3)), batched_colors=colour("ujoint"),
+            **mesh_kwargs("ujoint"))
+        self.arms = scene.add_batched_meshes_simple(
+            name("arms"), batched_wxyzs=ident4, batched_positions=zeros4,
+            batched_scales=np.tile([1.0, 1.0, self._L / _MESH_L], (4, 1)),
+            batched_colors=colour("arm"), **mesh_kwargs("arm"))
+        # Bar 2 is bar 1 turned by pi about Z; both only translate.
+        self.bars = scene.add_batched_meshes_simple(
+            name("bars"), batched_wxyzs=_wxyz_rz(np.array([0.0, np.pi])),
+            batched_positions=np.zeros((2, 3)),
+            batched_scales=np.tile([geometry.r / _MESH_R, geometry.s / _MESH_S, 1.0], (2, 1)),
+            batched_colors=colour("lateral_bar"), **mesh_kwargs("lateral_bar"))
+        self.rjoints = scene.add_batched_meshes_simple(
+            name("rjoints"), batched_wxyzs=np.tile([1.0, 0, 0, 0], (2, 1)),
+            batched_positions=np.zeros((2, 3)), batched_colors=colour("rjoint"),
+            **mesh_kwargs("rjoint"))
+        self.platform = scene.add_mesh_simple(
+            name("platform"), color=colour("platform"), scale=(1.0, geometry.e / _MESH_E, 1.0),
+            **mesh_kwargs("platform"))
+        # The tool frame sits at p, the task point, and turns with the platform.
+        self.tool_frame = scene.add_frame(
+            name("tool_frame"), axes_length=0.06, axes_radius=0.003, origin_radius=0.006,
+            visible=color is None)
+
+        self.path = scene.add_line_segments(
+            name("path"), points=np.zeros((1, 2, 3)), colors=(40, 90, 230), thickness=0.003,
+            visible=False)
+        self.trace = scene.add_line_segments(
+            name("trace"), points=np.zeros((1, 2, 3)), colors=(230, 40, 120), thickness=0.003,
+            visible=False)
+        self._trace_buf = np.zeros((0, 3))
+        self._trace_capacity = 2000
+        self._trace_min_step = 5e-4
+        self._warning = False
+
+    # -- per frame -------------------------------------------------------------------
+
+    def update(self, points: Points) -> None:
+        """Move every part to ``points`` (a ``MechanismPoints``). Call inside ``server.atomic()``."""
+        A, B, n, a, b = points.A, points.B, points.n, points.a, points.b
+        self.sliders.batched_positions = A
+        q_uj = _wxyz_from_columns(a, b, np.cross(a, b))
+        self.ujoints.batched_positions = np.concatenate([A, B])
+        self.ujoints.batched_wxyzs = np.concatenate([q_uj, q_uj])
+        self.arms.batched_positions = A
+        self.arms.batched_wxyzs = _wxyz_from_columns(b, np.cross(n, b), n)
+        self.bars.batched_positions = points.R
+        self.rjoints.batched_positions = points.R
+        wxyz = _wxyz_rz(float(points.alpha))
+        self.platform.position = points.p
+        self.platform.wxyz = wxyz
+        self.tool_frame.position = points.p
+        self.tool_frame.wxyz = wxyz
+
+    # -- colours ---------------------------------------------------------------------
+
+    def set_slider_colors(self, colors: NDArray[np.uint8] | Sequence[RGB]) -> None:
+        """Colour of each slider, (4, 3) RGB 0-255."""
+        colors = np.asarray(colors, dtype=np.uint8)
+        assert colors.shape == (4, 3), colors.shape
+        self._slider_colors = colors
+        self.sliders.batched_colors = colors
+
+    def set_saturation(self, saturated: NDArray[np.bool_] | Sequence[bool]) -> None:
+        """Sliders whose actuator is at its force limit turn red, (4,) bools."""
+        saturated = np.asarray(saturated, dtype=bool)
+        assert saturated.shape == (4,), saturated.shape
+        base = np.array(self._ghost_color or COLORS["slider"], np.uint8)
+        self.set_slider_colors(np.where(saturated[:, None], np.array(SATURATED, np.uint8), base))
+
+    def set_warning(self, on: bool, tint: RGB = WARNING_TINT) -> None:
+        """Tint the moving platform and the bars (e.g. outside the workspace, near a singularity)."""
+        if on == self._warning:
+            return
+        self._warning = on
+        plat = tint if on else (self._ghost_color or COLORS["platform"])
+        bars = tint if on else (self._ghost_color or COLORS["lateral_bar"])
+        self.platform.color = tuple(int(c) for c in plat)
+        self.bars.batched_colors = np.array(bars, np.uint8)
+
+    # -- lines -----------------------------------------------------------------------
+
+    def set_path(self, points: NDArray[np.float64] | None) -> None:
+        """Show the desired trajectory as a polyline through (N, 3) points (m); None hides it."""
+        _set_polyline(self.path, points)
+
+    def trace_append(self, point: NDArray[np.float64]) -> None:
+        """Append the tool point (3,) to the trace (a ring of the last 2000 points moved more
+        than 0.5 mm apart) and redraw the one trace node."""
+        point = np.asarray(point, dtype=float).reshape(1, 3)
+        buf = self._trace_buf
+        if len(buf) and np.linalg.norm(buf[-1] - point[0]) < self._trace_min_step:
+            return
+        self._trace_buf = np.concatenate([buf[-(self._trace_capacity - 1):], point])
+        _set_polyline(self.trace, self._trace_buf)
+
+    def trace_clear(self) -> None:
+        """Empty and hide the trace."""
+        self._trace_buf = np.zeros((0, 3))
+        _set_polyline(self.trace, None)
+
+    def set_visible(self, visible: bool) -> None:
+        """Show or hide the moving parts (e.g. a ghost)."""
+        for h in (self.sliders, self.ujoints, self.arms, self.bars, self.rjoints, self.platform):
+            h.visible = visible
+        self.tool_frame.visible = visible and self._ghost_color is None
+
+
+def _set_polyline(handle: viser.LineSegmentsHandle, points: NDArray[np.float64] | None) -> None:
+    if points is None or len(points) < 2:
+        handle.visible = False
+        return
+    points = np.asarray(points, dtype=float)
+    handle.points = np.stack([points[:-1], points[1:]], axis=1)
+    handle.visible = True
+
+
+def configure_scene(server: viser.ViserServer) -> None:
+    """Scene-wide setup: Z up, lights, a floor grid below the mechanism, the default camera."""
+    server.scene.set_up_direction("+z")
+    server.scene.configure_default_lights(enabled=True, cast_shadow=True)
+    server.scene.configure_environment_map("warehouse", environment_intensity=0.6)
+    server.scene.add_grid(
+        "/floor", width=2.0, height=2.0, cell_size=0.1, section_size=0.5,
+        position=(0.0, 0.0, -0.55), shadow_opacity=0.1)
+    cam = server.initial_camera
+    cam.position = (1.3, -1.55, 0.5)
+    cam.look_at = (0.0, 0.0, -0.17)
+    cam.fov = np.deg2rad(45.0)

@@ -1,0 +1,98 @@
+"""MechanismView against a real viser server (no browser): nodes built once, poses mapped right."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import viser
+import viser.transforms as vtf
+
+from puu2r_viz.app._scene import COLORS, SATURATED, MechanismView, configure_scene
+from scene_support import HOME, Q_HOME, Geometry, points_at
+
+POSES = [HOME, np.array([0.05, 0.03, -0.28, 0.3])]
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    configure_scene(srv)
+    yield srv
+    srv.stop()
+
+
+def _buffer_len(server: viser.ViserServer) -> int:
+    return len(server._websock_server.get_message_buffer().message_from_id)
+
+
+def test_stand_in_home() -> None:
+    np.testing.assert_allclose(points_at(HOME).q, Q_HOME, atol=1e-4)
+
+
+def test_updates_create_no_nodes(server: viser.ViserServer) -> None:
+    view = MechanismView(server.scene, Geometry(), prefix="/t_nodes")
+    ghost = MechanismView(server.scene, Geometry(), prefix="/t_nodes_ghost",
+                          color=(120, 200, 255), opacity=0.3, static_parts=False)
+    view.set_path(np.random.default_rng(0).normal(size=(50, 3)))
+    nodes = set(server.scene._handle_from_node_name)
+    for k in range(100):
+        X = HOME + np.array([0.04 * np.sin(k / 10), 0.04 * np.cos(k / 10), 0.01, 0.2 * np.sin(k / 7)])
+        pts = points_at(X)
+        with server.atomic():
+            view.update(pts)
+            ghost.update(pts)
+            view.trace_append(pts.p)
+            view.set_saturation([k % 2 == 0, False, False, k % 3 == 0])
+            view.set_warning(k % 5 == 0)
+        if k == 10:
+            buffered = _buffer_len(server)
+    assert set(server.scene._handle_from_node_name) == nodes
+    # Same-property updates replace each other in the server's buffer: it does not grow.
+    assert _buffer_len(server) <= buffered
+
+
+@pytest.mark.parametrize("X", POSES, ids=["home", "rotated"])
+def test_pose_mapping(server: viser.ViserServer, X: np.ndarray) -> None:
+    g = Geometry()
+    view = MechanismView(server.scene, g, prefix="/t_map")
+    pts = points_at(X)
+    view.update(pts)
+    np.testing.assert_allclose(view.sliders.batched_positions, pts.A, atol=1e-6)
+    # Arm: origin at A_i, local Z along n_i, scaled to L, so its far end lands on B_i.
+    R_arm = vtf.SO3(view.arms.batched_wxyzs.astype(float)).as_matrix()
+    np.testing.assert_allclose(R_arm[:, :, 2], pts.n, atol=1e-5)
+    tip = view.arms.batched_positions + R_arm[:, :, 2] * view.arms.batched_scales[:, 2:3]
+    np.testing.assert_allclose(tip, pts.B, atol=1e-5)
+    # U joints: 0-3 at A, 4-7 at B, local X = a_i, local Y = b_i.
+    R_uj = vtf.SO3(view.ujoints.batched_wxyzs.astype(float)).as_matrix()
+    np.testing.assert_allclose(view.ujoints.batched_positions, np.concatenate([pts.A, pts.B]),
+                               atol=1e-6)
+    np.testing.assert_allclose(R_uj[:4, :, 0], pts.a, atol=1e-5)
+    np.testing.assert_allclose(R_uj[4:, :, 1], pts.b, atol=1e-5)
+    np.testing.assert_allclose(view.platform.position, pts.p, atol=1e-6)
+    yaw = vtf.SO3(np.asarray(view.platform.wxyz, float)).compute_yaw_radians()
+    assert yaw == pytest.approx(X[3], abs=1e-6)
+    # Upper U joints sit on the bars: B_i - R_bar is the constant offset of the bar mesh.
+    np.testing.assert_allclose(pts.B[:2] - view.bars.batched_positions[0],
+                               [[-g.r, g.s, 0], [g.r, g.s, 0]], atol=1e-6)
+
+
+def test_colours_and_trace(server: viser.ViserServer) -> None:
+    view = MechanismView(server.scene, Geometry(), prefix="/t_col")
+    view.set_saturation([True, False, False, True])
+    np.testing.assert_array_equal(view.sliders.batched_colors[[0, 3]], [SATURATED] * 2)
+    np.testing.assert_array_equal(view.sliders.batched_colors[1], COLORS["slider"])
+    view.set_warning(True)
+    assert tuple(view.platform.color) != COLORS["platform"]
+    view.set_warning(False)
+    assert tuple(view.platform.color) == COLORS["platform"]
+
+    for k in range(2500):
+        view.trace_append([0.001 * k, 0.0, -0.3])
+    assert view.trace.visible and len(view.trace.points) == 2000 - 1
+    view.trace_append([0.001 * 2499 + 1e-4, 0.0, -0.3])  # below the 0.5 mm step: ignored
+    assert len(view.trace.points) == 2000 - 1
+    view.trace_clear()
+    assert not view.trace.visible
+    view.set_path(None)
+    assert not view.path.visible
