@@ -8,9 +8,15 @@ import viser
 import viser.transforms as vtf
 
 from puu2r_viz.app._scene import COLORS, SATURATED, MechanismView, configure_scene
-from scene_support import HOME, Q_HOME, Geometry, points_at
+from puu2r_viz.model import MechanismParams, mechanism_points
 
+PARAMS = MechanismParams()
+HOME = PARAMS.home_pose
 POSES = [HOME, np.array([0.05, 0.03, -0.28, 0.3])]
+
+
+def points_at(X: np.ndarray):
+    return mechanism_points(PARAMS, X)
 
 
 @pytest.fixture(scope="module")
@@ -25,13 +31,22 @@ def _buffer_len(server: viser.ViserServer) -> int:
     return len(server._websock_server.get_message_buffer().message_from_id)
 
 
-def test_stand_in_home() -> None:
-    np.testing.assert_allclose(points_at(HOME).q, Q_HOME, atol=1e-4)
+def test_rails_under_sliders(server: viser.ViserServer) -> None:
+    # Rail i passes through A_i along u_i: its zero point is A_i - q_i u_i = c_i.
+    view = MechanismView(server.scene, PARAMS, prefix="/t_rails")
+    pts = points_at(np.array([0.03, -0.02, -0.32, -0.2]))
+    c = view.rails.batched_positions
+    np.testing.assert_allclose(c, [[0, PARAMS.W, 0], [PARAMS.W, 0, 0], [0, -PARAMS.W, 0],
+                                   [-PARAMS.W, 0, 0]], atol=1e-6)
+    R_rail = vtf.SO3(view.rails.batched_wxyzs.astype(float)).as_matrix()
+    local_q = np.einsum("nji,nj->ni", R_rail, pts.A - c)  # A_i in the rail mesh frame
+    np.testing.assert_allclose(local_q[:, 1:], 0.0, atol=1e-6)
+    assert np.all((local_q[:, 0] >= PARAMS.stroke_min) & (local_q[:, 0] <= PARAMS.stroke_max))
 
 
 def test_updates_create_no_nodes(server: viser.ViserServer) -> None:
-    view = MechanismView(server.scene, Geometry(), prefix="/t_nodes")
-    ghost = MechanismView(server.scene, Geometry(), prefix="/t_nodes_ghost",
+    view = MechanismView(server.scene, PARAMS, prefix="/t_nodes")
+    ghost = MechanismView(server.scene, PARAMS, prefix="/t_nodes_ghost",
                           color=(120, 200, 255), opacity=0.3, static_parts=False)
     view.set_path(np.random.default_rng(0).normal(size=(50, 3)))
     nodes = set(server.scene._handle_from_node_name)
@@ -53,7 +68,7 @@ def test_updates_create_no_nodes(server: viser.ViserServer) -> None:
 
 @pytest.mark.parametrize("X", POSES, ids=["home", "rotated"])
 def test_pose_mapping(server: viser.ViserServer, X: np.ndarray) -> None:
-    g = Geometry()
+    g = PARAMS
     view = MechanismView(server.scene, g, prefix="/t_map")
     pts = points_at(X)
     view.update(pts)
@@ -78,7 +93,7 @@ def test_pose_mapping(server: viser.ViserServer, X: np.ndarray) -> None:
 
 
 def test_colours_and_trace(server: viser.ViserServer) -> None:
-    view = MechanismView(server.scene, Geometry(), prefix="/t_col")
+    view = MechanismView(server.scene, PARAMS, prefix="/t_col")
     view.set_saturation([True, False, False, True])
     np.testing.assert_array_equal(view.sliders.batched_colors[[0, 3]], [SATURATED] * 2)
     np.testing.assert_array_equal(view.sliders.batched_colors[1], COLORS["slider"])

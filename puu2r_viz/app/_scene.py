@@ -1,8 +1,8 @@
 """3-D view of the 2-(PUU)2R mechanism in a viser scene.
 
 ``MechanismView`` builds every scene node once; ``update(points)`` only assigns poses.
-The poses come from a ``MechanismPoints`` (see ``puu2r_viz.model``): the view does no
-kinematics of its own. Mesh local frames are listed in meshes/README.md.
+The poses come from ``puu2r_viz.model.mechanism_points``: the view does no kinematics of
+its own. Mesh local frames are listed in meshes/README.md.
 """
 
 from __future__ import annotations
@@ -10,7 +10,6 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import trimesh
@@ -18,19 +17,14 @@ import viser
 import viser.transforms as vtf
 from numpy.typing import NDArray
 
+from ..model import RAIL_DIRECTIONS, MechanismParams, MechanismPoints, mechanism_points
+
 MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
 """The committed meshes (regenerate with ``python scripts/make_meshes.py``)."""
 
 # Dimensions the meshes were generated with (scripts/make_meshes.py); the view scales the
 # arm by L, the lateral bars by r, s and the platform by e when the geometry differs.
 _MESH_L, _MESH_E, _MESH_R, _MESH_S = 1.0, 0.08, 0.06, 0.05
-
-# Rails for drawing (MECHANISM.md "Frames"): direction u_i, zero point c_i / W, and
-# whether the stroke is negative (rails 1, 4), in which case the rail mesh, built along
-# +X for q > 0, is turned by pi about Z.
-_RAIL_U = np.array([[1.0, 0, 0], [0, 1.0, 0], [1.0, 0, 0], [0, 1.0, 0]])
-_RAIL_C = np.array([[0, 1.0, 0], [1.0, 0, 0], [0, -1.0, 0], [-1.0, 0, 0]])
-_RAIL_NEG = np.array([True, False, False, True])
 
 RGB = tuple[int, int, int]
 
@@ -51,29 +45,6 @@ SATURATED: RGB = (220, 30, 30)
 
 WARNING_TINT: RGB = (245, 180, 0)
 """Colour of the moving platform and bars while a warning is shown."""
-
-
-class Geometry(Protocol):
-    """The fields of ``MechanismParams`` the view reads (m)."""
-
-    W: float
-    L: float
-    e: float
-    r: float
-    s: float
-
-
-class Points(Protocol):
-    """The fields of ``puu2r_viz.model.MechanismPoints`` the view reads (base frame, m)."""
-
-    p: NDArray[np.float64]  # (3,)
-    alpha: float
-    R: NDArray[np.float64]  # (2, 3)
-    B: NDArray[np.float64]  # (4, 3)
-    A: NDArray[np.float64]  # (4, 3)
-    n: NDArray[np.float64]  # (4, 3)
-    a: NDArray[np.float64]  # (4, 3)
-    b: NDArray[np.float64]  # (4, 3)
 
 
 @functools.cache
@@ -111,7 +82,7 @@ class MechanismView:
 
     Args:
         scene: ``server.scene`` (or a client's ``client.scene``).
-        geometry: a ``MechanismParams`` (reads W, L, e, r, s; m).
+        params: the mechanism's geometry (reads L, e, r, s, the rails and the stroke).
         prefix: scene-tree name under which all nodes live, e.g. ``"/robot"`` or ``"/ghost"``.
         color: one RGB colour for every part (a ghost), or None for the default palette.
         opacity: 0-1 for a see-through ghost, None for opaque.
@@ -122,7 +93,7 @@ class MechanismView:
     def __init__(
         self,
         scene: viser.SceneApi,
-        geometry: Geometry,
+        params: MechanismParams,
         *,
         prefix: str = "/mechanism",
         color: RGB | None = None,
@@ -132,7 +103,7 @@ class MechanismView:
     ) -> None:
         self._scene = scene
         self._prefix = prefix.rstrip("/")
-        self._L = float(geometry.L)
+        self._L = float(params.L)
         self._ghost_color = color
         self._opacity = opacity
 
@@ -149,16 +120,21 @@ class MechanismView:
 
         ident4 = np.tile([1.0, 0, 0, 0], (4, 1))
         zeros4 = np.zeros((4, 3))
-        self._slider_wxyz = _wxyz_rz(np.where(_RAIL_NEG, np.pi, 0.0)
-                                     + np.arctan2(_RAIL_U[:, 1], _RAIL_U[:, 0]))
+        # Rails and sliders keep one orientation: the rail mesh (built along +X for q > 0)
+        # turned onto u_i, and by pi more for the negative-stroke rails 1, 4.
+        u = RAIL_DIRECTIONS
+        negative = params.stroke_limits()[:, 1] < 0
+        self._slider_wxyz = _wxyz_rz(np.arctan2(u[:, 1], u[:, 0]) + np.where(negative, np.pi, 0))
 
         self.base = self.rails = None
         if static_parts:
+            home = mechanism_points(params, params.home_pose)
+            rail_zero = home.A - home.q[:, None] * u  # c_i
             self.base = scene.add_mesh_simple(name("base_frame"), color=colour("base_frame"),
                                               **mesh_kwargs("base_frame"))
             self.rails = scene.add_batched_meshes_simple(
                 name("rails"), batched_wxyzs=self._slider_wxyz,
-                batched_positions=_RAIL_C * geometry.W, batched_colors=colour("rail"),
+                batched_positions=rail_zero, batched_colors=colour("rail"),
                 **mesh_kwargs("rail"))
 
         self._slider_colors = np.tile(np.array(colour("slider"), np.uint8), (4, 1))
@@ -178,14 +154,14 @@ class MechanismView:
         self.bars = scene.add_batched_meshes_simple(
             name("bars"), batched_wxyzs=_wxyz_rz(np.array([0.0, np.pi])),
             batched_positions=np.zeros((2, 3)),
-            batched_scales=np.tile([geometry.r / _MESH_R, geometry.s / _MESH_S, 1.0], (2, 1)),
+            batched_scales=np.tile([params.r / _MESH_R, params.s / _MESH_S, 1.0], (2, 1)),
             batched_colors=colour("lateral_bar"), **mesh_kwargs("lateral_bar"))
         self.rjoints = scene.add_batched_meshes_simple(
             name("rjoints"), batched_wxyzs=np.tile([1.0, 0, 0, 0], (2, 1)),
             batched_positions=np.zeros((2, 3)), batched_colors=colour("rjoint"),
             **mesh_kwargs("rjoint"))
         self.platform = scene.add_mesh_simple(
-            name("platform"), color=colour("platform"), scale=(1.0, geometry.e / _MESH_E, 1.0),
+            name("platform"), color=colour("platform"), scale=(1.0, params.e / _MESH_E, 1.0),
             **mesh_kwargs("platform"))
         # The tool frame sits at p, the task point, and turns with the platform.
         self.tool_frame = scene.add_frame(
@@ -205,8 +181,8 @@ class MechanismView:
 
     # -- per frame -------------------------------------------------------------------
 
-    def update(self, points: Points) -> None:
-        """Move every part to ``points`` (a ``MechanismPoints``). Call inside ``server.atomic()``."""
+    def update(self, points: MechanismPoints) -> None:
+        """Move every part to ``points`` (one pose). Call inside ``server.atomic()``."""
         A, B, n, a, b = points.A, points.B, points.n, points.a, points.b
         self.sliders.batched_positions = A
         q_uj = _wxyz_from_columns(a, b, np.cross(a, b))
