@@ -45,11 +45,13 @@ TOOL_LENGTH = 0.07
 
 def _box(lo, hi) -> trimesh.Trimesh:
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    return trimesh.creation.box(extents=hi - lo, transform=trimesh.transformations.translation_matrix((lo + hi) / 2))
+    centre = trimesh.transformations.translation_matrix((lo + hi) / 2)
+    return trimesh.creation.box(extents=hi - lo, transform=centre)
 
 
 def _cyl(p0, p1, radius: float) -> trimesh.Trimesh:
-    return trimesh.creation.cylinder(radius=radius, segment=np.array([p0, p1], float), sections=SECTIONS)
+    segment = np.array([p0, p1], float)
+    return trimesh.creation.cylinder(radius=radius, segment=segment, sections=SECTIONS)
 
 
 def _join(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
@@ -118,7 +120,8 @@ def lateral_bar() -> trimesh.Trimesh:
     z0, z1 = BAR_Z
     w = 0.018
     parts = [
-        _box((-R_OFF - w / 2, S_OFF - w / 2, z0), (R_OFF + w / 2, S_OFF + w / 2, z1)),  # cross member
+        # cross member between the two U joints
+        _box((-R_OFF - w / 2, S_OFF - w / 2, z0), (R_OFF + w / 2, S_OFF + w / 2, z1)),
         _box((-w / 2, -w / 2, z0), (w / 2, S_OFF, z1)),  # stem to the R joint
     ]
     for x in (-R_OFF, R_OFF):  # posts up to the U-joint crosses

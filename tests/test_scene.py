@@ -51,7 +51,8 @@ def test_updates_create_no_nodes(server: viser.ViserServer) -> None:
     view.set_path(np.random.default_rng(0).normal(size=(50, 3)))
     nodes = set(server.scene._handle_from_node_name)
     for k in range(100):
-        X = HOME + np.array([0.04 * np.sin(k / 10), 0.04 * np.cos(k / 10), 0.01, 0.2 * np.sin(k / 7)])
+        t = k / 10
+        X = HOME + np.array([0.04 * np.sin(t), 0.04 * np.cos(t), 0.01, 0.2 * np.sin(t / 0.7)])
         pts = points_at(X)
         with server.atomic():
             view.update(pts)

@@ -101,11 +101,9 @@ class MechanismView:
         static_parts: bool = True,
         mesh_dir: Path = MESH_DIR,
     ) -> None:
-        self._scene = scene
         self._prefix = prefix.rstrip("/")
         self._L = float(params.L)
         self._ghost_color = color
-        self._opacity = opacity
 
         def mesh_kwargs(part: str) -> dict:
             m = load_mesh(part, mesh_dir)
@@ -124,7 +122,7 @@ class MechanismView:
         # turned onto u_i, and by pi more for the negative-stroke rails 1, 4.
         u = RAIL_DIRECTIONS
         negative = params.stroke_limits()[:, 1] < 0
-        self._slider_wxyz = _wxyz_rz(np.arctan2(u[:, 1], u[:, 0]) + np.where(negative, np.pi, 0))
+        slider_wxyz = _wxyz_rz(np.arctan2(u[:, 1], u[:, 0]) + np.where(negative, np.pi, 0))
 
         self.base = self.rails = None
         if static_parts:
@@ -133,14 +131,14 @@ class MechanismView:
             self.base = scene.add_mesh_simple(name("base_frame"), color=colour("base_frame"),
                                               **mesh_kwargs("base_frame"))
             self.rails = scene.add_batched_meshes_simple(
-                name("rails"), batched_wxyzs=self._slider_wxyz,
+                name("rails"), batched_wxyzs=slider_wxyz,
                 batched_positions=rail_zero, batched_colors=colour("rail"),
                 **mesh_kwargs("rail"))
 
-        self._slider_colors = np.tile(np.array(colour("slider"), np.uint8), (4, 1))
         self.sliders = scene.add_batched_meshes_simple(
-            name("sliders"), batched_wxyzs=self._slider_wxyz, batched_positions=zeros4,
-            batched_colors=self._slider_colors, **mesh_kwargs("slider"))
+            name("sliders"), batched_wxyzs=slider_wxyz, batched_positions=zeros4,
+            batched_colors=np.tile(np.array(colour("slider"), np.uint8), (4, 1)),
+            **mesh_kwargs("slider"))
         # Joints 0-3 lower (at A_i), 4-7 upper (at B_i): both U joints of an arm share axes.
         self.ujoints = scene.add_batched_meshes_simple(
             name("ujoints"), batched_wxyzs=np.tile([1.0, 0, 0, 0], (8, 1)),
@@ -204,7 +202,6 @@ class MechanismView:
         """Colour of each slider, (4, 3) RGB 0-255."""
         colors = np.asarray(colors, dtype=np.uint8)
         assert colors.shape == (4, 3), colors.shape
-        self._slider_colors = colors
         self.sliders.batched_colors = colors
 
     def set_saturation(self, saturated: NDArray[np.bool_] | Sequence[bool]) -> None:
@@ -215,7 +212,7 @@ class MechanismView:
         self.set_slider_colors(np.where(saturated[:, None], np.array(SATURATED, np.uint8), base))
 
     def set_warning(self, on: bool, tint: RGB = WARNING_TINT) -> None:
-        """Tint the moving platform and the bars (e.g. outside the workspace, near a singularity)."""
+        """Tint the moving platform and bars (e.g. outside the workspace, near a singularity)."""
         if on == self._warning:
             return
         self._warning = on
