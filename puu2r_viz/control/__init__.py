@@ -1,0 +1,29 @@
+"""Task-space controllers of the 2-(PUU)2R mechanism, batched over scenarios.
+
+Each maps (t, measured X, Xdot, reference) to a task force F (B, 4) using only the
+nominal model; gains are frozen per-axis dataclasses; defaults live in ``_defaults``.
+"""
+
+from ._aftsmco import AFTSMCO as AFTSMCO
+from ._aftsmco import TSM as TSM
+from ._aftsmco import TSMO as TSMO
+from ._aftsmco import AFTSMCOGains as AFTSMCOGains
+from ._aftsmco import TerminalSurfaceGains as TerminalSurfaceGains
+from ._aftsmco import TSMGains as TSMGains
+from ._aftsmco import TSMOGains as TSMOGains
+from ._base import Axis as Axis
+from ._base import Controller as Controller
+from ._base import Gains as Gains
+from ._base import Reference as Reference
+from ._base import per_axis as per_axis
+from ._base import stack_gains as stack_gains
+from ._ctc import CTC as CTC
+from ._ctc import CTCGains as CTCGains
+from ._fuzzy import N_SETS as N_SETS
+from ._observer import DisturbanceObserver as DisturbanceObserver
+from ._pid import PID as PID
+from ._pid import PIDGains as PIDGains
+from ._registry import CONTROLLERS as CONTROLLERS
+from ._registry import make_controller as make_controller
+from ._smc import SMC as SMC
+from ._smc import SMCGains as SMCGains

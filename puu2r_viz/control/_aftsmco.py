@@ -1,0 +1,239 @@
+r"""The paper's AFTSMCO and its ablations TSM and TSMO: one implementation, two flags.
+
+Per axis (all operations elementwise on (B, 4)), e = X_ref - X, edot = Xdot_ref - Xdot:
+
+Surface (nonsingular fast terminal sliding), 1 < g2 < 2, g1 > g2:
+    s = e + k1 sig(e)^g1 + k2 sig(edot)^g2,        sig(a)^g = |a|^g sign(a).
+
+Derivation of the control. Its derivative is
+    sdot = edot (1 + k1 g1 |e|^(g1-1)) + k2 g2 |edot|^(g2-1) eddot,
+and on the nominal model M Xddot = F + F_d - C Xdot - G, so eddot = Xddot_ref - Xddot.
+Asking literally for sdot = -ks s - u_f would need eddot multiplied by |edot|^(1-g2), which
+is singular at edot = 0 (1 - g2 < 0). The usual nonsingular form (Feng, Yu, Man 2002)
+instead cancels the first term with the only power that stays bounded, and lets the
+reaching terms act on the error acceleration itself:
+    eddot = -(1 + k1 g1 |e|^(g1-1)) sig(edot)^(2-g2) / (k2 g2) - ks s - u_f,
+(because |edot|^(g2-1) sig(edot)^(2-g2) = edot). Then on the nominal model
+    sdot = -k2 g2 |edot|^(g2-1) (ks s + u_f + M^-1 (F_d - dhat)),
+i.e. sdot = -beta (ks s + u_f) with beta = k2 g2 |edot|^(g2-1) >= 0: s sdot <= 0, and
+beta = 0 only at edot = 0, which is not invariant off e = 0 (eddot = -ks s - u_f != 0
+there), so s reaches 0, after which e reaches 0 in finite time along s = 0. In force:
+    Xddot_eq = Xddot_ref + (1 + k1 g1 |e|^(g1-1)) sig(edot)^(2-g2) / (k2 g2)
+    F = M^ (Xddot_eq + ks s + u_f) + C^ Xdot + G^ - dhat
+with the nominal model at the measured state. Every power here is positive
+(g1 - 1 > 0, 2 - g2 > 0, g1, g2 > 0), so nothing is singular as |e|, |edot| -> 0; the
+ODE of the surface itself has infinite slope there (that is what makes it finite-time),
+which in discrete time leaves a chatter of edot of order (dt / (k2 g2))^2.
+
+Switching term u_f (m/s^2, rad/s^2: it lives in the s dynamics, scaled to force by M^):
+    TSM, TSMO: u_f = k_switch sign(s), or k_switch tanh(s / phi) when phi > 0;
+    AFTSMCO:   u_f = theta^T xi(s), adaptive fuzzy (see ``_fuzzy``).
+Disturbance estimate dhat: TSM none (0); TSMO, AFTSMCO the nonlinear observer
+(see ``_observer``), integrated with the force actually applied (``applied``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ..model import MechanismParams
+from . import _defaults as D
+from . import _fuzzy
+from ._base import Array, Axis, Controller, Gains, Reference
+from ._common import check_inputs, mv, nominal_terms, sig, switch_tanh
+from ._observer import DisturbanceObserver
+
+_SURFACE_NONNEG = ("k1", "ks")
+_SURFACE_POS = ("k2", "g1", "g2")
+
+
+@dataclass(frozen=True)
+class TerminalSurfaceGains(Gains):
+    """Surface and reaching gains shared by TSM, TSMO and AFTSMCO (per axis)."""
+
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = _SURFACE_NONNEG
+    POSITIVE: ClassVar[tuple[str, ...]] = _SURFACE_POS
+
+    k1: Axis = D.TSM_K1
+    """Weight of the fast term k1 sig(e)^g1 (m^(1-g1), rad^(1-g1))."""
+    g1: Axis = D.TSM_G1
+    """Exponent of the fast term; g1 > g2."""
+    k2: Axis = D.TSM_K2
+    """Weight of the terminal term k2 sig(edot)^g2 (s^g2 m^(1-g2)); > 0."""
+    g2: Axis = D.TSM_G2
+    """Exponent of the terminal term; 1 < g2 < 2."""
+    ks: Axis = D.TSM_KS
+    """Linear reaching gain (1/s^2): the term ks s in the error acceleration."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        g1, g2 = np.asarray(self.g1), np.asarray(self.g2)
+        if np.any(g2 <= 1.0) or np.any(g2 >= 2.0):
+            raise ValueError(f"g2: must lie in (1, 2) on every axis, got {self.g2!r}")
+        if np.any(g1 <= g2):
+            raise ValueError(f"g1: must exceed g2 on every axis, got g1={self.g1!r}, "
+                             f"g2={self.g2!r}")
+
+
+@dataclass(frozen=True)
+class TSMGains(TerminalSurfaceGains):
+    """Terminal sliding mode with a fixed switching gain, no observer."""
+
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = _SURFACE_NONNEG + ("k_switch", "phi")
+
+    k_switch: Axis = D.TSM_K_SWITCH
+    """Fixed switching gain (m/s^2, rad/s^2), scaled to force by M^."""
+    phi: Axis = D.TSM_PHI
+    """0: k_switch sign(s); > 0: k_switch tanh(s / phi), phi in m (rad)."""
+
+
+@dataclass(frozen=True)
+class TSMOGains(TSMGains):
+    """Terminal sliding mode with the disturbance observer and a fixed switching gain."""
+
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = TSMGains.NONNEGATIVE + ("lambda_o",)
+
+    lambda_o: Axis = D.OBS_LAMBDA
+    """Observer bandwidth (1/s): c = diag(lambda_o) M^(X_home); error ~ exp(-lambda_o t)."""
+
+
+@dataclass(frozen=True)
+class AFTSMCOGains(TerminalSurfaceGains):
+    """The paper's controller: terminal surface, observer, adaptive fuzzy switching gain."""
+
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = _SURFACE_NONNEG + (
+        "lambda_o", "theta0", "theta_max", "gamma")
+    POSITIVE: ClassVar[tuple[str, ...]] = _SURFACE_POS + ("fuzzy_range",)
+
+    lambda_o: Axis = D.OBS_LAMBDA
+    """Observer bandwidth (1/s): c = diag(lambda_o) M^(X_home); error ~ exp(-lambda_o t)."""
+    fuzzy_range: Axis = D.FUZZY_RANGE
+    """Half-range of the fuzzy set centres on s (m, rad); width = centre spacing."""
+    theta0: Axis = D.FUZZY_THETA0
+    """Initial u_f at s = +-fuzzy_range (m/s^2, rad/s^2): theta_j = theta0 a_j / range."""
+    theta_max: Axis = D.FUZZY_THETA_MAX
+    """Projection bound of the adaptive consequents, |theta_j| <= theta_max; >= theta0."""
+    gamma: Axis = D.FUZZY_GAMMA
+    """Adaptation rate in thetadot = gamma s xi(s) (1/s^3 for x, y, z)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if np.any(np.asarray(self.theta0) > np.asarray(self.theta_max)):
+            raise ValueError(f"theta_max: must be >= theta0 on every axis, got "
+                             f"theta_max={self.theta_max!r}, theta0={self.theta0!r}")
+
+
+class _TerminalSliding(Controller):
+    """Shared implementation; subclasses set ``use_observer`` and ``use_fuzzy``."""
+
+    use_observer: ClassVar[bool]
+    use_fuzzy: ClassVar[bool]
+
+    def __init__(self, nominal: MechanismParams, gains: Gains | Sequence[Gains] | None = None,
+                 batch: int = 1):
+        home = np.broadcast_to(nominal.home_pose, (batch, 4))
+        self._M_home = nominal_terms(nominal, home, np.zeros((batch, 4)))[0]
+        super().__init__(nominal, gains, batch)
+
+    def reset(self, X: Array, Xdot: Array) -> None:
+        Xdot = np.array(Xdot, dtype=float).reshape(self.batch, 4)
+        self._Xdot_last = Xdot
+        self._F_last = np.zeros((self.batch, 4))
+        self.observer: DisturbanceObserver | None = (
+            DisturbanceObserver(self._M_home, self._g["lambda_o"], Xdot)
+            if self.use_observer else None)
+        self.theta: Array | None = (
+            _fuzzy.initial_theta(self._g["theta0"]) if self.use_fuzzy else None)
+        """Fuzzy consequents (B, 4, N_SETS) (AFTSMCO only)."""
+        self._diag: dict[str, Array] = {}
+
+    @property
+    def dhat(self) -> Array:
+        """Disturbance estimate (B, 4) at the last measured velocity (0 without observer)."""
+        if self.observer is None:
+            return np.zeros((self.batch, 4))
+        return self.observer.estimate(self._Xdot_last)
+
+    def set_gains(self, gains: Gains | Sequence[Gains]) -> None:
+        super().set_gains(gains)
+        if self.observer is not None:
+            # keep dhat: c = diag(lambda_o) M^(X_home) changed, z absorbs the difference
+            self.observer.set_lambda(self._g["lambda_o"], self._Xdot_last)
+
+    def step(self, t: float, X: Array, Xdot: Array, ref: Reference, dt: float) -> Array:
+        check_inputs(self.batch, X, Xdot, ref)
+        g = self._g
+        k1, g1, k2, g2 = g["k1"], g["g1"], g["k2"], g["g2"]
+        e = ref.X - X
+        edot = ref.Xdot - Xdot
+        s = e + k1 * sig(e, g1) + k2 * sig(edot, g2)
+        M, C, G = nominal_terms(self.nominal, X, Xdot)
+        CXd_G = mv(C, Xdot) + G
+
+        if self.theta is not None:
+            xi = _fuzzy.firing(s, g["fuzzy_range"])
+            u_f = _fuzzy.output(self.theta, xi)
+            self.theta = _fuzzy.adapt(self.theta, s, xi, g["gamma"], g["theta_max"], dt)
+        else:
+            u_f = g["k_switch"] * switch_tanh(s, g["phi"])
+
+        if self.observer is not None:
+            if self.observer.pending:  # applied() was not called: assume F was applied as is
+                self.observer.update(self._F_last)
+            dhat = self.observer.estimate(Xdot)
+        else:
+            dhat = np.zeros_like(X)
+
+        # equivalent control, nonsingular form: every exponent here is positive
+        gain_e = 1.0 + k1 * g1 * np.abs(e) ** (g1 - 1.0)
+        xdd_eq = ref.Xddot + gain_e * sig(edot, 2.0 - g2) / (k2 * g2)
+        F_sw = mv(M, u_f)
+        F = mv(M, xdd_eq + g["ks"] * s) + F_sw + CXd_G - dhat
+
+        if self.observer is not None:
+            self.observer.prepare(M, CXd_G, dhat, dt)
+        self._Xdot_last = np.array(Xdot, dtype=float)
+        self._F_last = F
+        self._diag = {"e": e, "s": s, "switching": u_f, "switching_force": F_sw, "dhat": dhat}
+        return F
+
+    def applied(self, F: Array) -> None:
+        if self.observer is not None:
+            self.observer.update(np.asarray(F, dtype=float))
+
+    def diagnostics(self) -> dict[str, Array]:
+        return dict(self._diag)
+
+
+class TSM(_TerminalSliding):
+    """Ablation: terminal sliding surface + fixed switching gain, no observer."""
+
+    name: ClassVar[str] = "tsm"
+    label: ClassVar[str] = "TSM"
+    gains_type: ClassVar[type[Gains]] = TSMGains
+    use_observer: ClassVar[bool] = False
+    use_fuzzy: ClassVar[bool] = False
+
+
+class TSMO(_TerminalSliding):
+    """Ablation: terminal sliding surface + disturbance observer + fixed switching gain."""
+
+    name: ClassVar[str] = "tsmo"
+    label: ClassVar[str] = "TSM + observer"
+    gains_type: ClassVar[type[Gains]] = TSMOGains
+    use_observer: ClassVar[bool] = True
+    use_fuzzy: ClassVar[bool] = False
+
+
+class AFTSMCO(_TerminalSliding):
+    """The paper's controller: adaptive fuzzy terminal sliding mode with nonlinear observer."""
+
+    name: ClassVar[str] = "aftsmco"
+    label: ClassVar[str] = "AFTSMCO"
+    gains_type: ClassVar[type[Gains]] = AFTSMCOGains
+    use_observer: ClassVar[bool] = True
+    use_fuzzy: ClassVar[bool] = True

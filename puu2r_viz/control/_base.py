@@ -1,0 +1,154 @@
+"""The one controller interface: (time, measured state, reference) -> task-space force.
+
+Every controller works on a batch of B scenarios at once: states and references are
+(B, 4) arrays, X = (x, y, z, alpha) in m and rad, the output F (B, 4) in N, N, N, N m.
+The simulator turns F into actuator forces tau = J^-T F and saturates them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import MechanismParams
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Desired pose, velocity and acceleration, each (B, 4) (m, rad; per s, per s^2)."""
+
+    X: Array
+    Xdot: Array
+    Xddot: Array
+
+
+def per_axis(value: Any, name: str) -> tuple[float, float, float, float]:
+    """A per-axis gain (x, y, z, alpha) from a scalar or 4 numbers; finite, else ValueError."""
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (4,)) if np.ndim(value) == 0 \
+        else np.asarray(value, dtype=float)
+    if arr.shape != (4,):
+        raise ValueError(f"{name}: expected a number or 4 numbers (x, y, z, alpha), got {value!r}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    return tuple(float(v) for v in arr)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Base of every controller's gains: frozen, per-axis tuples, validated on construction.
+
+    Subclasses declare fields; tuple-typed fields are normalised with ``per_axis``, and
+    ``NONNEGATIVE`` / ``POSITIVE`` list the fields checked for sign.
+    """
+
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
+    POSITIVE: ClassVar[tuple[str, ...]] = ()
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool):
+                continue
+            if isinstance(v, (tuple, list, np.ndarray)) or f.type in ("Axis", "tuple"):
+                object.__setattr__(self, f.name, per_axis(v, f.name))
+            elif isinstance(v, (int, float, np.floating, np.integer)):
+                if not np.isfinite(v):
+                    raise ValueError(f"{f.name}: must be finite, got {v!r}")
+                object.__setattr__(self, f.name, float(v))
+            else:
+                raise ValueError(f"{f.name}: expected a number, got {type(v).__name__} {v!r}")
+        for name in self.NONNEGATIVE:
+            if np.any(np.asarray(getattr(self, name)) < 0):
+                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
+        for name in self.POSITIVE:
+            if np.any(np.asarray(getattr(self, name)) <= 0):
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (tuples as lists), for TOML/JSON."""
+        return {k: list(v) if isinstance(v, tuple) else v
+                for k, v in dataclasses.asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], base: Gains | None = None) -> Gains:
+        """Gains from a dict; an unknown key is a ValueError naming it."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown gain(s) for {cls.__name__}: {', '.join(unknown)}; "
+                             f"known: {', '.join(sorted(names))}")
+        return dataclasses.replace(base if base is not None else cls(), **data)
+
+
+Axis = tuple[float, float, float, float]
+
+
+def stack_gains(gains: Gains | Sequence[Gains], batch: int) -> dict[str, Array]:
+    """Per-field arrays of shape (B, 4) (or (B,) for scalars) from one gain set or B of them."""
+    seq = [gains] * batch if isinstance(gains, Gains) else list(gains)
+    if len(seq) != batch:
+        raise ValueError(f"expected 1 or {batch} gain sets, got {len(seq)}")
+    out: dict[str, Array] = {}
+    for f in dataclasses.fields(seq[0]):
+        out[f.name] = np.array([getattr(g, f.name) for g in seq], dtype=float)
+    return out
+
+
+class Controller(ABC):
+    """A task-space controller over a batch of B scenarios, using the NOMINAL model only.
+
+    Gains can be replaced between two steps (``set_gains``) without touching the internal
+    state (integrators, observer, adaptive weights), which ``reset`` clears.
+    """
+
+    name: ClassVar[str]
+    """Lower-case id (pid, smc, aftsmco, ...)."""
+    label: ClassVar[str]
+    """Human-readable name."""
+    gains_type: ClassVar[type[Gains]]
+
+    def __init__(self, nominal: MechanismParams, gains: Gains | Sequence[Gains] | None = None,
+                 batch: int = 1):
+        self.nominal = nominal
+        self.batch = batch
+        gains = gains if gains is not None else self.gains_type()
+        self._check_gains_type(gains)
+        self.gains: Gains | list[Gains] = gains if isinstance(gains, Gains) else list(gains)
+        self._g = stack_gains(self.gains, batch)
+        self.reset(np.broadcast_to(nominal.home_pose, (batch, 4)), np.zeros((batch, 4)))
+
+    def set_gains(self, gains: Gains | Sequence[Gains]) -> None:
+        """Replace the gains whole (one set, or one per scenario); state is kept."""
+        self._check_gains_type(gains)
+        g_arrays = stack_gains(gains, self.batch)
+        self.gains, self._g = (gains if isinstance(gains, Gains) else list(gains)), g_arrays
+
+    def _check_gains_type(self, gains: Gains | Sequence[Gains]) -> None:
+        seq = [gains] if isinstance(gains, Gains) else list(gains)
+        for g in seq:
+            if not isinstance(g, self.gains_type):
+                raise TypeError(f"{self.name}: expected {self.gains_type.__name__}, "
+                                f"got {type(g).__name__}")
+
+    @abstractmethod
+    def reset(self, X: Array, Xdot: Array) -> None:
+        """Clear the internal state for a run starting at X, Xdot (B, 4)."""
+
+    @abstractmethod
+    def step(self, t: float, X: Array, Xdot: Array, ref: Reference, dt: float) -> Array:
+        """Task force F (B, 4) at time t (s) for measured X, Xdot (B, 4); dt is the period."""
+
+    def applied(self, F: Array) -> None:  # noqa: B027 (optional hook, default no-op)
+        """Told the task force (B, 4) actually applied after saturation (default: ignored)."""
+
+    def diagnostics(self) -> dict[str, Array]:
+        """Internal signals of the last step, each (B, 4): e.g. 'dhat', 'switching', 's'."""
+        return {}

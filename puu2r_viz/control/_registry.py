@@ -1,0 +1,33 @@
+"""Controllers by name: the simulator, the compare mode and the sweeps pick them here."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from ..model import MechanismParams
+from ._aftsmco import AFTSMCO, TSM, TSMO
+from ._base import Controller, Gains
+from ._ctc import CTC
+from ._pid import PID
+from ._smc import SMC
+
+CONTROLLERS: dict[str, type[Controller]] = {c.name: c for c in (PID, SMC, CTC, TSM, TSMO, AFTSMCO)}
+"""Every controller class by its lower-case name."""
+
+
+def make_controller(name: str, nominal: MechanismParams,
+                    gains: Gains | Sequence[Gains] | None = None, batch: int = 1) -> Controller:
+    """The controller called ``name`` (case-insensitive) on the nominal model.
+
+    Args:
+        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco).
+        nominal: the model the controller believes in.
+        gains: one gain set, B of them, or None for the defaults.
+        batch: number B of scenarios stepped together.
+    Raises:
+        ValueError: unknown name (the message lists the known ones).
+    """
+    key = name.strip().lower()
+    if key not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+    return CONTROLLERS[key](nominal, gains, batch)
