@@ -31,6 +31,8 @@ class DynamicsTerms(NamedTuple):
 def _batch(X: ArrayLike, Xdot: ArrayLike | None) -> tuple[Array, Array]:
     Xa = as_poses(X)
     Xd = np.zeros(4) if Xdot is None else as_poses(Xdot, "Xdot")
+    if Xa.shape == Xd.shape:
+        return Xa, Xd
     shape = np.broadcast_shapes(Xa.shape, Xd.shape)
     return np.broadcast_to(Xa, shape), np.broadcast_to(Xd, shape)
 

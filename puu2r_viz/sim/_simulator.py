@@ -1,0 +1,412 @@
+"""The simulator: owns time, runs a controller against the TRUE plant, records a history.
+
+One control period dt (1 ms by default): measure (optional noise), sample the reference,
+the controller gives a task force F, the plant turns it into actuator forces
+tau = J^-T F, saturates them, and integrates with fixed-step RK4 (``substeps`` per period,
+zero-order hold). B scenarios step in lockstep; one that diverges, leaves the workspace
+or meets a singular pose is frozen with a reason and the time, the others go on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..control._base import Axis, Controller, Gains, Reference
+from ..model import MechanismParams
+from ..model._kinematics import describe_status
+from ._disturbance import Disturbance, DisturbanceConfig
+from ._plant import ST_NONFINITE_FORCE, plant_step
+from ._trajectory import Trajectory, check_trajectory
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PlantConfig(Gains):
+    """The TRUE plant, distinct from the controllers' nominal model.
+
+    Attributes:
+        payload: point mass at the platform centre (kg), unknown to the controllers.
+        mass_mismatch: relative error of every body mass and inertia (0.1: 10 % heavier).
+        viscous: rail viscous friction (N s/m). coulomb: rail Coulomb friction (N).
+        noise_pos: std of the pose measurement noise (m, m, m, rad).
+        noise_vel: std of the velocity measurement noise (m/s, ..., rad/s).
+    """
+
+    payload: float = 0.0
+    mass_mismatch: float = 0.0
+    viscous: float = 0.0
+    coulomb: float = 0.0
+    noise_pos: Axis = (0.0, 0.0, 0.0, 0.0)
+    noise_vel: Axis = (0.0, 0.0, 0.0, 0.0)
+
+    NONNEGATIVE = ("payload", "viscous", "coulomb", "noise_pos", "noise_vel")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not -0.9 <= self.mass_mismatch <= 10.0:
+            raise ValueError(f"mass_mismatch: must be in [-0.9, 10], got {self.mass_mismatch!r}")
+
+    def true_params(self, nominal: MechanismParams) -> MechanismParams:
+        """The plant's parameters: nominal masses scaled by (1 + mismatch), plus the payload."""
+        k = 1.0 + self.mass_mismatch
+        return dataclasses.replace(
+            nominal, payload=nominal.payload + self.payload, m_platform=nominal.m_platform * k,
+            izz_platform=nominal.izz_platform * k, m_bar=nominal.m_bar * k,
+            m_arm=nominal.m_arm * k, m_slider=nominal.m_slider * k)
+
+
+@dataclass(frozen=True)
+class SimConfig(Gains):
+    """Timing and run-stopping rules.
+
+    Attributes:
+        dt: control period (s). substeps: RK4 steps per control period.
+        seed: seed of every random source (noise, disturbance).
+        initial_offset: start at rest at X_d(0) + this (m, m, m, rad).
+        max_position_error: a run whose position error exceeds this (m) has diverged.
+        max_angle_error: likewise for alpha (rad).
+    """
+
+    dt: float = 1e-3
+    substeps: float = 1
+    seed: float = 0
+    initial_offset: Axis = (0.001, -0.001, 0.0, 0.01)
+    max_position_error: float = 0.05
+    max_angle_error: float = 0.5
+
+    POSITIVE = ("dt", "substeps", "max_position_error", "max_angle_error")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.substeps != int(self.substeps) or self.seed != int(self.seed):
+            raise ValueError("substeps and seed must be whole numbers")
+        if not 1e-5 <= self.dt <= 0.02:
+            raise ValueError(f"dt: must be in [1e-5, 0.02] s, got {self.dt!r}")
+
+
+@dataclass(frozen=True)
+class StopReason:
+    """Why and when a scenario stopped: kind in {'workspace', 'stroke', 'singular', 'diverged',
+    'nonfinite', 'controller'}; time in s; message for people."""
+
+    kind: str
+    time: float
+    message: str
+
+
+HISTORY_FIELDS: tuple[str, ...] = ("ref", "X", "Xdot", "error", "q", "tau", "F", "F_d", "dhat",
+                                   "switching")
+"""The (B, 4) signals recorded each control step (besides time and saturation flags)."""
+
+
+class History:
+    """Preallocated ring buffer of the recorded signals: ``capacity`` steps of B scenarios.
+
+    A finite run allocates exactly its length; an endless one (the app) keeps the last
+    ``capacity`` steps, so memory is bounded.
+    """
+
+    def __init__(self, capacity: int, batch: int):
+        self.capacity = int(capacity)
+        self.batch = batch
+        self.t = np.zeros(self.capacity)
+        self.data = {k: np.zeros((self.capacity, batch, 4)) for k in HISTORY_FIELDS}
+        self.saturated = np.zeros((self.capacity, batch, 4), dtype=bool)
+        self.count = 0
+
+    def append(self, t: float, saturated: Array, **signals: Array) -> None:
+        k = self.count % self.capacity
+        self.t[k] = t
+        self.saturated[k] = saturated
+        for name, arr in self.data.items():
+            arr[k] = signals.get(name, 0.0)
+        self.count += 1
+
+    def __len__(self) -> int:
+        return min(self.count, self.capacity)
+
+    def _order(self, last: int | None = None) -> Array:
+        n = len(self)
+        if last is not None:
+            n = min(n, last)
+        start = self.count - n
+        return np.arange(start, self.count) % self.capacity
+
+    def times(self, last: int | None = None) -> Array:
+        """Recorded times (n,) (s), oldest first."""
+        return self.t[self._order(last)]
+
+    def get(self, name: str, last: int | None = None) -> Array:
+        """Recorded signal (n, B, 4), oldest first; 'saturated' gives booleans."""
+        idx = self._order(last)
+        return self.saturated[idx] if name == "saturated" else self.data[name][idx]
+
+    def clear(self) -> None:
+        self.count = 0
+
+
+@dataclass
+class RunResult:
+    """A finished (or stopped) run: arrays of documented shapes plus every setting.
+
+    Attributes:
+        t: (n,) time (s). signals: name -> (n, B, 4) for HISTORY_FIELDS and 'saturated'.
+        stops: per scenario, a StopReason or None (ran to the end).
+        settings: everything needed to reproduce the run (JSON-ready).
+    """
+
+    t: Array
+    signals: dict[str, Array]
+    stops: list[StopReason | None]
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> Array:
+        return self.t if name == "t" else self.signals[name]
+
+    @property
+    def completed(self) -> NDArray[np.bool_]:
+        """(B,) True where the scenario ran its whole duration."""
+        return np.array([s is None for s in self.stops])
+
+    def scenario(self, b: int) -> RunResult:
+        """The run of scenario b alone (B = 1)."""
+        return RunResult(self.t, {k: v[:, b:b + 1] for k, v in self.signals.items()},
+                         [self.stops[b]], self.settings)
+
+    def save_csv(self, path: str, scenario: int = 0) -> None:
+        """Write one scenario's history as CSV, one row per control step, SI units."""
+        axes = ("x", "y", "z", "alpha")
+        cols = ["t"]
+        data = [self.t[:, None]]
+        for name in HISTORY_FIELDS + ("saturated",):
+            sig = self.signals[name][:, scenario].astype(float)
+            if name in ("q", "tau", "saturated"):
+                cols += [f"{name}_{i + 1}" for i in range(4)]
+            else:
+                cols += [f"{name}_{a}" for a in axes]
+            data.append(sig)
+        np.savetxt(path, np.concatenate(data, 1), delimiter=",", header=",".join(cols),
+                   comments="", fmt="%.9g")
+
+
+def _broadcast_configs(cfg: Any, batch: int, name: str) -> list[Any]:
+    seq = [cfg] * batch if not isinstance(cfg, (list, tuple)) else list(cfg)
+    if len(seq) != batch:
+        raise ValueError(f"{name}: expected 1 or {batch} configs, got {len(seq)}")
+    return seq
+
+
+class Simulator:
+    """Closed-loop simulation of B scenarios in lockstep.
+
+    Args:
+        nominal: the controllers' model (the plant differs by ``plant``).
+        controller: any Controller; its batch size sets B.
+        trajectory: the reference (checked against the workspace first).
+        plant: one PlantConfig or B of them. disturbance: one DisturbanceConfig.
+        config: timing, seed, stopping rules. capacity: history length in steps
+            (default: the whole trajectory, or 20 s of an endless one).
+    """
+
+    def __init__(self, nominal: MechanismParams, controller: Controller, trajectory: Trajectory,
+                 plant: PlantConfig | Sequence[PlantConfig] = PlantConfig(),
+                 disturbance: DisturbanceConfig = DisturbanceConfig(),
+                 config: SimConfig = SimConfig(), capacity: int | None = None):
+        self.nominal = nominal
+        self.controller = controller
+        self.batch = controller.batch
+        self.config = config
+        self._plants = _broadcast_configs(plant, self.batch, "plant")
+        self.disturbance = Disturbance(disturbance, self.batch, int(config.seed) + 1, config.dt)
+        self._set_plant_arrays()
+        check_trajectory(nominal, trajectory)
+        self.trajectory = trajectory
+        if capacity is None:
+            T = trajectory.duration if math.isfinite(trajectory.duration) else 20.0
+            capacity = int(round(T / config.dt)) + 2
+        self.history = History(capacity, self.batch)
+        self.reset()
+
+    # ------------------------------------------------------------------ settings
+    def _set_plant_arrays(self) -> None:
+        trues = [p.true_params(self.nominal) for p in self._plants]
+        self._P = np.ascontiguousarray(np.stack([t.vector for t in trues]))
+        self._visc = np.array([p.viscous for p in self._plants])
+        self._coul = np.array([p.coulomb for p in self._plants])
+        self._limit = np.array([t.force_limit for t in trues])
+        self._noise_pos = np.array([p.noise_pos for p in self._plants])
+        self._noise_vel = np.array([p.noise_vel for p in self._plants])
+
+    @property
+    def plants(self) -> list[PlantConfig]:
+        return list(self._plants)
+
+    def set_plant(self, plant: PlantConfig | Sequence[PlantConfig]) -> None:
+        """Replace the true plant (payload, mismatch, friction, noise) between two steps."""
+        self._plants = _broadcast_configs(plant, self.batch, "plant")
+        self._set_plant_arrays()
+
+    def set_disturbance(self, config: DisturbanceConfig) -> None:
+        """Replace the disturbance configuration between two steps."""
+        self.disturbance.set_config(config)
+
+    def set_controller(self, controller: Controller) -> None:
+        """Switch controller mid-run: the new one starts from the current measured state."""
+        if controller.batch != self.batch:
+            raise ValueError(f"controller batch {controller.batch} != simulator batch {self.batch}")
+        controller.reset(self.X.copy(), self.Xdot.copy())
+        self.controller = controller
+
+    def set_trajectory(self, trajectory: Trajectory, restart_time: bool = False) -> None:
+        """Replace the reference (checked first; a refused one changes nothing)."""
+        check_trajectory(self.nominal, trajectory)
+        self.trajectory = trajectory
+        if restart_time:
+            self.t = 0.0
+            self.step_count = 0
+
+    # ------------------------------------------------------------------ running
+    def reset(self) -> None:
+        """Back to t = 0 at rest at X_d(0) + initial_offset; history cleared."""
+        self.t = 0.0
+        self.step_count = 0
+        X0 = self.trajectory.sample(0.0)[0] + np.asarray(self.config.initial_offset)
+        self.X = np.tile(X0, (self.batch, 1))
+        self.Xdot = np.zeros((self.batch, 4))
+        self.q = np.zeros((self.batch, 4))
+        self.tau = np.zeros((self.batch, 4))
+        self.F = np.zeros((self.batch, 4))
+        self.saturated = np.zeros((self.batch, 4), dtype=bool)
+        self.status = np.zeros(self.batch, dtype=np.int64)
+        self._detail = np.zeros(self.batch)
+        self.stops: list[StopReason | None] = [None] * self.batch
+        self._rng = np.random.default_rng(int(self.config.seed))
+        self.disturbance.reset()
+        self.history.clear()
+        self.controller.reset(self.X.copy(), self.Xdot.copy())
+
+    @property
+    def alive(self) -> NDArray[np.bool_]:
+        """(B,) scenarios still running."""
+        return self.status == 0
+
+    @property
+    def done(self) -> bool:
+        """True when every scenario stopped or the trajectory's duration is reached."""
+        return (not self.alive.any()) or self.t >= self.trajectory.duration - 1e-9
+
+    def step(self) -> None:
+        """Advance every live scenario by one control period and record it."""
+        cfg = self.config
+        dt, t = cfg.dt, self.t
+        Xr, Xrd, Xrdd = self.trajectory.sample(t)
+        B = self.batch
+        ref = Reference(*(np.broadcast_to(a, (B, 4)) if B > 1 else a.reshape(1, 4)
+                          for a in (Xr, Xrd, Xrdd)))
+        Xm, Xdm = self.X, self.Xdot
+        if self._noise_pos.any() or self._noise_vel.any():
+            Xm = Xm + self._noise_pos * self._rng.standard_normal((B, 4))
+            Xdm = Xdm + self._noise_vel * self._rng.standard_normal((B, 4))
+        alive_before = self.status == 0
+        try:
+            F = np.asarray(self.controller.step(t, Xm, Xdm, ref, dt), dtype=float)
+        except Exception as exc:  # noqa: BLE001  a controller failure stops the run, not the thread
+            self._stop_all(f"controller {self.controller.name} failed: {exc}", "controller")
+            return
+        nsub = int(cfg.substeps)
+        h = dt / nsub
+        stage_times = t + h * (np.arange(nsub)[:, None] + np.array([0.0, 0.5, 1.0])).ravel()
+        Fd = self.disturbance.values(stage_times).reshape(nsub, 3, B, 4)
+        Fd_now = Fd[0, 0]
+        tau, F_app = np.zeros((B, 4)), np.zeros((B, 4))
+        X_new, Xd_new, q = np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
+        plant_step(self._P, np.ascontiguousarray(Xm), np.ascontiguousarray(F), self.X, self.Xdot,
+                   Fd, self._visc, self._coul, h, self._limit, tau, F_app, q, X_new, Xd_new,
+                   self.status, self._detail)
+        self.controller.applied(F_app)
+        self.disturbance.advance()
+        sat = np.abs(tau) >= self._limit[:, None] * (1 - 1e-12)
+        diag = self.controller.diagnostics()
+        err = ref.X - self.X
+        self.history.append(t, sat, ref=ref.X, X=self.X, Xdot=self.Xdot, error=err, q=q, tau=tau,
+                            F=F_app, F_d=Fd_now, dhat=diag.get("dhat", 0.0),
+                            switching=diag.get("switching", 0.0))
+        self.X, self.Xdot, self.q, self.tau, self.F, self.saturated = X_new, Xd_new, q, tau, F_app, sat
+        self.t = t + dt
+        self.step_count += 1
+        self._check_stops(alive_before, ref.X)
+
+    def _stop_all(self, message: str, kind: str) -> None:
+        for b in np.flatnonzero(self.status == 0):
+            self.status[b] = -1
+            self.stops[b] = StopReason(kind, self.t, message)
+
+    def _check_stops(self, alive_before: NDArray[np.bool_], Xr: Array) -> None:
+        err = np.abs(Xr - self.X)
+        cfg = self.config
+        diverged = (self.status == 0) & ((err[:, :3].max(1) > cfg.max_position_error)
+                                         | (err[:, 3] > cfg.max_angle_error))
+        if not diverged.any() and not (alive_before & (self.status != 0)).any():
+            return
+        for b in np.flatnonzero(diverged):
+            self.status[b] = -2
+            self.stops[b] = StopReason(
+                "diverged", self.t,
+                f"diverged at t = {self.t:.3f} s: tracking error {err[b, :3].max() * 1e3:.1f} mm, "
+                f"{err[b, 3] * 1e3:.0f} mrad (limits {cfg.max_position_error * 1e3:.0f} mm, "
+                f"{cfg.max_angle_error * 1e3:.0f} mrad)")
+        for b in np.flatnonzero(alive_before & (self.status > 0)):
+            st = int(self.status[b])
+            if st == ST_NONFINITE_FORCE:
+                kind, msg = "nonfinite", f"controller {self.controller.name} gave a non-finite force"
+            elif st == 99:
+                kind, msg = "singular", "singular pose (mass matrix or Jacobian not invertible)"
+            else:
+                _, k, msg = describe_status(self.nominal, st, float(self._detail[b]))
+                kind = "workspace" if k == "discriminant" else k
+            self.stops[b] = StopReason(kind, self.t, f"stopped at t = {self.t:.3f} s: {msg}")
+
+    def run(self, duration: float | None = None,
+            progress: Callable[[float, float], None] | None = None) -> RunResult:
+        """Step until ``duration`` (s, default the trajectory's) or every scenario stopped."""
+        T = self.trajectory.duration if duration is None else self.t + duration
+        if not math.isfinite(T):
+            raise ValueError("an endless trajectory needs a duration")
+        n = int(round((T - self.t) / self.config.dt))
+        every = max(1, n // 50)
+        for k in range(n):
+            if not self.alive.any():
+                break
+            self.step()
+            if progress is not None and (k % every == 0 or k == n - 1):
+                progress(self.t, T)
+        return self.result()
+
+    def result(self) -> RunResult:
+        """The recorded history and settings so far."""
+        h = self.history
+        signals = {k: h.get(k) for k in HISTORY_FIELDS + ("saturated",)}
+        return RunResult(h.times(), signals, list(self.stops), self.settings())
+
+    def settings(self) -> dict[str, Any]:
+        """Every setting of this run, JSON-ready."""
+        from .. import __version__
+        g = self.controller.gains
+        return {
+            "version": __version__,
+            "controller": self.controller.name,
+            "gains": g.to_dict() if isinstance(g, Gains) else [x.to_dict() for x in g],
+            "trajectory": self.trajectory.name,
+            "mechanism": self.nominal.to_dict(),
+            "plant": [p.to_dict() for p in self._plants],
+            "disturbance": self.disturbance.config.to_dict(),
+            "sim": self.config.to_dict(),
+        }

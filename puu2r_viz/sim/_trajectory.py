@@ -1,0 +1,193 @@
+"""Reference trajectories X_d(t) with their first two derivatives (m, rad, s).
+
+Every trajectory maps a time t (s) to (X, Xdot, Xddot), each (4,). ``check_trajectory``
+samples one against the workspace before a run and refuses it with the time and the
+chain where it would leave.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import MechanismParams, WorkspaceError, workspace_margins
+from ..model._kinematics import describe_status, _kin
+
+Array = NDArray[np.float64]
+
+
+class Trajectory:
+    """Base: ``sample(t)`` gives X, Xdot, Xddot (4,) each; ``duration`` (s, inf if endless)."""
+
+    name: str = "trajectory"
+    duration: float = math.inf
+
+    def sample(self, t: float) -> tuple[Array, Array, Array]:
+        raise NotImplementedError
+
+    def sample_many(self, t: Array) -> tuple[Array, Array, Array]:
+        """Vectorised over a time vector: three (len(t), 4) arrays."""
+        out = [self.sample(float(ti)) for ti in np.asarray(t, dtype=float)]
+        return tuple(np.array([o[k] for o in out]).reshape(-1, 4) for k in range(3))  # type: ignore
+
+
+@dataclass(frozen=True)
+class Circle(Trajectory):
+    """The experiments' circle: x = R sin wt, y = R cos wt, z = z0 + h sin wt, alpha = A sin wt."""
+
+    radius: float = 0.05
+    height: float = 0.01
+    angle: float = 0.2
+    omega: float = math.pi
+    z0: float = -0.30
+    duration: float = 10.0
+    name: str = "circle"
+
+    def sample_many(self, t: Array) -> tuple[Array, Array, Array]:
+        t = np.asarray(t, dtype=float)
+        w = self.omega
+        s, c = np.sin(w * t), np.cos(w * t)
+        amp = np.array([self.radius, self.radius, self.height, self.angle])
+        X = np.stack([s, c, s, s], -1) * amp
+        X[..., 2] += self.z0
+        Xd = np.stack([c, -s, c, c], -1) * amp * w
+        Xdd = -np.stack([s, c, s, s], -1) * amp * w * w
+        return X, Xd, Xdd
+
+    def sample(self, t: float) -> tuple[Array, Array, Array]:
+        w = self.omega
+        s, c = math.sin(w * t), math.cos(w * t)
+        R, h, A = self.radius, self.height, self.angle
+        return (np.array([R * s, R * c, self.z0 + h * s, A * s]),
+                np.array([R * c, -R * s, h * c, A * c]) * w,
+                np.array([R * s, R * c, h * s, A * s]) * (-w * w))
+
+
+def experiment1() -> Circle:
+    """Experiment 1: the circle at w = pi rad/s for 10 s."""
+    return Circle(omega=math.pi, duration=10.0, name="experiment1")
+
+
+def experiment2() -> Circle:
+    """Experiment 2: the high-frequency circle at w = 4 pi rad/s for 5 s."""
+    return Circle(omega=4 * math.pi, duration=5.0, name="experiment2")
+
+
+@dataclass(frozen=True)
+class Hold(Trajectory):
+    """Hold one pose X (4,)."""
+
+    pose: tuple[float, float, float, float] = (0.0, 0.0, -0.30, 0.0)
+    duration: float = math.inf
+    name: str = "hold"
+
+    def sample(self, t: float) -> tuple[Array, Array, Array]:
+        return np.array(self.pose), np.zeros(4), np.zeros(4)
+
+
+def _quintic(tau: float) -> tuple[float, float, float]:
+    """Smooth 0->1 motion law s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and its derivatives."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0
+    t2 = tau * tau
+    return (t2 * tau * (10 - 15 * tau + 6 * t2), 30 * t2 * (1 - tau) ** 2,
+            60 * tau * (1 - tau) * (1 - 2 * tau))
+
+
+@dataclass(frozen=True)
+class Waypoints(Trajectory):
+    """Rest-to-rest moves through poses (K, 4) with segment durations (K-1,), quintic law.
+
+    With ``loop`` the sequence repeats forever (last pose must equal the first).
+    """
+
+    poses: tuple[tuple[float, float, float, float], ...] = ()
+    durations: tuple[float, ...] = ()
+    start_time: float = 0.0
+    loop: bool = False
+    name: str = "waypoints"
+    duration: float = field(default=math.inf)
+
+    def __post_init__(self) -> None:
+        if len(self.poses) < 2 or len(self.durations) != len(self.poses) - 1:
+            raise ValueError("waypoints: need K >= 2 poses and K-1 segment durations")
+        if any(not (d > 0 and math.isfinite(d)) for d in self.durations):
+            raise ValueError(f"waypoints: durations must be positive, got {self.durations}")
+        if not self.loop:
+            object.__setattr__(self, "duration", self.start_time + sum(self.durations))
+
+    def sample(self, t: float) -> tuple[Array, Array, Array]:
+        P = np.asarray(self.poses, dtype=float)
+        tl = t - self.start_time
+        period = sum(self.durations)
+        if self.loop:
+            tl = tl % period
+        if tl <= 0.0:
+            return P[0].copy(), np.zeros(4), np.zeros(4)
+        for k, d in enumerate(self.durations):
+            if tl < d:
+                s, sd, sdd = _quintic(tl / d)
+                delta = P[k + 1] - P[k]
+                return P[k] + s * delta, sd / d * delta, sdd / d**2 * delta
+            tl -= d
+        return P[-1].copy(), np.zeros(4), np.zeros(4)
+
+
+def point_to_point(start: Array, target: Array, start_time: float = 0.0,
+                   speed: float = 0.1, ang_speed: float = 1.0, min_time: float = 0.3) -> Waypoints:
+    """A smooth rest-to-rest move from ``start`` to ``target`` (4,), timed by mean speed.
+
+    The duration is the larger of |dp| / speed (m/s), |dalpha| / ang_speed (rad/s) and
+    min_time (s); the quintic peak speed is 1.875 times the mean.
+    """
+    a, b = np.asarray(start, dtype=float), np.asarray(target, dtype=float)
+    T = max(float(np.linalg.norm(b[:3] - a[:3])) / speed, abs(b[3] - a[3]) / ang_speed, min_time)
+    return Waypoints(poses=(tuple(a), tuple(b)), durations=(T,), start_time=start_time,
+                     name="point_to_point")
+
+
+def pick_and_place(z_work: float = -0.30, rise: float = 0.025, traverse: float = 0.20,
+                   rotate: float = 0.5) -> Waypoints:
+    """The pick-and-place cycle: rise, traverse while rotating, descend, dwell, and back.
+
+    Centred on the base axis: picks at x = -traverse/2, places at +traverse/2.
+    """
+    x0, x1 = -traverse / 2, traverse / 2
+    up = z_work + rise
+    pick, lift = (x0, 0.0, z_work, 0.0), (x0, 0.0, up, 0.0)
+    carry, place = (x1, 0.0, up, rotate), (x1, 0.0, z_work, rotate)
+    poses = (pick, lift, carry, place, place, carry, lift, pick, pick)
+    durations = (0.3, 0.8, 0.3, 0.3, 0.3, 0.8, 0.3, 0.3)
+    return Waypoints(poses=poses, durations=durations, loop=True, name="pick_and_place")
+
+
+def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3,
+                     horizon: float | None = None, min_constraint: float = 0.02) -> None:
+    """Raise WorkspaceError if the reference leaves the workspace within its duration.
+
+    Samples every dt (s) up to the duration (or ``horizon`` s for endless ones, default one
+    pick-and-place period or 10 s); the message says when and which chain.
+    """
+    T = traj.duration if math.isfinite(traj.duration) else (horizon or 10.0)
+    t = np.arange(0.0, T + 0.5 * dt, dt)
+    X = traj.sample_many(t)[0]
+    kin = _kin(params, X)
+    bad = np.flatnonzero(kin.status)
+    if bad.size:
+        k = int(bad[0])
+        chain, kind, msg = describe_status(params, int(kin.status[k]), float(kin.detail[k]))
+        raise WorkspaceError(f"the {traj.name} reference leaves the workspace at t = {t[k]:.3f} s "
+                             f"(x={X[k, 0]:.3f}, y={X[k, 1]:.3f}, z={X[k, 2]:.3f} m, "
+                             f"alpha={X[k, 3]:.3f} rad): {msg}", chain, kind,
+                             float(kin.detail[k]), X[k].copy())
+    cons = workspace_margins(params, X).constraint
+    if cons.min() < min_constraint:
+        k = int(np.argmin(cons))
+        raise WorkspaceError(f"the {traj.name} reference passes a constraint singularity at "
+                             f"t = {t[k]:.3f} s (margin {cons[k]:.3f})", 0, "singular", 0.0,
+                             X[k].copy())
