@@ -178,7 +178,7 @@ def test_terminal_sliding_derivative_on_the_exact_model():
         u_f = c.diagnostics()["switching"]
         k1, g1, k2, g2, ks = (np.array(getattr(g, f)) for f in ("k1", "g1", "k2", "g2", "ks"))
 
-        def surface(Xa, Xda, t):
+        def surface(Xa, Xda, t, k1=k1, g1=g1, k2=k2, g2=g2):
             e = ref.X + ref.Xdot * t - Xa
             ed = ref.Xdot - Xda
             return (e + k1 * np.abs(e) ** g1 * np.sign(e)

@@ -41,8 +41,9 @@ def rk4_step(params: pv.MechanismParams, X, Xd, tau, F_d, dt):
 
 
 def closed_loop(ctrl: Controller, plant: pv.MechanismParams, reference, X0, T: float,
-                dt: float = 1e-3, F_d=None, saturate: bool = True):
-    """Run ctrl on the plant from X0 at rest for T s; returns t (N,), X (N, B, 4), e, F, diag.
+                dt: float = 1e-3, F_d=None, saturate: bool = True, Xdot0=None):
+    """Run ctrl on the plant from X0 (at rest, or Xdot0) for T s; returns t (N,), X (N, B, 4),
+    e, F (applied), diagnostics (list of dicts).
 
     ``reference(t)`` returns a Reference (B, 4); F_d(t) a (B, 4) disturbance or None.
     Each period: F = step(...), tau = J^-T F, saturated at the force limit, the applied
@@ -50,7 +51,7 @@ def closed_loop(ctrl: Controller, plant: pv.MechanismParams, reference, X0, T: f
     """
     X = np.array(X0, dtype=float)
     B = X.shape[0]
-    Xd = np.zeros_like(X)
+    Xd = np.zeros_like(X) if Xdot0 is None else np.array(Xdot0, dtype=float)
     ctrl.reset(X, Xd)
     n = int(round(T / dt))
     ts, Xs, es, Fs, diags = [], [], [], [], []
