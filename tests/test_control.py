@@ -175,7 +175,9 @@ def test_terminal_sliding_derivative_on_the_exact_model():
         c.reset(X, Xd)  # dhat = 0 at this state: the check is of the surface law alone
         g = c.gains
         F = c.step(0.0, X, Xd, ref, 1e-3)
-        u_f = c.diagnostics()["switching"]
+        u_f = c.diagnostics()["u_f"]
+        np.testing.assert_allclose(c.diagnostics()["switching"],
+                                   np.einsum("bij,bj->bi", pv.mass_matrix(P, X), u_f), rtol=1e-12)
         k1, g1, k2, g2, ks = (np.array(getattr(g, f)) for f in ("k1", "g1", "k2", "g2", "ks"))
 
         def surface(Xa, Xda, t, k1=k1, g1=g1, k2=k2, g2=g2):

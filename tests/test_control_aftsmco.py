@@ -137,7 +137,7 @@ def test_fuzzy_adaptation_grows_with_persistent_s_and_stays_bounded(sign):
     for k in range(20000):
         c.step(k * 1e-3, X, np.zeros((1, 4)), ref, 1e-3)
         c.applied(np.zeros((1, 4)))
-        u.append(c.diagnostics()["switching"][0])
+        u.append(c.diagnostics()["u_f"][0])
     u = np.array(u) * sign
     s = c.diagnostics()["s"][0] * sign
     assert np.all(s > 0)

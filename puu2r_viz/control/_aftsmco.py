@@ -198,7 +198,7 @@ class _TerminalSliding(Controller):
             self.observer.prepare(M, CXd_G, dhat, dt)
         self._Xdot_last = np.array(Xdot, dtype=float)
         self._F_last = F
-        self._diag = {"e": e, "s": s, "switching": u_f, "switching_force": F_sw, "dhat": dhat}
+        self._diag = {"e": e, "s": s, "switching": F_sw, "u_f": u_f, "dhat": dhat}
         return F
 
     def applied(self, F: Array) -> None:
@@ -206,6 +206,9 @@ class _TerminalSliding(Controller):
             self.observer.update(np.asarray(F, dtype=float))
 
     def diagnostics(self) -> dict[str, Array]:
+        """'e', 's' (m, rad), 'u_f' the switching term per axis in the s dynamics (m/s^2,
+        rad/s^2), 'switching' its force M^ u_f (N, N m: comparable with SMC's K sign(s)),
+        'dhat' the disturbance estimate used (N, N m; 0 for TSM)."""
         return dict(self._diag)
 
 

@@ -50,8 +50,9 @@ class SMC(Controller):
         M, C, G = nominal_terms(self.nominal, X, Xdot)
         u_sw = g["k"] * switch(s, g["boundary"])
         F = mv(M, ref.Xddot + g["lam"] * edot) + mv(C, ref.Xdot + g["lam"] * e) + G + u_sw
-        self._diag = {"e": e, "s": s, "switching": u_sw, "switching_force": u_sw}
+        self._diag = {"e": e, "s": s, "switching": u_sw}
         return F
 
     def diagnostics(self) -> dict[str, Array]:
+        """'e', 's' (m/s, rad/s) and 'switching' = K sign(s) (N, N m)."""
         return dict(self._diag)
