@@ -32,8 +32,16 @@ class Reference:
 
 def per_axis(value: Any, name: str) -> tuple[float, float, float, float]:
     """A per-axis gain (x, y, z, alpha) from a scalar or 4 numbers; finite, else ValueError."""
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (4,)) if np.ndim(value) == 0 \
-        else np.asarray(value, dtype=float)
+    items = value if isinstance(value, (tuple, list, np.ndarray)) else [value]
+    flat = np.ravel(np.asarray(items, dtype=object))
+    if any(isinstance(v, (bool, np.bool_, str, bytes)) for v in flat):
+        raise ValueError(f"{name}: expected a number or 4 numbers (x, y, z, alpha), got {value!r}")
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (4,)) if np.ndim(value) == 0 \
+            else np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number or 4 numbers (x, y, z, alpha), "
+                         f"got {value!r}") from None
     if arr.shape != (4,):
         raise ValueError(f"{name}: expected a number or 4 numbers (x, y, z, alpha), got {value!r}")
     if not np.all(np.isfinite(arr)):
@@ -55,7 +63,11 @@ class Gains:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if isinstance(v, bool):
+            if f.type == "bool" or isinstance(v, bool):
+                if not (f.type == "bool" and isinstance(v, (bool, np.bool_))):
+                    want = "true/false" if f.type == "bool" else "a number"
+                    raise ValueError(f"{f.name}: expected {want}, got {type(v).__name__} {v!r}")
+                object.__setattr__(self, f.name, bool(v))
                 continue
             if isinstance(v, (tuple, list, np.ndarray)) or f.type in ("Axis", "tuple"):
                 object.__setattr__(self, f.name, per_axis(v, f.name))
