@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..model import MechanismParams, WorkspaceError, workspace_margins
-from ..model._kinematics import describe_status, _kin
+from ..model._kinematics import _kin, describe_status
 
 Array = NDArray[np.float64]
 
@@ -103,13 +103,15 @@ def _quintic(tau: float) -> tuple[float, float, float]:
 class Waypoints(Trajectory):
     """Rest-to-rest moves through poses (K, 4) with segment durations (K-1,), quintic law.
 
-    With ``loop`` the sequence repeats forever (last pose must equal the first).
+    With ``loop`` the sequence repeats forever (last pose must equal the first); with
+    ``hold`` the last pose is held forever (duration inf), e.g. a move to a dragged target.
     """
 
     poses: tuple[tuple[float, float, float, float], ...] = ()
     durations: tuple[float, ...] = ()
     start_time: float = 0.0
     loop: bool = False
+    hold: bool = False
     name: str = "waypoints"
     duration: float = field(default=math.inf)
 
@@ -118,7 +120,7 @@ class Waypoints(Trajectory):
             raise ValueError("waypoints: need K >= 2 poses and K-1 segment durations")
         if any(not (d > 0 and math.isfinite(d)) for d in self.durations):
             raise ValueError(f"waypoints: durations must be positive, got {self.durations}")
-        if not self.loop:
+        if not self.loop and not self.hold:
             object.__setattr__(self, "duration", self.start_time + sum(self.durations))
 
     def sample(self, t: float) -> tuple[Array, Array, Array]:
@@ -139,16 +141,18 @@ class Waypoints(Trajectory):
 
 
 def point_to_point(start: Array, target: Array, start_time: float = 0.0,
-                   speed: float = 0.1, ang_speed: float = 1.0, min_time: float = 0.3) -> Waypoints:
+                   speed: float = 0.1, ang_speed: float = 1.0, min_time: float = 0.3,
+                   hold: bool = False) -> Waypoints:
     """A smooth rest-to-rest move from ``start`` to ``target`` (4,), timed by mean speed.
 
     The duration is the larger of |dp| / speed (m/s), |dalpha| / ang_speed (rad/s) and
-    min_time (s); the quintic peak speed is 1.875 times the mean.
+    min_time (s); the quintic peak speed is 1.875 times the mean. With ``hold`` the target
+    is then held forever (an endless reference).
     """
     a, b = np.asarray(start, dtype=float), np.asarray(target, dtype=float)
     T = max(float(np.linalg.norm(b[:3] - a[:3])) / speed, abs(b[3] - a[3]) / ang_speed, min_time)
     return Waypoints(poses=(tuple(a), tuple(b)), durations=(T,), start_time=start_time,
-                     name="point_to_point")
+                     hold=hold, name="point_to_point")
 
 
 def pick_and_place(z_work: float = -0.30, rise: float = 0.025, traverse: float = 0.20,
@@ -170,11 +174,14 @@ def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3
                      horizon: float | None = None, min_constraint: float = 0.02) -> None:
     """Raise WorkspaceError if the reference leaves the workspace within its duration.
 
-    Samples every dt (s) up to the duration (or ``horizon`` s for endless ones, default one
-    pick-and-place period or 10 s); the message says when and which chain.
+    Samples every dt (s) up to the duration (or ``horizon`` s, default 10 s, from the start
+    time of endless ones); the message says when and which chain.
     """
-    T = traj.duration if math.isfinite(traj.duration) else (horizon or 10.0)
-    t = np.arange(0.0, T + 0.5 * dt, dt)
+    if math.isfinite(traj.duration):
+        t = np.arange(0.0, traj.duration + 0.5 * dt, dt)
+    else:  # an endless one from where it starts moving (a held move may start late)
+        t0 = float(getattr(traj, "start_time", 0.0))
+        t = t0 + np.arange(0.0, (horizon or 10.0) + 0.5 * dt, dt)
     X = traj.sample_many(t)[0]
     kin = _kin(params, X)
     bad = np.flatnonzero(kin.status)

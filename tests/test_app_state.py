@@ -1,0 +1,352 @@
+"""The app's state layer without a browser: pacing thread, commands, gain hand-over,
+controller switching, refused targets, stops and recovery, compare mode, snapshots."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from puu2r_viz.app._state import Metrics, SimulationRunner, replace_gain
+from puu2r_viz.control import PIDGains
+from puu2r_viz.model import WorkspaceError
+from puu2r_viz.sim import DisturbanceConfig, PlantConfig
+
+
+def wait_for(cond, timeout: float = 5.0, period: float = 0.02) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(period)
+    return cond()
+
+
+@pytest.fixture
+def paused():
+    """A runner whose thread runs but which is paused: steps happen only via step()."""
+    r = SimulationRunner(controller="pid", playing=False, history_seconds=5.0).start()
+    yield r
+    r.close()
+    assert not r.thread_alive
+
+
+def test_paces_to_wall_time_and_pauses() -> None:
+    with SimulationRunner(controller="pid", speed=1.0) as r:
+        t0 = time.monotonic()
+        assert wait_for(lambda: r.snapshot().t > 0.6)
+        elapsed = time.monotonic() - t0
+        t = r.snapshot().t
+        # simulated time follows wall time (lenient: the machine is shared)
+        assert 0.4 * elapsed < t < 1.3 * elapsed + 0.1
+        r.pause()
+        time.sleep(0.05)
+        t1 = r.snapshot().t
+        time.sleep(0.2)
+        snap = r.snapshot()
+        assert snap.t == t1 and snap.state == "paused" and snap.status.startswith("paused")
+
+
+def test_speed_is_clamped(paused) -> None:
+    assert paused.set_speed(100) == 4.0
+    assert paused.set_speed(0.0) == 0.1
+    assert paused.set_speed(2) == 2.0
+    with pytest.raises(ValueError):
+        paused.set_speed(float("nan"))
+
+
+def test_single_steps_and_reset(paused) -> None:
+    assert paused.step(5) == 5
+    snap = paused.snapshot()
+    assert snap.t == pytest.approx(5e-3) and snap.steps == 5
+    run_id = snap.run_id
+    paused.reset()
+    snap = paused.snapshot()
+    assert snap.t == 0.0 and snap.run_id == run_id + 1
+    assert snap.scenarios[0].figures["steps"] == 0
+
+
+def test_gain_change_reaches_controller_at_next_step(paused) -> None:
+    seen = []
+    ctrl = paused.call_locked(lambda: paused._primary.sim.controller)
+    orig = ctrl.step
+
+    def spy(*a, **k):
+        seen.append(ctrl.gains)
+        return orig(*a, **k)
+
+    ctrl.step = spy
+    paused.step(3)
+    new = replace_gain(paused.gains(), "kp", 0, 123.0)
+    paused.set_gains(new)
+    assert paused.gains() is new and paused.running_gains() is new
+    paused.step(1)
+    assert seen[-1] is new and seen[-2] is not new
+    # and the state (integrator) was kept: no reset of the run
+    assert paused.snapshot().t == pytest.approx(4e-3)
+
+
+def test_gain_sets_are_never_torn_while_running() -> None:
+    """A GUI thread replaces whole gain sets as fast as it can while the sim runs; every
+    control step must see one consistent set (its arrays equal to one dataclass)."""
+    with SimulationRunner(controller="pid", speed=4.0) as r:
+        ctrl = r.call_locked(lambda: r._primary.sim.controller)
+        orig, torn, steps = ctrl.step, [], [0]
+
+        def spy(*a, **k):
+            g, arrays = ctrl.gains, ctrl._g
+            for f in ("kp", "ki", "kd"):
+                if not np.allclose(arrays[f][0], getattr(g, f)):
+                    torn.append((f, g))
+            kp = np.asarray(g.kp)
+            if not (np.all(np.asarray(g.ki) == kp * 10) and np.all(np.asarray(g.kd) == kp / 10)):
+                torn.append(("mixed", g))
+            steps[0] += 1
+            return orig(*a, **k)
+
+        ctrl.step = spy
+        stop = threading.Event()
+
+        def writer():
+            v = 1000.0
+            while not stop.is_set():
+                v = 1000.0 + (v - 999.0) % 500
+                r.set_gains(PIDGains(kp=(v,) * 4, ki=(10 * v,) * 4, kd=(v / 10,) * 4))
+
+        r.set_gains(PIDGains(kp=(1000.0,) * 4, ki=(10000.0,) * 4, kd=(100.0,) * 4))
+        th = threading.Thread(target=writer)
+        th.start()
+        time.sleep(0.6)
+        stop.set()
+        th.join()
+        assert steps[0] > 100
+        assert not torn
+
+
+def test_switch_controller_mid_run_keeps_running() -> None:
+    with SimulationRunner(controller="aftsmco") as r:
+        assert wait_for(lambda: r.snapshot().t > 0.3)
+        t_before = r.snapshot().t
+        r.set_controller("pid")
+        assert wait_for(lambda: r.snapshot().t > t_before + 0.3)
+        snap = r.snapshot()
+        assert snap.state == "running" and snap.controller == "pid"
+        assert snap.scenarios[0].name == "pid" and snap.scenarios[0].alive
+        r.set_controller("smc")
+        t_mid = r.snapshot().t
+        assert wait_for(lambda: r.snapshot().t > t_mid + 0.2)
+        assert r.snapshot().scenarios[0].alive and r.thread_alive
+    with pytest.raises(ValueError, match="unknown controller"):
+        SimulationRunner(controller="nope")
+
+
+def test_unreachable_target_refused_and_reference_kept(paused) -> None:
+    paused.set_trajectory("target")
+    old = paused.trajectory
+    with pytest.raises(WorkspaceError):
+        paused.set_target([0.30, 0.0, -0.30, 0.0])
+    assert paused.trajectory is old and paused.trajectory_name == "target"
+    with pytest.raises(ValueError):
+        paused.set_target([np.nan, 0, 0, 0])
+    target = np.array([0.04, -0.03, -0.28, 0.2])
+    paused.set_target(target)
+    assert paused.trajectory is not old
+    paused.step(3000)
+    snap = paused.snapshot()
+    np.testing.assert_allclose(snap.scenarios[0].ref, target, atol=1e-12)
+    np.testing.assert_allclose(snap.scenarios[0].X, target, atol=2e-3)
+    assert snap.scenarios[0].alive
+    path = paused.reference_path()
+    np.testing.assert_allclose(path[-1], target[:3], atol=1e-12)
+
+
+def test_trajectory_selection(paused) -> None:
+    paused.step(10)
+    paused.set_trajectory("pick_and_place")
+    assert paused.snapshot().t == 0.0
+    assert paused.reference_path().shape == (400, 3)
+    paused.step(200)
+    ref = paused.current_reference()
+    paused.set_trajectory("hold")  # holds where the reference is, no restart
+    np.testing.assert_allclose(paused.current_reference(), ref)
+    assert paused.snapshot().t == pytest.approx(0.2)
+    with pytest.raises(ValueError):
+        paused.set_trajectory("zigzag")
+
+
+def test_step_exception_is_caught_and_reset_recovers(caplog) -> None:
+    with SimulationRunner(controller="pid") as r:
+        sim = r.call_locked(lambda: r._primary.sim)
+        orig, boom = sim.step, [True]
+
+        def failing():
+            if boom[0]:
+                raise RuntimeError("injected failure")
+            orig()
+
+        sim.step = failing
+        assert wait_for(lambda: r.snapshot().state == "error")
+        snap = r.snapshot()
+        assert "injected failure" in snap.status and r.thread_alive
+        assert any("injected failure" in text for _, text in r.pop_events())
+        boom[0] = False
+        r.reset()
+        r.play()
+        assert wait_for(lambda: r.snapshot().t > 0.2)
+        assert r.snapshot().state == "running"
+
+
+def test_divergence_stops_with_reason_and_reset_works() -> None:
+    dead = PIDGains(kp=(0.0,) * 4, ki=(0.0,) * 4, kd=(0.0,) * 4, preload_gravity=False)
+    r = SimulationRunner(controller="pid", gains={"pid": dead}, playing=False)
+    with r:
+        r.step(2000)
+        snap = r.snapshot()
+        assert snap.state == "stopped", snap.status
+        assert "Reset" in snap.status and not snap.scenarios[0].alive
+        assert r.step(10) == 0
+        r.set_gains(PIDGains())
+        r.reset()
+        r.play()
+        assert wait_for(lambda: r.snapshot().t > 0.2)
+        assert r.snapshot().state == "running" and r.snapshot().scenarios[0].alive
+
+
+def test_finite_run_finishes_or_loops(paused) -> None:
+    paused.loop = False
+    paused.set_trajectory("experiment2")
+    paused.set_speed(4)
+    # run to the end quickly with single steps
+    while paused.step(1000):
+        pass
+    snap = paused.snapshot()
+    assert snap.state == "finished" and snap.t == pytest.approx(5.0, abs=2e-3)
+    paused.play()  # restarts
+    assert paused.snapshot().t < 0.5
+    paused.pause()
+    paused.loop = True
+    paused.reset()
+    run_id = paused.snapshot().run_id
+    while paused.snapshot().run_id == run_id:
+        paused.step(1000)
+    assert paused.snapshot().state == "paused" and paused.snapshot().t < 1.0
+
+
+def test_history_is_bounded() -> None:
+    r = SimulationRunner(controller="pid", trajectory="pick_and_place", playing=False,
+                         history_seconds=0.5)
+    r.step(2000)
+    h = r.call_locked(lambda: r._primary.sim.history)
+    assert len(h) <= 502 and h.count == 2000
+    res = r.results()[0]
+    assert len(res.t) == len(h)
+    assert r.snapshot().scenarios[0].figures["steps"] == 2000
+
+
+def test_compare_mode_lockstep_same_disturbance(paused) -> None:
+    paused.set_compare(True)
+    assert paused.scenario_names() == ["pid", "smc", "aftsmco"]
+    paused.impulse([1.0, 0, 0, 0], width=0.01)
+    paused.step(300)
+    snap = paused.snapshot()
+    assert [s.t for s in snap.scenarios] == [pytest.approx(0.3)] * 3
+    pd = paused.plot_data(seconds=1.0, points=1000)
+    fd = [pd[n]["F_d"] for n in pd["order"]]
+    np.testing.assert_allclose(fd[0], fd[1])
+    np.testing.assert_allclose(fd[0], fd[2])
+    assert np.abs(fd[0][:, 0]).max() > 90  # the impulse: 1 N s over 10 ms = 100 N on top
+    # the selected controller inside the set becomes primary without a restart
+    paused.set_controller("smc")
+    assert paused.scenario_names()[0] == "smc" and paused.snapshot().t == pytest.approx(0.3)
+    # one outside the set joins, restarting the comparison
+    paused.set_controller("ctc")
+    assert paused.scenario_names() == ["ctc", "pid", "smc", "aftsmco"]
+    assert paused.snapshot().t == 0.0
+    paused.set_compare(False)
+    assert paused.scenario_names() == ["ctc"]
+
+
+def test_plant_and_disturbance_reach_every_scenario(paused) -> None:
+    paused.set_compare(True)
+    plant = PlantConfig(payload=3.0, mass_mismatch=0.2, noise_pos=(1e-5,) * 4)
+    dist = DisturbanceConfig(amplitude=(1.0, 2.0, 3.0, 0.1), frequency=(0.5, 1, 2, 4))
+    paused.set_plant(plant)
+    paused.set_disturbance(dist)
+    sims = paused.call_locked(lambda: [sc.sim for sc in paused._scenarios])
+    assert all(s.plants == [plant] and s.disturbance.config == dist for s in sims)
+    paused.step(50)
+    assert paused.snapshot().scenarios[0].alive
+    with pytest.raises(TypeError):
+        paused.set_plant(dist)  # type: ignore[arg-type]
+
+
+def test_metrics_match_the_recorded_history(paused) -> None:
+    paused.step(1500)
+    res = paused.results()[0]
+    e, tau = res["error"][:, 0], res["tau"][:, 0]
+    fig = paused.snapshot().scenarios[0].figures
+    assert fig["jc"] == pytest.approx(np.sqrt(np.mean(np.sum(e**2, 1))), rel=1e-9)
+    late = res.t >= 1.0
+    assert fig["jc_after_1s"] == pytest.approx(np.sqrt(np.mean(np.sum(e[late] ** 2, 1))))
+    np.testing.assert_allclose(fig["max_error_mm"], np.abs(e).max(0) * 1e3)
+    chat = np.abs(np.diff(tau, axis=0)).mean(1).mean()
+    assert fig["chattering"] == pytest.approx(chat, rel=1e-9)
+    # updating in chunks gives the same as all at once
+    m1, m2 = Metrics(), Metrics()
+    m1.update(res.t, e, tau)
+    for k in range(0, len(res.t), 137):
+        m2.update(res.t[k:k + 137], e[k:k + 137], tau[k:k + 137])
+    assert m1.figures() == pytest.approx(m2.figures())
+
+
+def test_snapshot_warnings_and_status(paused) -> None:
+    snap = paused.snapshot()
+    assert snap.state == "paused" and snap.warnings == ()
+    assert 1.0 < snap.condition < 3.0 and snap.constraint > 0.2
+    # saturate: huge gains on a target move
+    paused.set_gains(PIDGains(kp=(1e6,) * 4, ki=(0.0,) * 4, kd=(1e3,) * 4))
+    paused.step(2)
+    snap = paused.snapshot()
+    assert "saturated" in snap.warnings and "saturated" in snap.status
+
+
+def test_replace_gain_validates() -> None:
+    g = PIDGains()
+    g2 = replace_gain(g, "kd", 3, 0.5)
+    assert g2.kd[3] == 0.5 and g2.kd[:3] == g.kd[:3]
+    assert replace_gain(g, "kp", None, 7.0).kp == (7.0,) * 4
+    assert replace_gain(g, "preload_gravity", None, 0).preload_gravity is False
+    with pytest.raises(ValueError, match="kp"):
+        replace_gain(g, "kp", 0, -1.0)
+    assert dataclasses.asdict(replace_gain(g, "kp", 1, g.kp[1])) == dataclasses.asdict(g)
+
+
+def test_recorded_poses_for_replay(paused) -> None:
+    paused.step(500)
+    t0, t1 = paused.history_span()
+    assert t0 == 0.0 and t1 == pytest.approx(0.499)
+    (name, X, ref, sat), = paused.recorded_poses(0.25)
+    res = paused.results()[0]
+    k = int(np.searchsorted(res.t, 0.25))
+    np.testing.assert_allclose(X, res["X"][k, 0])
+    np.testing.assert_allclose(ref, res["ref"][k, 0])
+
+
+def test_held_point_to_point_is_endless_and_checked_from_its_start() -> None:
+    """The sim-layer additions the app relies on: point_to_point(hold=True) and
+    check_trajectory sampling an endless move from its start time."""
+    from puu2r_viz.model import MechanismParams
+    from puu2r_viz.sim import check_trajectory, point_to_point
+
+    p = MechanismParams()
+    home = p.home_pose
+    move = point_to_point(home, home + [0.05, 0, 0, 0], start_time=100.0, hold=True)
+    assert move.duration == float("inf")
+    np.testing.assert_allclose(move.sample(1e6)[0], home + [0.05, 0, 0, 0])
+    check_trajectory(p, move)
+    far = point_to_point(home, home + [0.3, 0, 0, 0], start_time=100.0, hold=True)
+    with pytest.raises(WorkspaceError):
+        check_trajectory(p, far)  # before: only t in [0, 10] s was sampled, all at the start
