@@ -1,0 +1,221 @@
+"""Run configuration from TOML: [mechanism], [plant], [disturbance], [gains.<controller>], [run].
+
+Defaults are the paper's experiment setting (MECHANISM.md "Experiments"): payload 1 kg in
+the plant, unknown to the controllers, and the sinusoidal disturbance. Any unknown key or
+wrong type is a ``ConfigError`` naming the section and the key; nothing is half-applied.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from .control import CONTROLLERS, Gains
+from .model import MechanismParams
+from .sim import (
+    DisturbanceConfig,
+    Hold,
+    PlantConfig,
+    SimConfig,
+    Trajectory,
+    experiment1,
+    experiment2,
+    paper_disturbance,
+    pick_and_place,
+)
+
+EXPERIMENTS = ("experiment1", "experiment2", "pick_and_place", "hold")
+"""Reference trajectories a run can name."""
+
+
+class ConfigError(ValueError):
+    """A malformed configuration: the message names the section and the key."""
+
+
+def make_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
+    """The named reference trajectory (one of EXPERIMENTS)."""
+    if name == "experiment1":
+        return experiment1()
+    if name == "experiment2":
+        return experiment2()
+    if name == "pick_and_place":
+        return pick_and_place()
+    if name == "hold":
+        return Hold(pose=(params or MechanismParams()).home)
+    raise ConfigError(f"[run] experiment: unknown {name!r}; known: {', '.join(EXPERIMENTS)}")
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything one run needs.
+
+    Attributes:
+        mechanism: nominal parameters (the controllers' model and the plant's base).
+        plant: the true plant's differences (payload, mismatch, friction, noise).
+        disturbance: external force on the platform.
+        gains: per controller id, the gains that replace the defaults.
+        experiment: reference trajectory id (EXPERIMENTS). controller: controller id.
+        sim: timing and stopping rules. duration: run length (s); None = the trajectory's.
+    """
+
+    mechanism: MechanismParams = field(default_factory=MechanismParams)
+    plant: PlantConfig = field(default_factory=lambda: PlantConfig(payload=1.0))
+    disturbance: DisturbanceConfig = field(default_factory=paper_disturbance)
+    gains: tuple[tuple[str, Gains], ...] = ()
+    experiment: str = "experiment1"
+    controller: str = "aftsmco"
+    sim: SimConfig = field(default_factory=SimConfig)
+    duration: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.experiment not in EXPERIMENTS:
+            raise ConfigError(f"[run] experiment: unknown {self.experiment!r}; "
+                              f"known: {', '.join(EXPERIMENTS)}")
+        if self.controller not in CONTROLLERS:
+            raise ConfigError(f"[run] controller: unknown {self.controller!r}; "
+                              f"known: {', '.join(CONTROLLERS)}")
+        if self.duration is not None and not (0 < self.duration <= 3600):
+            raise ConfigError(f"[run] duration: must be in (0, 3600] s, got {self.duration!r}")
+
+    def gains_for(self, name: str) -> Gains:
+        """The gains of controller ``name``: the configured ones, else its defaults."""
+        return dict(self.gains).get(name) or CONTROLLERS[name].gains_type()
+
+    def with_gains(self, name: str, gains: Gains) -> Config:
+        """A copy with controller ``name``'s gains replaced."""
+        d = dict(self.gains)
+        d[name] = gains
+        return dataclasses.replace(self, gains=tuple(sorted(d.items())))
+
+    def trajectory(self) -> Trajectory:
+        return make_trajectory(self.experiment, self.mechanism)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON/TOML-ready nested dict, the inverse of ``config_from_dict``."""
+        run = {"experiment": self.experiment, "controller": self.controller,
+               **self.sim.to_dict()}
+        if self.duration is not None:
+            run["duration"] = self.duration
+        return {"mechanism": self.mechanism.to_dict(), "plant": self.plant.to_dict(),
+                "disturbance": self.disturbance.to_dict(),
+                "gains": {k: g.to_dict() for k, g in self.gains}, "run": run}
+
+    def to_toml(self) -> str:
+        """The configuration as a TOML document."""
+        return dumps_toml(self.to_dict())
+
+
+_RUN_SIM_KEYS = {f.name for f in dataclasses.fields(SimConfig)}
+_RUN_KEYS = {"experiment", "controller", "duration"} | _RUN_SIM_KEYS
+_SECTIONS = ("mechanism", "plant", "disturbance", "gains", "run")
+
+
+def _section(data: dict[str, Any], name: str) -> dict[str, Any]:
+    sec = data.get(name, {})
+    if not isinstance(sec, dict):
+        raise ConfigError(f"[{name}]: expected a table, got {type(sec).__name__}")
+    return sec
+
+
+def _build(section: str, fn, *args):  # type: ignore[no-untyped-def]
+    try:
+        return fn(*args)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"[{section}] {exc}") from None
+
+
+def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
+    """A Config from nested dicts (as parsed from TOML), over ``base`` (default Config())."""
+    base = base or Config()
+    if not isinstance(data, dict):
+        raise ConfigError("configuration: expected a table")
+    unknown = sorted(set(data) - set(_SECTIONS))
+    if unknown:
+        raise ConfigError(f"unknown section(s) {', '.join(f'[{u}]' for u in unknown)}; "
+                          f"known: {', '.join(f'[{s}]' for s in _SECTIONS)}")
+    mech = _build("mechanism", MechanismParams.from_dict, _section(data, "mechanism"),
+                  base.mechanism)
+    plant = _build("plant", PlantConfig.from_dict, _section(data, "plant"), base.plant)
+    dist = _build("disturbance", DisturbanceConfig.from_dict, _section(data, "disturbance"),
+                  base.disturbance)
+    gains = dict(base.gains)
+    for name, table in _section(data, "gains").items():
+        if name not in CONTROLLERS:
+            raise ConfigError(f"[gains.{name}]: unknown controller; "
+                              f"known: {', '.join(CONTROLLERS)}")
+        if not isinstance(table, dict):
+            raise ConfigError(f"[gains.{name}]: expected a table")
+        gtype = CONTROLLERS[name].gains_type
+        gains[name] = _build(f"gains.{name}", gtype.from_dict, table, gains.get(name) or gtype())
+    run = dict(_section(data, "run"))
+    unknown = sorted(set(run) - _RUN_KEYS)
+    if unknown:
+        raise ConfigError(f"[run] unknown key(s): {', '.join(unknown)}; known: "
+                          f"{', '.join(sorted(_RUN_KEYS))}")
+    for key in ("experiment", "controller"):
+        if key in run and not isinstance(run[key], str):
+            raise ConfigError(f"[run] {key}: expected a string, got {run[key]!r}")
+    sim = _build("run", SimConfig.from_dict, {k: v for k, v in run.items() if k in _RUN_SIM_KEYS},
+                 base.sim)
+    duration = run.get("duration", base.duration)
+    if duration is not None and (isinstance(duration, bool)
+                                 or not isinstance(duration, (int, float))
+                                 or not math.isfinite(duration)):
+        raise ConfigError(f"[run] duration: expected a finite number of seconds, got {duration!r}")
+    return Config(mechanism=mech, plant=plant, disturbance=dist,
+                  gains=tuple(sorted(gains.items())),
+                  experiment=run.get("experiment", base.experiment),
+                  controller=run.get("controller", base.controller), sim=sim,
+                  duration=None if duration is None else float(duration))
+
+
+def load_config(path: str | Path, base: Config | None = None) -> Config:
+    """Read a TOML configuration file; raises ConfigError with a clear message."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    try:
+        return config_from_dict(data, base)
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """A minimal TOML writer for nested dicts of numbers, strings, bools and lists."""
+    lines, tables = [], []
+    for k, v in data.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        else:
+            lines.append(f"{k} = {_toml_value(v)}")
+    out = ""
+    if lines:
+        out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n\n"
+    for k, v in tables:
+        out += dumps_toml(v, f"{prefix}.{k}" if prefix else k)
+    return out

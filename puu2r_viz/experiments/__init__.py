@@ -1,0 +1,13 @@
+"""The paper's experiments, metrics and figures, headless."""
+
+from ._metrics import Metrics as Metrics
+from ._metrics import metrics as metrics
+from ._metrics import result_metrics as result_metrics
+from ._reproduce import MAIN as MAIN
+from ._reproduce import TABLE_COLUMNS as TABLE_COLUMNS
+from ._reproduce import Variant as Variant
+from ._reproduce import check_claims as check_claims
+from ._reproduce import default_variants as default_variants
+from ._reproduce import reproduce as reproduce
+from ._reproduce import run_variant as run_variant
+from ._reproduce import write_table as write_table

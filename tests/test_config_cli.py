@@ -1,0 +1,135 @@
+"""Config files and the command line: clear errors (exit 2, no trace), files that make sense."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from puu2r_viz.cli import main
+from puu2r_viz.config import Config, ConfigError, config_from_dict, load_config
+from puu2r_viz.experiments import TABLE_COLUMNS, metrics
+
+EXAMPLE = """
+[mechanism]
+L = 0.5
+[plant]
+payload = 0.5
+[disturbance]
+amplitude = [1.0, 1.0, 0.0, 0.0]
+[gains.pid]
+kp = [9000.0, 9000.0, 9000.0, 50.0]
+[run]
+experiment = "experiment1"
+controller = "pid"
+duration = 0.3
+seed = 3
+"""
+
+
+def test_example_config_round_trip(tmp_path):
+    f = tmp_path / "c.toml"
+    f.write_text(EXAMPLE)
+    cfg = load_config(f)
+    assert cfg.plant.payload == 0.5 and cfg.controller == "pid" and cfg.duration == 0.3
+    assert cfg.gains_for("pid").kp == (9000.0, 9000.0, 9000.0, 50.0)
+    assert cfg.disturbance.amplitude == (1.0, 1.0, 0.0, 0.0) and cfg.sim.seed == 3
+    g = tmp_path / "again.toml"
+    g.write_text(cfg.to_toml())
+    assert load_config(g) == cfg
+
+
+@pytest.mark.parametrize("text,msg", [
+    ("[plant]\npaylod = 1.0", r"\[plant\].*paylod"),
+    ("[plant]\npayload = 'heavy'", r"\[plant\] payload"),
+    ("[plant]\npayload = -1.0", r"\[plant\] payload: must be >= 0"),
+    ("[mechanism]\nm_arm = -0.1", r"\[mechanism\] m_arm"),
+    ("[mechanism]\nL = nan", r"\[mechanism\] L"),
+    ("[gains.pidd]\nkp = 1.0", r"\[gains.pidd\]"),
+    ("[gains.smc]\nk = [1.0, 2.0]", r"\[gains.smc\] k"),
+    ("[run]\ncontroller = 'lqr'", r"\[run\] controller"),
+    ("[run]\nexperiment = 3", r"\[run\] experiment"),
+    ("[run]\nspeed = 2", r"\[run\] unknown key"),
+    ("[run]\ndt = 1.0", r"\[run\] dt"),
+    ("[runn]\nx = 1", r"unknown section"),
+    ("[plant\npayload = 1", r"not valid TOML"),
+    ("[disturbance]\nfrequency = inf", r"\[disturbance\] frequency"),
+])
+def test_bad_configs_name_the_key(tmp_path, text, msg):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=msg):
+        load_config(f)
+
+
+def test_defaults_are_the_paper_setting():
+    cfg = Config()
+    assert cfg.plant.payload == 1.0 and cfg.disturbance.amplitude == (5.0, 5.0, 5.0, 0.2)
+    assert config_from_dict({}) == cfg
+
+
+def test_cli_errors_exit_2_without_trace(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plant]\npayload = 'x'\n")
+    for argv in (["run", "--config", str(bad), "--out", str(tmp_path / "o")],
+                 ["run", "--config", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")],
+                 ["run", "--controller", "nope", "--out", str(tmp_path / "o")],
+                 ["reproduce"]):
+        p = subprocess.run([sys.executable, "-m", "puu2r_viz", *argv], capture_output=True,
+                           text=True, stdin=subprocess.DEVNULL, timeout=120)
+        assert p.returncode == 2, argv
+        assert "Traceback" not in p.stderr and "error" in p.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_run_writes_history_consistent_with_metrics(tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text(EXAMPLE)
+    out = tmp_path / "run"
+    assert main(["run", "--config", str(f), "--out", str(out), "--quiet"]) == 0
+    rows = list(csv.DictReader(open(out / "history.csv")))
+    assert len(rows) == 300
+    t = np.array([float(r["t"]) for r in rows])
+    err = np.array([[float(r[f"error_{a}"]) for a in ("x", "y", "z", "alpha")] for r in rows])
+    ref = np.array([[float(r[f"ref_{a}"]) for a in ("x", "y", "z", "alpha")] for r in rows])
+    X = np.array([[float(r[f"X_{a}"]) for a in ("x", "y", "z", "alpha")] for r in rows])
+    np.testing.assert_allclose(err, ref - X, atol=1e-8)
+    # the reference is the experiment's circle (independent formula)
+    np.testing.assert_allclose(ref[:, 0], 0.05 * np.sin(np.pi * t), atol=1e-8)
+    rep = json.loads((out / "metrics.json").read_text())
+    assert rep["metrics"]["cost"] == pytest.approx(np.sqrt(np.mean(np.sum(err**2, 1))), rel=1e-6)
+    assert (out / "fig_experiment1_xy.png").stat().st_size > 10000
+    assert json.loads((out / "settings.json").read_text())["config"]["plant"]["payload"] == 0.5
+
+
+def test_metrics_by_hand():
+    t = np.arange(0, 2, 0.5)
+    e = np.array([[1e-3, 0, 0, 0], [0, 2e-3, 0, 0], [0, 0, 0, 1e-3], [3e-3, 4e-3, 0, 0]])
+    tau = np.array([[0, 0, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0], [3, 0, 0, 0.0]])
+    m = metrics(t, e, tau)
+    assert m.cost == pytest.approx(np.sqrt((1 + 4 + 1 + 25) / 4) * 1e-3)
+    assert m.cost_after_1s == pytest.approx(np.sqrt((1 + 25) / 2) * 1e-3)
+    assert m.max_pos_error_mm == pytest.approx(5.0)
+    assert m.max_pos_error_after_1s_mm == pytest.approx(5.0)
+    assert m.rms_x_mm == pytest.approx(np.sqrt(10 / 4))
+    assert m.chattering_N == pytest.approx((1 + 0 + 2) / 12)
+
+
+def test_reproduce_smoke(tmp_path):
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--out", str(out), "--duration-scale", "0.12", "--quiet"]) == 0
+    with open(out / "table4.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0].keys()) == TABLE_COLUMNS
+    names = {r["controller"] for r in rows}
+    assert {"pid", "smc", "aftsmco", "smc_robust", "smc_bl", "ctc", "tsm", "tsmo"} <= names
+    assert {r["experiment"] for r in rows} == {"experiment1", "experiment2"}
+    for f in ("table4.md", "table4_ideal.csv", "sweep.csv", "settings.json",
+              "fig_experiment1_xy.png", "fig_experiment2_forces.png"):
+        assert (out / f).stat().st_size > 100, f
+    s = json.loads((out / "settings.json").read_text())
+    assert s["config"]["plant"]["payload"] == 1.0 and len(s["variants"]) == 8
