@@ -1,7 +1,199 @@
-"""Browser app (viser). Placeholder until the app is built."""
+"""The browser app (viser): the live 3-D mechanism, live tuning, live plots, export.
+
+``python app.py`` or ``puu2r-viz`` runs ``main``; ``start_app`` returns a running ``App``
+without blocking (tests, notebooks). Layers: ``_state`` (the simulation runner: all state
+and logic), ``_panel`` (the GUI and the 3-D view following it), ``_export`` (bundles),
+``_scene`` (the mechanism's scene nodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+import logging
+import signal
+import sys
+import threading
+import time
+import webbrowser
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ._panel import AppPanel as AppPanel
+from ._state import SimulationRunner as SimulationRunner
+from ._state import Snapshot as Snapshot
+
+log = logging.getLogger("puu2r_viz.app")
+
+
+@dataclass
+class App:
+    """A running app: the viser server, the simulation runner and the panel."""
+
+    server: Any
+    runner: SimulationRunner
+    panel: AppPanel
+    host: str
+    port: int
+    startup_seconds: float = 0.0
+    _closed: bool = field(default=False, repr=False)
+
+    @property
+    def url(self) -> str:
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
+        if ":" in host:
+            host = f"[{host}]"
+        return f"http://{host}:{self.port}"
+
+    def close(self) -> None:
+        """Stop the render loop, the simulation thread (joined) and the server."""
+        if self._closed:
+            return
+        self._closed = True
+        self.panel.close()
+        self.runner.close()
+        self.server.stop()
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def runner_kwargs_from_config(path: str | Path) -> dict[str, Any]:
+    """SimulationRunner keyword arguments from a TOML file ([mechanism], [plant],
+    [disturbance], [gains.<controller>], [run]) via ``puu2r_viz.config``.
+
+    Raises:
+        ValueError (the config module's ConfigError): a malformed file, with the message.
+    """
+    from ..config import load_config
+
+    cfg = load_config(path)
+    return dict(params=cfg.mechanism, plant=cfg.plant, disturbance=cfg.disturbance,
+                gains=dict(cfg.gains), controller=cfg.controller,
+                trajectory=cfg.experiment, sim_config=cfg.sim)
+
+
+def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path | None = None,
+              export_dir: str | Path = "exports", fps: float = 60.0, playing: bool = True,
+              **runner_kwargs: Any) -> App:
+    """Start the server, the simulation thread and the render loop; return at once.
+
+    A busy ``port`` moves to the next free one (``App.port`` says which).
+    """
+    import viser
+
+    t0 = time.monotonic()
+    kwargs: dict[str, Any] = {}
+    if config is not None:
+        kwargs.update(runner_kwargs_from_config(config))
+    else:
+        try:  # the project's default run setting (the paper's experiment), if available
+            from ..config import Config
+
+            cfg = Config()
+            kwargs.update(plant=cfg.plant, disturbance=cfg.disturbance)
+        except ImportError:
+            pass
+    kwargs.update(runner_kwargs)
+    runner = SimulationRunner(playing=playing, **kwargs)
+    server = viser.ViserServer(host=host, port=port, verbose=False)
+    server.gui.set_panel_label("puu2r-viz: 2-(PUU)2R")
+    try:
+        panel = AppPanel(server, runner, export_dir=export_dir, fps=fps)
+    except BaseException:
+        server.stop()
+        raise
+    runner.start()
+    panel.start()
+    return App(server, runner, panel, host, server.get_port(), time.monotonic() - t0)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="puu2r-viz",
+        description="Browser app: the 2-(PUU)2R mechanism simulated live with PID, SMC and "
+                    "AFTSMCO; tune gains, plant and disturbances; export snapshots.")
+    ap.add_argument("--host", default="127.0.0.1",
+                    help="interface to bind (default 127.0.0.1; anything else exposes the "
+                         "app, which has no authentication, to the network)")
+    ap.add_argument("--port", type=int, default=8080,
+                    help="port (default 8080; a busy port moves to the next free one)")
+    ap.add_argument("--config", metavar="FILE.toml",
+                    help="run configuration: [mechanism], [plant], [disturbance], "
+                         "[gains.<controller>], [run]")
+    ap.add_argument("--open", action="store_true", help="open the app in a web browser")
+    ap.add_argument("--export-dir", default="exports", metavar="DIR",
+                    help="where export bundles are written (default ./exports)")
+    ap.add_argument("--run-for", type=float, metavar="SECONDS",
+                    help="serve for this long, then stop (for tests and demos)")
+    return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `puu2r-viz` and `python app.py`."""
-    print("app not built yet")
+    """Entry point of ``puu2r-viz`` and ``python app.py``; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("websockets").setLevel(logging.WARNING)
+    if not 0 <= args.port <= 65535:
+        print(f"error: --port must be in 0-65535, got {args.port}", file=sys.stderr)
+        return 2
+    if args.run_for is not None and not args.run_for >= 0:
+        print("error: --run-for must be >= 0", file=sys.stderr)
+        return 2
+    if not _is_loopback(args.host):
+        print(f"warning: binding {args.host}: the app has no authentication; anyone who can "
+              "reach this address can control it", file=sys.stderr)
+    if args.config is not None:
+        try:
+            runner_kwargs_from_config(args.config)
+        except ImportError:
+            print("error: --config needs puu2r_viz.config, which is missing", file=sys.stderr)
+            return 2
+        except (ValueError, TypeError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    try:
+        app = start_app(args.host, args.port, config=args.config, export_dir=args.export_dir)
+    except OSError as exc:
+        print(f"error: cannot serve on {args.host}:{args.port}: {exc}", file=sys.stderr)
+        return 1
+    if args.port and app.port != args.port:
+        print(f"port {args.port} is busy: serving on {app.port} instead")
+    print(f"puu2r-viz serving at {app.url}  (up in {app.startup_seconds:.1f} s; Ctrl-C stops)",
+          flush=True)
+    if args.open:
+        webbrowser.open(app.url)
+    stop = threading.Event()
+
+    def _term(signum: int, frame: Any) -> None:
+        stop.set()
+
+    prev = None
+    if threading.current_thread() is threading.main_thread():
+        prev = signal.signal(signal.SIGTERM, _term)
+    try:
+        stop.wait(args.run_for) if args.run_for is not None else _wait_forever(stop)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.close()
+        if prev is not None:
+            signal.signal(signal.SIGTERM, prev)
+    print("puu2r-viz stopped", flush=True)
     return 0
+
+
+def _wait_forever(stop: threading.Event) -> None:
+    while not stop.wait(0.5):
+        pass
+
+
+__all__ = ["App", "AppPanel", "SimulationRunner", "Snapshot", "build_parser", "main",
+           "start_app"]

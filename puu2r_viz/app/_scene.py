@@ -88,6 +88,7 @@ class MechanismView:
         opacity: 0-1 for a see-through ghost, None for opaque.
         static_parts: draw the fixed platform and the rails (switch off for a ghost).
         mesh_dir: where the STL meshes are (default: the repository's meshes/).
+        trace_capacity: points kept in the tool-point trace (each redraw sends them all).
     """
 
     def __init__(
@@ -100,6 +101,7 @@ class MechanismView:
         opacity: float | None = None,
         static_parts: bool = True,
         mesh_dir: Path = MESH_DIR,
+        trace_capacity: int = 2000,
     ) -> None:
         self._prefix = prefix.rstrip("/")
         self._L = float(params.L)
@@ -173,7 +175,7 @@ class MechanismView:
             name("trace"), points=np.zeros((1, 2, 3)), colors=(230, 40, 120), thickness=0.003,
             visible=False)
         self._trace_buf = np.zeros((0, 3))
-        self._trace_capacity = 2000
+        self._trace_capacity = int(trace_capacity)
         self._trace_min_step = 5e-4
         self._warning = False
 
@@ -228,8 +230,8 @@ class MechanismView:
         _set_polyline(self.path, points)
 
     def trace_append(self, point: NDArray[np.float64]) -> None:
-        """Append the tool point (3,) to the trace (a ring of the last 2000 points moved more
-        than 0.5 mm apart) and redraw the one trace node."""
+        """Append the tool point (3,) to the trace (a ring of the last ``trace_capacity``
+        points moved more than 0.5 mm apart) and redraw the one trace node."""
         point = np.asarray(point, dtype=float).reshape(1, 3)
         buf = self._trace_buf
         if len(buf) and np.linalg.norm(buf[-1] - point[0]) < self._trace_min_step:
@@ -267,6 +269,7 @@ def configure_scene(server: viser.ViserServer) -> None:
         "/floor", width=2.0, height=2.0, cell_size=0.1, section_size=0.5,
         position=(0.0, 0.0, -0.55), shadow_opacity=0.1)
     cam = server.initial_camera
-    cam.position = (1.3, -1.55, 0.5)
-    cam.look_at = (0.0, 0.0, -0.17)
+    # Looking slightly right of the mechanism keeps it clear of the control panel.
+    cam.position = (1.45, -1.6, 0.55)
+    cam.look_at = (0.16, 0.12, -0.2)
     cam.fov = np.deg2rad(45.0)
