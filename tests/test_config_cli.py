@@ -133,3 +133,9 @@ def test_reproduce_smoke(tmp_path):
         assert (out / f).stat().st_size > 100, f
     s = json.loads((out / "settings.json").read_text())
     assert s["config"]["plant"]["payload"] == 1.0 and len(s["variants"]) == 8
+
+
+def test_shipped_example_config_loads():
+    from pathlib import Path
+    cfg = load_config(Path(__file__).parent.parent / "examples" / "run.toml")
+    assert cfg.controller == "aftsmco" and cfg.plant.payload == 1.0 and cfg.duration == 10.0

@@ -35,7 +35,9 @@ TABLE_COLUMNS = ("experiment", "controller", "cost", "cost_after_1s", "rms_x_mm"
 # Experiment 2 (R w^2 = 7.9 m/s^2 on x, y; h w^2 = 1.6 m/s^2 on z) added, plus 20 %.
 SMC_K_DISTURBANCE = (5.5, 5.5, 5.5, 0.22)
 SMC_K_DOMINANT = (16.0, 16.0, 20.0, 0.25)
-SMC_BOUNDARY = (2e-3, 2e-3, 2e-3, 4e-3)  # m/s (rad/s): the boundary layer of smc_bl
+# Boundary layer of smc_bl (m/s, rad/s): twice the discrete switching band K dt / m of
+# smc_robust (4.7e-3 m/s on x, y, z; 1.3e-2 rad/s on alpha), or it would not smooth anything.
+SMC_BOUNDARY = (1e-2, 1e-2, 1e-2, 2.5e-2)
 
 
 @dataclass(frozen=True)
@@ -159,7 +161,7 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
                     ("case",) + TABLE_COLUMNS)
     if figures:
         from ._figures import write_figures
-        write_figures(out, results, MAIN)
+        write_figures(out, results, MAIN + ("smc_robust",))
     summary = {"claims": check_claims(rows), "rows": rows, "ideal_rows": ideal_rows,
                "sweep_rows": sweep_rows, "sweep_claims": sweep_claims(sweep_rows)}
     settings = {"config": cfg.to_dict(), "duration_scale": duration_scale,
@@ -176,6 +178,21 @@ def _by(rows: Sequence[dict[str, Any]], exp: str) -> dict[str, dict[str, Any]]:
     return {r["controller"]: r for r in rows if r["experiment"] == exp}
 
 
+def _rank_key(col: str):  # type: ignore[no-untyped-def]
+    """Sort key: a run that stopped early ranks after every complete one, then by ``col``."""
+    def key(r: dict[str, Any]) -> tuple[bool, float]:
+        v = r[col]
+        return bool(r.get("stopped")), (math.inf if math.isnan(v) else v)
+    return key
+
+
+def _best(by: dict[str, dict[str, Any]], names: Sequence[str], col: str) -> str | None:
+    """The best of ``names`` on ``col``, or None when no run lasted long enough to tell."""
+    if all(math.isnan(by[k][col]) and not by[k].get("stopped") for k in names):
+        return None
+    return min(names, key=lambda k: _rank_key(col)(by[k]))
+
+
 def check_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The paper's claims, checked on the table rows (True / False, with the numbers)."""
     res: dict[str, Any] = {}
@@ -184,15 +201,14 @@ def check_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         if not all(k in by for k in MAIN):
             continue
         for col in ("cost", "cost_after_1s"):
-            if any(math.isnan(by[k][col]) for k in MAIN):
+            best = _best(by, MAIN, col)
+            if best is None:
                 continue
-            best = min(MAIN, key=lambda k: by[k][col])
             res[f"{exp}: aftsmco lowest {col} among pid, smc, aftsmco"] = best == "aftsmco"
-            best_all = min((k for k in by if not math.isnan(by[k][col])),
-                           key=lambda k: by[k][col])
-            res[f"{exp}: lowest {col} of all variants"] = best_all
-        res[f"{exp}: aftsmco chattering / smc chattering"] = (
-            by["aftsmco"]["chattering_N"] / max(by["smc"]["chattering_N"], 1e-12))
+            res[f"{exp}: lowest {col} of all variants"] = _best(by, list(by), col)
+        res[f"{exp}: aftsmco chattering / smc_robust chattering"] = (
+            by["aftsmco"]["chattering_N"] / max(by.get("smc_robust", by["smc"])["chattering_N"],
+                                                1e-12))
     by1 = _by(rows, "experiment1")
     if "aftsmco" in by1 and not math.isnan(by1["aftsmco"]["max_pos_error_after_1s_mm"]):
         res["experiment1: aftsmco max position error after 1 s <= 0.3 mm"] = (
@@ -201,14 +217,15 @@ def check_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def sweep_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Per sweep case and experiment: which of pid, smc, aftsmco has the lowest cost after 1 s."""
+    """Per sweep case and experiment: the best of pid, smc, aftsmco (stopped runs rank last)."""
     out: dict[str, Any] = {}
     for case in sorted({r["case"] for r in rows}):
         for exp in ("experiment1", "experiment2"):
             by = {r["controller"]: r for r in rows if r["case"] == case and r["experiment"] == exp}
-            if all(k in by and not math.isnan(by[k]["cost_after_1s"]) for k in MAIN):
-                out[f"{case} {exp}: best of pid/smc/aftsmco (cost after 1 s)"] = min(
-                    MAIN, key=lambda k: by[k]["cost_after_1s"])
-                out[f"{case} {exp}: best of pid/smc/aftsmco (whole-run cost)"] = min(
-                    MAIN, key=lambda k: by[k]["cost"])
+            if not all(k in by for k in MAIN):
+                continue
+            for col, label in (("cost_after_1s", "cost after 1 s"), ("cost", "whole-run cost")):
+                best = _best(by, MAIN, col)
+                if best is not None:
+                    out[f"{case} {exp}: best of pid/smc/aftsmco ({label})"] = best
     return out
