@@ -190,7 +190,7 @@ class AppPanel:
             "/target", scale=0.12, position=tuple(pose[:3]), wxyz=tuple(vtf.SO3.from_z_radians(
                 pose[3]).wxyz), depth_test=False, visible=False, line_width=3.0)
         self._accepted_target = pose.copy()
-        self.gizmo.on_drag_end(self._cb(self._on_target))
+        self.gizmo.on_update(self._cb(self._on_gizmo))
 
     def _ghost(self, name: str) -> MechanismView:
         """The compare ghost of a controller, made once per name (bounded)."""
@@ -201,6 +201,10 @@ class AppPanel:
             g.trace.colors = np.array(color, np.uint8)
             self.ghosts[name] = g
         return self.ghosts[name]
+
+    def _on_gizmo(self, event: Any) -> None:
+        if getattr(event, "phase", "end") == "end":  # act on release, not while dragging
+            self._on_target(event)
 
     def _on_target(self, event: Any) -> None:
         g = self.gizmo
@@ -366,45 +370,53 @@ class AppPanel:
         docs = field_docs(cls)
         defaults = cls()
         self.gain_inputs = {}
-        self._gain_specs: dict[str, SliderSpec] = {}
+        self._gain_specs: dict[tuple[str, int | None], SliderSpec] = {}
         with self.ctrl_tab:
             with gui.add_folder(f"Gains of {CONTROLLERS[name].label}") as self._gain_folder:
                 for k, f in enumerate(dataclasses.fields(cls)):
-                    value = getattr(gains, f.name)
-                    spec = slider_spec(f.name, getattr(defaults, f.name))
-                    self._gain_specs[f.name] = spec
+                    value, default = getattr(gains, f.name), getattr(defaults, f.name)
                     hint = docs.get(f.name)
-                    if spec.kind == "bool":
+                    if isinstance(default, bool):
+                        self._gain_specs[(f.name, None)] = SliderSpec("bool")
                         h = gui.add_checkbox(f.name, bool(value), hint=hint)
                         h.on_update(self._cb(functools.partial(self._on_gain, f.name, None)))
                         self.gain_inputs[(f.name, None)] = h
                         continue
-                    tag = " (log)" if spec.kind == "log" else ""
+                    per_axis = isinstance(default, tuple)
+                    kinds = {slider_spec(f.name, d).kind
+                             for d in (default if per_axis else (default,))}
+                    tag = " (log)" if kinds == {"log"} else ""
                     with gui.add_folder(f"{f.name}{tag}", expand_by_default=k < 2):
                         if hint:
                             gui.add_markdown(f"<small>{hint}</small>")
-                        for axis, a in enumerate(AXES):
-                            v = value[axis] if isinstance(value, tuple) else value
+                        for axis, a in enumerate(AXES if per_axis else (f.name,)):
+                            # each axis its own range: alpha's gains are ~170x smaller
+                            d = default[axis] if per_axis else default
+                            v = value[axis] if per_axis else value
+                            key = (f.name, axis if per_axis else None)
+                            spec = self._gain_specs[key] = slider_spec(f.name, d)
                             h = gui.add_slider(f"{a} = {_fmt(v)}", spec.lo, spec.hi, spec.step,
                                                spec.to_slider(v))
-                            h.on_update(self._cb(functools.partial(self._on_gain, f.name, axis)))
-                            self.gain_inputs[(f.name, axis)] = h
-                        if not isinstance(value, tuple):
-                            break
+                            h.on_update(self._cb(functools.partial(self._on_gain, *key)))
+                            self.gain_inputs[key] = h
+
+    def _label(self, fname: str, axis: int | None, v: float) -> str:
+        return f"{AXES[axis] if axis is not None else fname} = {_fmt(v)}"
 
     def _sync_gain_inputs(self, gains: Gains) -> None:
         for (fname, axis), h in self.gain_inputs.items():
             v = getattr(gains, fname)
-            if axis is None:
+            spec = self._gain_specs[(fname, axis)]
+            if spec.kind == "bool":
                 self._set_quiet(h, bool(v))
                 continue
             v = v[axis] if isinstance(v, tuple) else v
-            self._set_quiet(h, self._gain_specs[fname].to_slider(v))
-            h.label = f"{AXES[axis]} = {_fmt(v)}"
+            self._set_quiet(h, spec.to_slider(v))
+            h.label = self._label(fname, axis, v)
 
     def _on_gain(self, fname: str, axis: int | None, event: Any) -> None:
         h = self.gain_inputs[(fname, axis)]
-        spec = self._gain_specs[fname]
+        spec = self._gain_specs[(fname, axis)]
         name = self.runner.controller
         with self._gain_lock:  # read-modify-write of one whole gain set
             old = self.runner.gains(name)
@@ -415,8 +427,8 @@ class AppPanel:
             except Exception:
                 self._sync_gain_inputs(old)  # put the slider back
                 raise
-        if axis is not None:
-            h.label = f"{AXES[axis]} = {_fmt(value)}"
+        if spec.kind != "bool":
+            h.label = self._label(fname, axis, value)
 
     def _on_reset_gains(self, event: Any) -> None:
         with self._gain_lock:

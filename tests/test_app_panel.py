@@ -1,0 +1,259 @@
+"""The app's panel and entry point without a browser: GUI callbacks (driven by assigning
+handle values, which viser runs synchronously), slider extremes, the render loop, export,
+and main()'s options."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import socket
+import time
+import zipfile
+
+import numpy as np
+import pytest
+from browser_support import png_to_array
+
+from puu2r_viz.app import _is_loopback, main, start_app
+from puu2r_viz.app._panel import SliderSpec, field_docs, slider_spec
+from puu2r_viz.app._state import TRAJECTORIES
+from puu2r_viz.control import CONTROLLERS, AFTSMCOGains, PIDGains
+
+
+def wait_for(cond, timeout: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(0.02)
+    return cond()
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory):
+    a = start_app("127.0.0.1", 0, export_dir=tmp_path_factory.mktemp("exports"))
+    yield a
+    a.close()
+    assert not a.runner.thread_alive
+
+
+def test_starts_fast_and_serves(app) -> None:
+    assert app.startup_seconds < 3.0
+    assert app.url.startswith("http://127.0.0.1:")
+    assert wait_for(lambda: app.runner.snapshot().t > 0.2)
+    assert wait_for(lambda: app.panel.frame_rate() > 20), app.panel.frame_rate()
+
+
+def test_field_docs_and_slider_specs() -> None:
+    docs = field_docs(AFTSMCOGains)
+    assert "terminal" in docs["k2"].lower() and "observer" in docs["lambda_o"].lower()
+    assert slider_spec("g2", 1.5).kind == "linear"
+    for d in (3100.0, 17.9, 1e-4):
+        spec = slider_spec("kp", d)
+        assert spec.kind == "log" and spec.lo < np.log10(d) - 1.9 and spec.hi > np.log10(d) + 1.9
+    assert slider_spec("preload_gravity", True).kind == "bool"
+    s = SliderSpec("log", -1, 3, 0.01)
+    assert s.from_slider(s.to_slider(250.0)) == pytest.approx(250.0, rel=0.03)
+    assert s.to_slider(1e9) == 3 and s.to_slider(0.0) == -1
+
+
+def test_controls_exist(app) -> None:
+    p = app.panel
+    assert p.run_buttons.options == ("Play", "Pause", "Step", "Reset")
+    assert len(p.controller.options) == len(CONTROLLERS)
+    assert set(p.trajectory.options) == set(TRAJECTORIES.values())
+    fields = {f.name for f in dataclasses.fields(CONTROLLERS[app.runner.controller].gains_type)}
+    assert {k[0] for k in p.gain_inputs} == fields
+
+
+def _select_controller(p, name: str) -> None:
+    p.controller.value = next(o for o in p.controller.options if o.endswith(f"({name})"))
+
+
+def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
+    p, r = app.panel, app.runner
+    for name in ("pid", "aftsmco"):
+        _select_controller(p, name)
+        assert r.controller == name
+        for h in list(p.gain_inputs.values()):
+            if isinstance(h.value, bool):
+                h.value = not h.value
+                h.value = not h.value
+                continue
+            for v in (h.min, h.max):
+                h.value = v
+                g = r.gains()
+                assert isinstance(g, CONTROLLERS[name].gains_type)
+                assert r.running_gains() is g  # whole, and what the controller runs
+        r.reset_gains()
+        p._sync_gain_inputs(r.gains())
+        assert r.gains() == CONTROLLERS[name].gains_type()
+        r.reset()
+    assert r.thread_alive and r.snapshot().state in ("running", "paused")
+
+
+def test_gain_slider_reaches_the_controller(app) -> None:
+    p, r = app.panel, app.runner
+    _select_controller(p, "pid")
+    h = p.gain_inputs[("kp", 0)]
+    h.value = 3.0
+    assert r.running_gains().kp[0] == pytest.approx(1000.0)
+    assert h.label == "x = 1e+03"
+    p.reset_gains.value = True  # a click
+    assert r.gains() == PIDGains()
+    assert p.gain_inputs[("kp", 0)].label == f"x = {PIDGains().kp[0]:.3g}"
+
+
+def test_controller_switch_keeps_running(app) -> None:
+    p, r = app.panel, app.runner
+    r.play()
+    t0 = r.snapshot().t
+    _select_controller(p, "smc")
+    assert {k[0] for k in p.gain_inputs} == {"lam", "k", "boundary"}
+    assert wait_for(lambda: r.snapshot().t > t0 + 0.2)
+    snap = r.snapshot()
+    assert snap.controller == "smc" and snap.scenarios[0].alive and snap.state == "running"
+
+
+def test_plant_disturbance_and_impulse_controls(app) -> None:
+    p, r = app.panel, app.runner
+    for h in (p.payload, p.mismatch, p.noise_pos, p.noise_vel):
+        h.value = h.max
+        h.value = h.min
+    p.payload.value = 2.0
+    assert r.plant.payload == 2.0
+    p.mismatch.value = 20.0
+    assert r.plant.mass_mismatch == pytest.approx(0.2)
+    for h in (*p.amp, *p.freq):
+        h.value = h.max
+        h.value = h.min
+    p.amp[0].value = 7.0
+    assert r.disturbance.amplitude[0] == 7.0
+    p.dist_buttons.value = "Off"
+    assert r.disturbance.amplitude == (0.0,) * 4
+    p.dist_buttons.value = "Paper"
+    assert r.disturbance.amplitude == (5.0, 5.0, 5.0, 0.2)
+    p.impulse_buttons.value = "y"
+    sim = r.call_locked(lambda: r._primary.sim)
+    assert sim.disturbance._impulses, "impulse queued"
+    p.speed.value = p.speed.max
+    assert r.speed == 4.0
+    p.speed.value = p.speed.min
+    assert r.speed == pytest.approx(0.1)
+    p.speed.value = 1.0
+
+
+def test_trajectory_dropdown_and_target(app) -> None:
+    p, r = app.panel, app.runner
+    for name, label in TRAJECTORIES.items():
+        p.trajectory.value = label
+        assert r.trajectory_name == name
+    assert p.gizmo.visible
+    before = r.trajectory
+    p.gizmo.position = (0.3, 0.0, -0.3)  # unreachable
+    p._cb(p._on_target)(None)
+    assert r.trajectory is before
+    np.testing.assert_allclose(p.gizmo.position, p._accepted_target[:3])
+    p.gizmo.position = (0.03, 0.02, -0.29)
+    p._cb(p._on_target)(None)
+    assert r.trajectory is not before and r.trajectory_name == "target"
+    p.trajectory.value = TRAJECTORIES["experiment1"]
+    assert not p.gizmo.visible
+
+
+def test_compare_mode_draws_ghosts(app) -> None:
+    p, r = app.panel, app.runner
+    _select_controller(p, "aftsmco")
+    p.compare.value = True
+    assert r.scenario_names() == ["aftsmco", "pid", "smc"]
+    assert wait_for(lambda: set(p.ghosts) >= {"pid", "smc"} and p.cmp_plot is not None)
+    assert wait_for(lambda: "PID" in p.figures.content and "SMC" in p.figures.content)
+    p.compare.value = False
+    assert r.scenario_names() == ["aftsmco"]
+
+
+def test_export_from_the_panel(app) -> None:
+    p, r = app.panel, app.runner
+    r.play()
+    assert wait_for(lambda: r.snapshot().t > 0.5)
+    t_before = r.snapshot().t
+    bundle = p.export(None)
+    assert r.snapshot().t > t_before  # the run went on
+    names = set(bundle.files)
+    assert {"history.csv", "settings.json", "errors.png", "forces.png", "xy_path.png",
+            "replay.html"} <= names
+    settings = json.loads((bundle.folder / "settings.json").read_text())
+    assert settings["scenarios"][0]["controller"] == r.controller
+    with zipfile.ZipFile(bundle.zip_path) as zf:
+        assert len(zf.namelist()) == len(bundle.files)
+    assert "Last export" in p.export_info.content
+
+
+def test_replay_scrubber(app) -> None:
+    p, r = app.panel, app.runner
+    assert wait_for(lambda: r.history_span()[1] > 0.3)
+    p.replay.value = True
+    assert not r.playing and not p.replay_time.disabled
+    t0, t1 = r.history_span()
+    assert p.replay_time.min == t0 and p.replay_time.max == t1
+    p.replay_time.value = (t0 + t1) / 2
+    time.sleep(0.1)
+    p.replay.value = False
+    p.run_buttons.value = "Play"
+    assert r.playing
+
+
+def test_is_loopback() -> None:
+    assert _is_loopback("127.0.0.1") and _is_loopback("::1") and _is_loopback("localhost")
+    assert not _is_loopback("0.0.0.0") and not _is_loopback("192.168.1.5")
+
+
+def test_main_runs_for_a_while_and_stops_cleanly(capsys, tmp_path) -> None:
+    assert main(["--port", "0", "--run-for", "0.5", "--export-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "serving at http://127.0.0.1:" in out and "stopped" in out
+
+
+def test_main_busy_port_moves_on(capsys, tmp_path) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["--port", str(port), "--run-for", "0.2"]) == 0
+    out = capsys.readouterr().out
+    assert f"port {port} is busy" in out
+
+
+def test_main_bad_config_exits_2(capsys, tmp_path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plant]\npayload = 'heavy'\n")
+    assert main(["--config", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and "payload" in err
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[plant\n")
+    assert main(["--config", str(broken)]) == 2
+    assert main(["--config", str(tmp_path / "missing.toml")]) == 2
+
+
+def test_main_config_is_applied(tmp_path) -> None:
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("[plant]\npayload = 2.5\n[gains.pid]\nkp = 1234.0\n"
+                   "[run]\ncontroller = 'pid'\nexperiment = 'experiment2'\n")
+    a = start_app("127.0.0.1", 0, config=cfg, playing=False)
+    try:
+        assert a.runner.plant.payload == 2.5 and a.runner.controller == "pid"
+        assert a.runner.gains("pid").kp == (1234.0,) * 4
+        assert a.runner.trajectory_name == "experiment2"
+    finally:
+        a.close()
+
+
+def test_png_helpers_give_images(tmp_path) -> None:
+    from puu2r_viz.app._export import encode_png
+
+    img = np.zeros((10, 20, 4), np.uint8)
+    img[..., 0] = 255
+    img[..., 3] = 255
+    arr = png_to_array(encode_png(img))
+    assert arr.shape[:2] == (10, 20) and arr[0, 0, 0] == pytest.approx(1.0)
