@@ -80,10 +80,10 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
         g = d[ua]
         dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         D = g * g - dd + L * L
-        if D <= 0.0:
+        if not D > 0.0:  # also NaN, from overflow at absurd poses
             if status == 0 or status >= 5:  # a broken chain outranks a stroke overshoot
                 status = 1 + i
-                detail = np.sqrt(-D)
+                detail = np.sqrt(-D) if D <= 0.0 else np.inf
             q[i] = np.nan
             continue
         sq = np.sqrt(D)

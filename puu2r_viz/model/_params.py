@@ -90,6 +90,18 @@ class MechanismParams:
                 f"got {self.stroke_min!r}, {self.stroke_max!r}"
             )
 
+        self._check_home_reachable()
+
+    def _check_home_reachable(self) -> None:
+        from ._kinematics import WorkspaceError, inverse_kinematics  # the kernels need the params
+
+        try:
+            inverse_kinematics(self, self.home_pose)
+        except WorkspaceError as exc:
+            msg = str(exc).split("outside the workspace: ", 1)[-1]
+            raise ValueError(f"home: the home pose {self.home} is outside the workspace of this "
+                             f"geometry ({msg})") from None
+
     @cached_property
     def vector(self) -> NDArray[np.float64]:
         """The parameters as the flat (13,) float64 vector the numba kernels read."""

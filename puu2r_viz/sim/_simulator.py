@@ -86,8 +86,10 @@ class SimConfig(Gains):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.substeps != int(self.substeps) or self.seed != int(self.seed):
-            raise ValueError("substeps and seed must be whole numbers")
+        if self.substeps != int(self.substeps) or not 1 <= self.substeps <= 1000:
+            raise ValueError(f"substeps: must be a whole number in [1, 1000], got {self.substeps!r}")
+        if self.seed != int(self.seed) or not 0 <= self.seed < 2**63:
+            raise ValueError(f"seed: must be a whole number >= 0, got {self.seed!r}")
         if not 1e-5 <= self.dt <= 0.02:
             raise ValueError(f"dt: must be in [1e-5, 0.02] s, got {self.dt!r}")
 
