@@ -7,13 +7,25 @@ import math
 
 import numpy as np
 import pytest
+from model_support import kinetic_energy_points, potential_energy_points
 
 import puu2r_viz as pv
-from model_support import kinetic_energy_points, potential_energy_points
 from puu2r_viz.control._base import Axis, Controller, Gains
-from puu2r_viz.sim import (Circle, DisturbanceConfig, Hold, PlantConfig, SimConfig, Simulator,
-                           Waypoints, check_trajectory, experiment1, experiment2,
-                           paper_disturbance, pick_and_place, point_to_point)
+from puu2r_viz.sim import (
+    Circle,
+    DisturbanceConfig,
+    Hold,
+    PlantConfig,
+    SimConfig,
+    Simulator,
+    Waypoints,
+    check_trajectory,
+    experiment1,
+    experiment2,
+    paper_disturbance,
+    pick_and_place,
+    point_to_point,
+)
 from puu2r_viz.sim._disturbance import Disturbance
 from puu2r_viz.sim._plant import plant_step
 
@@ -49,8 +61,9 @@ def _plant(X, Xd, F, h=1e-3, params=P, Fd=None):
     out = [np.zeros((B, 4)) for _ in range(5)]
     st, de = np.zeros(B, np.int64), np.zeros(B)
     Fd = np.zeros((1, 3, B, 4)) if Fd is None else Fd
+    err, sat = np.zeros((B, 4)), np.zeros((B, 4), dtype=bool)
     plant_step(np.tile(params.vector, (B, 1)), X, F, X, Xd, Fd, np.zeros(B), np.zeros(B), h,
-               np.full(B, params.force_limit), *out, st, de)
+               np.full(B, params.force_limit), X, np.inf, np.inf, *out, err, sat, st, de)
     tau, Fapp, q, Xn, Xdn = out
     return Xn, Xdn, tau, Fapp, q, st
 
@@ -100,7 +113,9 @@ def test_closed_loop_holds_and_histories_have_shapes():
     assert res.t.shape == (1000,) and res["X"].shape == (1000, 1, 4)
     assert abs(res["error"][-1, 0, 0]) < 2e-4
     assert res.completed.all() and res.stops == [None]
-    np.testing.assert_allclose(res["q"][-1, 0], pv.inverse_kinematics(P, sim.X[0]), atol=1e-12)
+    # each recorded row is one instant: q is the IK of the recorded X
+    np.testing.assert_allclose(res["q"][:, 0], pv.inverse_kinematics(P, res["X"][:, 0]),
+                               atol=1e-12)
 
 
 def test_divergence_stops_cleanly_without_nan():
@@ -173,7 +188,8 @@ def test_ring_buffer_is_bounded():
 def test_seeded_noise_reproducible():
     plant = PlantConfig(noise_pos=(1e-5, 1e-5, 1e-5, 1e-4))
     dist = DisturbanceConfig(noise_std=(2.0, 2.0, 2.0, 0.05))
-    runs = [Simulator(P, PDG(P), Hold(), plant, dist, SimConfig(seed=s)).run(0.3) for s in (1, 1, 2)]
+    runs = [Simulator(P, PDG(P), Hold(), plant, dist, SimConfig(seed=s)).run(0.3)
+            for s in (1, 1, 2)]
     np.testing.assert_array_equal(runs[0]["X"], runs[1]["X"])
     assert not np.array_equal(runs[0]["X"], runs[2]["X"])
 

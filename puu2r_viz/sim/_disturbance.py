@@ -89,6 +89,7 @@ class Disturbance:
         self._ph = np.asarray(c.phase)
         self._step = np.asarray(c.step)
         self._nstd = np.asarray(c.noise_std)
+        self._noisy = bool(np.any(self._nstd > 0))
         # exact discretisation of a first-order low-pass driven by white noise, unit variance
         self._a = math.exp(-2 * math.pi * c.noise_cutoff * self.dt)
 
@@ -101,23 +102,27 @@ class Disturbance:
 
     def advance(self) -> None:
         """Step the noise filter one control period."""
-        if np.any(self._nstd > 0):
+        if self._noisy:
             a = self._a
             self._noise = a * self._noise + math.sqrt(1 - a * a) * self._rng.standard_normal(
                 (self.batch, 4))
 
     def value(self, t: float) -> Array:
         """F_d (B, 4) at time t (s)."""
-        return self.values(np.array([t]))[0]
+        return np.broadcast_to(self.values(np.array([t]))[0], (self.batch, 4))
 
     def values(self, times: Array) -> Array:
-        """F_d (len(times), B, 4) at several times (s) within the current control period."""
+        """F_d at several times (s) within the current control period: (len(times), B, 4),
+        or (len(times), 1, 4) when every scenario feels the same force (no noise)."""
         tt = np.asarray(times, dtype=float)[:, None]
         f = self._amp * np.sin(self._w * tt + self._ph)
-        f = f + self._step * (tt >= self.config.step_time)
+        if self._step.any():
+            f = f + self._step * (tt >= self.config.step_time)
         if self._impulses:
             for t0, t1, level in self._impulses:
                 f = f + level * ((tt >= t0) & (tt < t1))
             if tt[0, 0] > self._impulses[0][1] + 1.0:
                 self._impulses = [i for i in self._impulses if i[1] > tt[0, 0]]
-        return f[:, None, :] + self._noise * self._nstd
+        if self._noisy:
+            return f[:, None, :] + self._noise * self._nstd
+        return f[:, None, :]

@@ -13,11 +13,12 @@ from ..model._kernels import kin_one, rk4_batch, solve4
 
 # Plant status codes beyond the kinematic ones (1-4 discriminant, 5-8 stroke, 99 singular).
 ST_NONFINITE_FORCE = 100
+ST_DIVERGED = 101
 
 
 @njit(cache=True)
-def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, Xd_out, status,
-               detail):
+def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
+               X_out, Xd_out, err, sat, status, detail):
     """One scenario of ``plant_step`` (1-D slices of the batch arrays; Fd is (S, 3, 4))."""
     J = np.empty((4, 4))
     H = np.empty((4, 4, 4))
@@ -30,6 +31,14 @@ def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, 
     one = np.zeros(1, dtype=np.int64)
     X_out[:] = X
     Xd_out[:] = Xd
+    pos_err = 0.0
+    for k in range(4):
+        err[k] = Xr[k] - X[k]
+        if k < 3:
+            pos_err = max(pos_err, abs(err[k]))
+    if status[0] == 0 and (pos_err > max_pos or abs(err[3]) > max_ang):
+        status[0] = ST_DIVERGED
+        detail[0] = pos_err
     if status[0] == 0:
         st, de = kin_one(P, Xm, qq, J, H, Bp, Ap, Rp)
         if st >= 1 and st <= 4:
@@ -54,6 +63,7 @@ def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, 
             else:
                 for i in range(4):
                     tau[i] = min(max(t_cmd[i], -limit), limit)
+                    sat[i] = abs(t_cmd[i]) >= limit
                 for j in range(4):
                     acc = 0.0
                     for i in range(4):
@@ -87,41 +97,47 @@ def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, 
 
 
 @njit(cache=True)
-def _plant_serial(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, Xd_out,
-                  status, detail):
+def _plant_serial(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app,
+                  q, X_out, Xd_out, err, sat, status, detail):
     for n in range(X.shape[0]):
-        _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], np.ascontiguousarray(Fd[:, :, n]), visc[n],
-                   coul[n], h, limit[n], tau[n], F_app[n], q[n], X_out[n], Xd_out[n],
-                   status[n:n + 1], detail[n:n + 1])
+        fd = np.ascontiguousarray(Fd[:, :, n if Fd.shape[2] > 1 else 0])
+        _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], fd, visc[n], coul[n], h, limit[n], Xr[n],
+                   max_pos, max_ang, tau[n], F_app[n], q[n],
+                   X_out[n], Xd_out[n], err[n], sat[n], status[n:n + 1], detail[n:n + 1])
 
 
 @njit(cache=True, parallel=True)
-def _plant_parallel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, Xd_out,
-                    status, detail):
+def _plant_parallel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app,
+                    q, X_out, Xd_out, err, sat, status, detail):
     for n in prange(X.shape[0]):
-        _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], np.ascontiguousarray(Fd[:, :, n]), visc[n],
-                   coul[n], h, limit[n], tau[n], F_app[n], q[n], X_out[n], Xd_out[n],
-                   status[n:n + 1], detail[n:n + 1])
+        fd = np.ascontiguousarray(Fd[:, :, n if Fd.shape[2] > 1 else 0])
+        _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], fd, visc[n], coul[n], h, limit[n], Xr[n],
+                   max_pos, max_ang, tau[n], F_app[n], q[n],
+                   X_out[n], Xd_out[n], err[n], sat[n], status[n:n + 1], detail[n:n + 1])
 
 
 PARALLEL_FROM = 16
 """Batches at least this large step on all cores (numba prange); smaller ones serially."""
 
 
-def plant_step(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, Xd_out,
-               status, detail) -> None:
+def plant_step(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
+               X_out, Xd_out, err, sat, status, detail) -> None:
     """Advance a flat batch of B scenarios by one control period.
 
     Args:
         P: (B, 13) true plant parameter vector per scenario. Xm: (B, 4) measured poses (for J).
         F: (B, 4) commanded task force. X, Xd: (B, 4) true state.
-        Fd: (S, 3, B, 4) disturbance at t, t + h/2 and t + h of each of S substeps.
+        Fd: (S, 3, B, 4) disturbance at t, t + h/2 and t + h of each of S substeps (or
+            (S, 3, 1, 4), the same for every scenario).
         visc, coul: (B,) rail friction (N s/m, N). h: substep (s). limit: (B,) force limits (N).
+        Xr: (B, 4) reference at t; a scenario whose error Xr - X exceeds max_pos (m, on any
+            of x, y, z) or max_ang (rad) has diverged: status ST_DIVERGED, not integrated.
     Outputs (B, ...): tau saturated actuator forces, F_app = J^T tau applied task force,
-        q slider positions at the state kept, X_out, Xd_out, status (0 ok), detail.
+        q slider positions at the state kept, X_out, Xd_out, err = Xr - X (at t), sat
+        (bool, the command reached the limit), status (0 ok), detail (m).
     Scenarios with status != 0 on entry are skipped; one that fails in this step keeps its
     last valid state (frozen) and gets the failing status.
     """
     kernel = _plant_parallel if X.shape[0] >= PARALLEL_FROM else _plant_serial
-    kernel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, tau, F_app, q, X_out, Xd_out, status,
-           detail)
+    kernel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q, X_out,
+           Xd_out, err, sat, status, detail)

@@ -19,10 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control._base import Axis, Controller, Gains, Reference
-from ..model import MechanismParams
+from ..model import MechanismParams, inverse_kinematics
 from ..model._kinematics import describe_status
 from ._disturbance import Disturbance, DisturbanceConfig
-from ._plant import ST_NONFINITE_FORCE, plant_step
+from ._plant import ST_DIVERGED, ST_NONFINITE_FORCE, plant_step
 from ._trajectory import Trajectory, check_trajectory
 
 Array = NDArray[np.float64]
@@ -87,7 +87,8 @@ class SimConfig(Gains):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.substeps != int(self.substeps) or not 1 <= self.substeps <= 1000:
-            raise ValueError(f"substeps: must be a whole number in [1, 1000], got {self.substeps!r}")
+            raise ValueError(f"substeps: must be a whole number in [1, 1000], "
+                             f"got {self.substeps!r}")
         if self.seed != int(self.seed) or not 0 <= self.seed < 2**63:
             raise ValueError(f"seed: must be a whole number >= 0, got {self.seed!r}")
         if not 1e-5 <= self.dt <= 0.02:
@@ -220,7 +221,7 @@ class Simulator:
 
     def __init__(self, nominal: MechanismParams, controller: Controller, trajectory: Trajectory,
                  plant: PlantConfig | Sequence[PlantConfig] = PlantConfig(),
-                 disturbance: DisturbanceConfig = DisturbanceConfig(),
+                 disturbance: DisturbanceConfig = DisturbanceConfig(),  # noqa: B008 (frozen)
                  config: SimConfig = SimConfig(), capacity: int | None = None):
         self.nominal = nominal
         self.controller = controller
@@ -246,6 +247,7 @@ class Simulator:
         self._limit = np.array([t.force_limit for t in trues])
         self._noise_pos = np.array([p.noise_pos for p in self._plants])
         self._noise_vel = np.array([p.noise_vel for p in self._plants])
+        self._noisy = bool(self._noise_pos.any() or self._noise_vel.any())
 
     @property
     def plants(self) -> list[PlantConfig]:
@@ -283,13 +285,16 @@ class Simulator:
         X0 = self.trajectory.sample(0.0)[0] + np.asarray(self.config.initial_offset)
         self.X = np.tile(X0, (self.batch, 1))
         self.Xdot = np.zeros((self.batch, 4))
-        self.q = np.zeros((self.batch, 4))
+        self.q = np.tile(inverse_kinematics(self.nominal, X0), (self.batch, 1))
         self.tau = np.zeros((self.batch, 4))
         self.F = np.zeros((self.batch, 4))
         self.saturated = np.zeros((self.batch, 4), dtype=bool)
         self.status = np.zeros(self.batch, dtype=np.int64)
         self._detail = np.zeros(self.batch)
         self.stops: list[StopReason | None] = [None] * self.batch
+        self._n_stopped = 0
+        nsub = int(self.config.substeps)
+        self._stage_offsets = (np.arange(nsub)[:, None] + np.array([0.0, 0.5, 1.0])).ravel()
         self._rng = np.random.default_rng(int(self.config.seed))
         self.disturbance.reset()
         self.history.clear()
@@ -309,15 +314,14 @@ class Simulator:
         """Advance every live scenario by one control period and record it."""
         cfg = self.config
         dt, t = cfg.dt, self.t
-        Xr, Xrd, Xrdd = self.trajectory.sample(t)
         B = self.batch
+        Xr, Xrd, Xrdd = self.trajectory.sample(t)
         ref = Reference(*(np.broadcast_to(a, (B, 4)) if B > 1 else a.reshape(1, 4)
                           for a in (Xr, Xrd, Xrdd)))
         Xm, Xdm = self.X, self.Xdot
-        if self._noise_pos.any() or self._noise_vel.any():
+        if self._noisy:
             Xm = Xm + self._noise_pos * self._rng.standard_normal((B, 4))
             Xdm = Xdm + self._noise_vel * self._rng.standard_normal((B, 4))
-        alive_before = self.status == 0
         try:
             F = np.asarray(self.controller.step(t, Xm, Xdm, ref, dt), dtype=float)
         except Exception as exc:  # noqa: BLE001  a controller failure stops the run, not the thread
@@ -325,56 +329,59 @@ class Simulator:
             return
         nsub = int(cfg.substeps)
         h = dt / nsub
-        stage_times = t + h * (np.arange(nsub)[:, None] + np.array([0.0, 0.5, 1.0])).ravel()
-        Fd = self.disturbance.values(stage_times).reshape(nsub, 3, B, 4)
-        Fd_now = Fd[0, 0]
-        tau, F_app = np.zeros((B, 4)), np.zeros((B, 4))
-        X_new, Xd_new, q = np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
+        Fd = self.disturbance.values(t + h * self._stage_offsets)
+        Fd = Fd.reshape(nsub, 3, Fd.shape[1], 4)
+        tau, F_app, q = np.zeros((B, 4)), np.zeros((B, 4)), np.empty((B, 4))
+        X_new, Xd_new, err = np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
+        sat = np.zeros((B, 4), dtype=bool)
         plant_step(self._P, np.ascontiguousarray(Xm), np.ascontiguousarray(F), self.X, self.Xdot,
-                   Fd, self._visc, self._coul, h, self._limit, tau, F_app, q, X_new, Xd_new,
-                   self.status, self._detail)
+                   Fd, self._visc, self._coul, h, self._limit, np.ascontiguousarray(ref.X),
+                   cfg.max_position_error, cfg.max_angle_error, tau, F_app, q, X_new, Xd_new,
+                   err, sat, self.status, self._detail)
         self.controller.applied(F_app)
         self.disturbance.advance()
-        sat = np.abs(tau) >= self._limit[:, None] * (1 - 1e-12)
         diag = self.controller.diagnostics()
-        err = ref.X - self.X
-        self.history.append(t, sat, ref=ref.X, X=self.X, Xdot=self.Xdot, error=err, q=q, tau=tau,
-                            F=F_app, F_d=Fd_now, dhat=diag.get("dhat", 0.0),
+        self.history.append(t, sat, ref=ref.X, X=self.X, Xdot=self.Xdot, error=err, q=self.q,
+                            tau=tau, F=F_app, F_d=Fd[0, 0], dhat=diag.get("dhat", 0.0),
                             switching=diag.get("switching", 0.0))
-        self.X, self.Xdot, self.q, self.tau, self.F, self.saturated = X_new, Xd_new, q, tau, F_app, sat
+        self.X, self.Xdot, self.q = X_new, Xd_new, q
+        self.tau, self.F, self.saturated = tau, F_app, sat
         self.t = t + dt
         self.step_count += 1
-        self._check_stops(alive_before, ref.X)
+        if self._n_stopped != np.count_nonzero(self.status):
+            self._record_stops(t, err)
 
     def _stop_all(self, message: str, kind: str) -> None:
         for b in np.flatnonzero(self.status == 0):
             self.status[b] = -1
             self.stops[b] = StopReason(kind, self.t, message)
+        self._n_stopped = int(np.count_nonzero(self.status))
 
-    def _check_stops(self, alive_before: NDArray[np.bool_], Xr: Array) -> None:
-        err = np.abs(Xr - self.X)
+    def _record_stops(self, t: float, err: Array) -> None:
+        """Reasons for the scenarios that stopped in the step taken at time t."""
         cfg = self.config
-        diverged = (self.status == 0) & ((err[:, :3].max(1) > cfg.max_position_error)
-                                         | (err[:, 3] > cfg.max_angle_error))
-        if not diverged.any() and not (alive_before & (self.status != 0)).any():
-            return
-        for b in np.flatnonzero(diverged):
-            self.status[b] = -2
-            self.stops[b] = StopReason(
-                "diverged", self.t,
-                f"diverged at t = {self.t:.3f} s: tracking error {err[b, :3].max() * 1e3:.1f} mm, "
-                f"{err[b, 3] * 1e3:.0f} mrad (limits {cfg.max_position_error * 1e3:.0f} mm, "
-                f"{cfg.max_angle_error * 1e3:.0f} mrad)")
-        for b in np.flatnonzero(alive_before & (self.status > 0)):
+        for b in np.flatnonzero(self.status):
+            if self.stops[b] is not None:
+                continue
             st = int(self.status[b])
-            if st == ST_NONFINITE_FORCE:
-                kind, msg = "nonfinite", f"controller {self.controller.name} gave a non-finite force"
+            if st == ST_DIVERGED:
+                kind, msg = "diverged", (
+                    f"diverged at t = {t:.3f} s: tracking error "
+                    f"{np.abs(err[b, :3]).max() * 1e3:.1f} mm, {abs(err[b, 3]) * 1e3:.0f} mrad "
+                    f"(limits {cfg.max_position_error * 1e3:.0f} mm, "
+                    f"{cfg.max_angle_error * 1e3:.0f} mrad)")
+            elif st == ST_NONFINITE_FORCE:
+                kind, msg = "nonfinite", (f"stopped at t = {t:.3f} s: controller "
+                                          f"{self.controller.name} gave a non-finite force")
             elif st == 99:
-                kind, msg = "singular", "singular pose (mass matrix or Jacobian not invertible)"
+                kind, msg = "singular", (f"stopped at t = {t:.3f} s: singular pose (mass matrix "
+                                         "or Jacobian not invertible)")
             else:
-                _, k, msg = describe_status(self.nominal, st, float(self._detail[b]))
-                kind = "workspace" if k == "discriminant" else k
-            self.stops[b] = StopReason(kind, self.t, f"stopped at t = {self.t:.3f} s: {msg}")
+                _, k, why = describe_status(self.nominal, st, float(self._detail[b]))
+                kind, msg = ("workspace" if k == "discriminant" else k), (
+                    f"stopped at t = {t:.3f} s: {why}")
+            self.stops[b] = StopReason(kind, t, msg)
+        self._n_stopped = int(np.count_nonzero(self.status))
 
     def run(self, duration: float | None = None,
             progress: Callable[[float, float], None] | None = None) -> RunResult:
@@ -385,7 +392,7 @@ class Simulator:
         n = int(round((T - self.t) / self.config.dt))
         every = max(1, n // 50)
         for k in range(n):
-            if not self.alive.any():
+            if self._n_stopped == self.batch:
                 break
             self.step()
             if progress is not None and (k % every == 0 or k == n - 1):
