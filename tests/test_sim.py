@@ -177,6 +177,17 @@ def test_batch_equals_single_runs_and_freezes_a_diverging_one():
     assert np.all(rb["X"][k + 1:, 2] == rb["X"][k + 1, 2])
 
 
+def test_parallel_batch_equals_serial_runs():
+    n = 20  # above PARALLEL_FROM: the batch steps on all cores
+    from puu2r_viz.sim._plant import PARALLEL_FROM
+    assert n >= PARALLEL_FROM
+    plants = [PlantConfig(payload=0.1 * k) for k in range(n)]
+    rb = Simulator(P, PDG(P, batch=n), experiment1(), plants, paper_disturbance()).run(0.2)
+    for k in (0, 7, 19):
+        rs = Simulator(P, PDG(P), experiment1(), plants[k], paper_disturbance()).run(0.2)
+        np.testing.assert_allclose(rb["X"][:, k], rs["X"][:, 0], rtol=0, atol=1e-14)
+
+
 def test_ring_buffer_is_bounded():
     sim = Simulator(P, PDG(P), Hold(), capacity=100)
     sim.run(1.0)

@@ -100,7 +100,7 @@ def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, 
 def _plant_serial(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app,
                   q, X_out, Xd_out, err, sat, status, detail):
     for n in range(X.shape[0]):
-        fd = np.ascontiguousarray(Fd[:, :, n if Fd.shape[2] > 1 else 0])
+        fd = np.ascontiguousarray(Fd[:, :, n])
         _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], fd, visc[n], coul[n], h, limit[n], Xr[n],
                    max_pos, max_ang, tau[n], F_app[n], q[n],
                    X_out[n], Xd_out[n], err[n], sat[n], status[n:n + 1], detail[n:n + 1])
@@ -110,7 +110,7 @@ def _plant_serial(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_an
 def _plant_parallel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app,
                     q, X_out, Xd_out, err, sat, status, detail):
     for n in prange(X.shape[0]):
-        fd = np.ascontiguousarray(Fd[:, :, n if Fd.shape[2] > 1 else 0])
+        fd = np.ascontiguousarray(Fd[:, :, n])
         _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], fd, visc[n], coul[n], h, limit[n], Xr[n],
                    max_pos, max_ang, tau[n], F_app[n], q[n],
                    X_out[n], Xd_out[n], err[n], sat[n], status[n:n + 1], detail[n:n + 1])
@@ -138,6 +138,9 @@ def plant_step(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, 
     Scenarios with status != 0 on entry are skipped; one that fails in this step keeps its
     last valid state (frozen) and gets the failing status.
     """
-    kernel = _plant_parallel if X.shape[0] >= PARALLEL_FROM else _plant_serial
+    B = X.shape[0]
+    if Fd.shape[2] != B:
+        Fd = np.ascontiguousarray(np.broadcast_to(Fd, (Fd.shape[0], 3, B, 4)))
+    kernel = _plant_parallel if B >= PARALLEL_FROM else _plant_serial
     kernel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q, X_out,
            Xd_out, err, sat, status, detail)
