@@ -176,9 +176,10 @@ def test_export_from_the_panel(app) -> None:
     p, r = app.panel, app.runner
     r.play()
     assert wait_for(lambda: r.snapshot().t > 0.5)
-    t_before = r.snapshot().t
+    s0 = r.snapshot()
     bundle = p.export(None)
-    assert r.snapshot().t > t_before  # the run went on
+    s1 = r.snapshot()
+    assert s1.t > s0.t or s1.run_id > s0.run_id  # the run went on (a loop restarts it)
     names = set(bundle.files)
     assert {"history.csv", "settings.json", "errors.png", "forces.png", "xy_path.png",
             "replay.html"} <= names

@@ -542,7 +542,8 @@ class AppPanel:
             note.with_close_button = True
             note.auto_close_seconds = 8.0
         if client is not None:
-            client.send_file_download(bundle.zip_path.name, bundle.zip_path.read_bytes())
+            client.send_file_download(bundle.zip_path.name, bundle.zip_path.read_bytes(),
+                                    save_immediately=True)
 
     def export(self, client: Any = None) -> Any:
         """Write an export bundle now (this thread; the run goes on); returns the Bundle."""

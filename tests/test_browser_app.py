@@ -1,0 +1,174 @@
+"""End to end in headless Chromium: the app's page loads and draws, its panel has its
+controls, a gain typed in the page reaches the running controller, switching controller
+from the page keeps the run alive, export from the page downloads a complete bundle, and
+two tabs both follow the simulation."""
+
+from __future__ import annotations
+
+import re
+import time
+import zipfile
+
+import pytest
+from browser_support import chromium, png_to_array  # noqa: F401  (chromium is a fixture)
+
+from puu2r_viz.app import start_app
+
+pytestmark = pytest.mark.browser
+
+VIEWPORT = {"width": 1000, "height": 680}
+"""Small: software WebGL on a shared 2-core machine renders every pixel on the CPU."""
+
+
+def wait_for(cond, timeout: float = 20.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(0.05)
+    return cond()
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory):
+    # 20 scene updates/s is plenty to test with and leaves the CPU to the browser
+    a = start_app("127.0.0.1", 0, export_dir=tmp_path_factory.mktemp("exports"), fps=20)
+    yield a
+    a.close()
+
+
+@pytest.fixture(scope="module")
+def page(chromium, app):  # noqa: F811
+    pg = chromium.new_page(viewport=VIEWPORT, accept_downloads=True)
+    pg.goto(app.url)
+    pg.wait_for_selector("canvas", timeout=30_000)
+    pg.get_by_text("RUNNING").first.wait_for(timeout=30_000)
+    yield pg
+    pg.close()
+
+
+def _by_handle(page, handle):
+    """The DOM element viser made for a GUI handle (its id is the handle's uuid)."""
+    return page.locator(f"[id='{handle._impl.uuid}']")
+
+
+def _tab(page, name: str) -> None:
+    page.get_by_role("tab", name=name).click()
+
+
+def _select(page, handle, option: str) -> None:
+    _by_handle(page, handle).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def _sim_time(page, timeout: float = 20.0) -> float:
+    """The simulated time shown in the page's status line (waits for the panel)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        text = page.inner_text("body")
+        m = re.search(r"t = ([0-9.]+) s", text)
+        if m:
+            return float(m.group(1))
+        assert time.monotonic() < deadline, f"no simulated time in the page: {text[:300]!r}"
+        page.wait_for_timeout(250)
+
+
+def _canvas_stats(png: bytes) -> tuple[float, float]:
+    img = png_to_array(png)[..., :3]
+    h, w = img.shape[:2]
+    centre = img[h // 4: 3 * h // 4, w // 8: 5 * w // 8]  # left of the panel
+    spread = centre.max(axis=-1) - centre.min(axis=-1)
+    return float(centre.mean(axis=-1).std()), float((spread > 0.25).mean())
+
+
+def test_page_loads_draws_and_has_controls(page, tmp_path) -> None:
+    canvas = page.locator("canvas").first
+    deadline = time.monotonic() + 40
+    while True:
+        png = canvas.screenshot()
+        std, colourful = _canvas_stats(png)
+        if (std > 0.12 and colourful > 0.005) or time.monotonic() > deadline:
+            break
+        page.wait_for_timeout(500)
+    (tmp_path / "canvas.png").write_bytes(png)
+    assert std > 0.12 and colourful > 0.005, f"canvas looks blank ({std:.3f}, {colourful:.4f})"
+    text = page.inner_text("body")
+    for label in ("Play", "Pause", "Step", "Reset", "Speed (x)", "Compare mode", "Reference",
+                  "Figures", "Tracking error", "Controller", "Plant", "Plots", "Export"):
+        assert label in text, f"{label!r} missing from the panel"
+    _tab(page, "Plant")
+    page.get_by_text("Payload (kg)").wait_for()
+    assert "Amplitude x (N)" in page.inner_text("body")
+    _tab(page, "Run")
+
+
+def test_gain_change_from_the_page_reaches_the_controller(page, app) -> None:
+    _tab(page, "Controller")
+    _select(page, app.panel.controller, "PID (pid)")
+    assert wait_for(lambda: app.runner.controller == "pid")
+    assert wait_for(lambda: ("kp", 0) in app.panel.gain_inputs)
+    slider = app.panel.gain_inputs[("kp", 0)]
+    box = _by_handle(page, slider).locator("xpath=..").locator("input:not([type=hidden])").first
+    box.wait_for(timeout=10_000)
+    box.fill("3")  # log10: kp_x = 1000 N/m
+    box.press("Enter")
+    assert wait_for(lambda: app.runner.running_gains("pid").kp[0] == pytest.approx(1000.0))
+    assert app.runner.running_gains("pid").kp[1:] == app.runner.default_gains("pid").kp[1:]
+    page.get_by_text("x = 1e+03").first.wait_for(timeout=10_000)
+    page.get_by_role("button", name="Reset gains to defaults").click()
+    assert wait_for(lambda: app.runner.running_gains("pid") == app.runner.default_gains("pid"))
+    assert app.runner.snapshot().state == "running"
+
+
+def test_switching_controller_from_the_page_keeps_running(page, app) -> None:
+    _tab(page, "Controller")
+    t0 = app.runner.snapshot().t
+    _select(page, app.panel.controller, "SMC (smc)")
+    assert wait_for(lambda: app.runner.controller == "smc")
+    assert wait_for(lambda: app.runner.snapshot().t > t0 + 0.5)
+    snap = app.runner.snapshot()
+    assert snap.state == "running" and snap.scenarios[0].alive
+    page.get_by_text("Gains of SMC").wait_for(timeout=10_000)
+    _select(page, app.panel.controller, "AFTSMCO (aftsmco)")
+    assert wait_for(lambda: app.runner.controller == "aftsmco")
+
+
+def test_export_from_the_page(page, app, tmp_path) -> None:
+    _tab(page, "Export")
+    s0 = app.runner.snapshot()
+    with page.expect_download(timeout=90_000) as dl:
+        page.get_by_role("button", name="Export snapshot").click()
+    path = tmp_path / dl.value.suggested_filename
+    dl.value.save_as(path)
+    s1 = app.runner.snapshot()
+    assert s1.state == "running" and (s1.t > s0.t or s1.run_id > s0.run_id)  # it went on
+    with zipfile.ZipFile(path) as zf:
+        names = {n.split("/", 1)[1] for n in zf.namelist()}
+        assert {"history.csv", "settings.json", "errors.png", "forces.png", "xy_path.png",
+                "view.png", "replay.html"} <= names
+        folder = zf.namelist()[0].split("/")[0]
+        view = png_to_array(zf.read(f"{folder}/view.png"))
+        csv_head = zf.read(f"{folder}/history.csv")[:200].decode()
+    assert view.shape[0] >= 300 and view[..., :3].std() > 0.05, "3-D view PNG looks blank"
+    assert csv_head.startswith("t,ref_x")
+    _tab(page, "Run")
+
+
+def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
+    app.runner.set_trajectory("pick_and_place")  # endless: no loop restart mid-test
+    second = chromium.new_page(viewport=VIEWPORT)
+    try:
+        second.goto(app.url)
+        second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
+        a0, b0 = _sim_time(page), _sim_time(second)
+        time.sleep(1.5)
+        a1, b1 = _sim_time(page), _sim_time(second)
+        assert a1 > a0 and b1 > b0, (a0, a1, b0, b1)
+        assert len(app.server.get_clients()) >= 2
+        # a change made in one tab shows in the other (one shared panel)
+        second.get_by_role("button", name="Pause").click()
+        page.get_by_text("PAUSED").first.wait_for(timeout=10_000)
+        second.get_by_role("button", name="Play").click()
+        page.get_by_text("RUNNING").first.wait_for(timeout=10_000)
+    finally:
+        second.close()
