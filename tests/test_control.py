@@ -196,6 +196,39 @@ def test_terminal_sliding_derivative_on_the_exact_model():
                                    rtol=1e-5, atol=1e-7)
 
 
+@pytest.mark.parametrize("name", NAMES[1:])  # PID uses no model in its step
+def test_a_measured_pose_outside_the_workspace_raises_and_keeps_the_state(name):
+    """WorkspaceError naming the scenario, as the model's own functions would; no state is
+    advanced (a later step at a good pose equals that of an untouched twin)."""
+    X, Xd, ref = random_state(2)
+    c, twin = (pc.make_controller(name, P, batch=2) for _ in range(2))
+    bad = X.copy()
+    bad[1, 2] = 5.0  # far above the rails
+    with pytest.raises(pv.WorkspaceError, match=r"batch index 1") as info:
+        c.step(0.0, bad, Xd, ref, 1e-3)
+    with pytest.raises(pv.WorkspaceError) as direct:
+        pv.dynamics_terms(P, bad, Xd)
+    assert str(info.value) == str(direct.value)
+    np.testing.assert_array_equal(c.step(0.0, X, Xd, ref, 1e-3), twin.step(0.0, X, Xd, ref, 1e-3))
+    assert internal_state(c).keys() == internal_state(twin).keys()
+    for key, v in internal_state(twin).items():
+        np.testing.assert_array_equal(internal_state(c)[key], v)
+
+
+def test_returned_forces_and_diagnostics_are_never_overwritten():
+    """Each step hands out new arrays: a caller may keep F and diagnostics across steps."""
+    for name in NAMES:
+        c = pc.make_controller(name, P)
+        X, Xd, ref = random_state(1)
+        F1 = c.step(0.0, X, Xd, ref, 1e-3)
+        d1 = c.diagnostics()
+        keep = F1.copy(), {k: v.copy() for k, v in d1.items()}
+        c.step(1e-3, X + 1e-4, Xd, ref, 1e-3)
+        np.testing.assert_array_equal(F1, keep[0])
+        for k, v in d1.items():
+            np.testing.assert_array_equal(v, keep[1][k])
+
+
 # ---------------------------------------------------------------- batching and gain swaps
 
 GAIN_SETS = {

@@ -30,6 +30,7 @@ Switching term u_f (m/s^2, rad/s^2: it lives in the s dynamics, scaled to force 
     AFTSMCO:   u_f = theta^T xi(s), adaptive fuzzy (see ``_fuzzy``).
 Disturbance estimate dhat: TSM none (0); TSMO, AFTSMCO the nonlinear observer
 (see ``_observer``), integrated with the force actually applied (``applied``).
+The arithmetic of all three is ``_kernels.terminal_step``.
 """
 
 from __future__ import annotations
@@ -43,12 +44,17 @@ import numpy as np
 from ..model import MechanismParams
 from . import _defaults as D
 from . import _fuzzy
+from . import _kernels as K
 from ._base import Array, Axis, Controller, Gains, Reference
-from ._common import check_inputs, mv, nominal_terms, sig, switch_tanh
+from ._common import as_inputs, nominal_terms, raise_if_outside
 from ._observer import DisturbanceObserver
 
 _SURFACE_NONNEG = ("k1", "ks")
 _SURFACE_POS = ("k2", "g1", "g2")
+_NO_OBSERVER = (np.zeros((0, 4)), np.zeros((0, 4, 4)), np.zeros((0, 4, 4)), np.zeros((0, 4)))
+_NO_THETA = np.zeros((0, 4, _fuzzy.N_SETS))
+"""Placeholders for the observer arrays of TSM and the fuzzy state of TSM, TSMO (the kernel
+does not read them)."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +138,8 @@ class _TerminalSliding(Controller):
 
     use_observer: ClassVar[bool]
     use_fuzzy: ClassVar[bool]
+    KERNEL_GAINS: ClassVar[tuple[str, ...]] = (
+        "k1", "g1", "k2", "g2", "ks", "k_switch", "phi", "fuzzy_range", "theta_max", "gamma")
 
     def __init__(self, nominal: MechanismParams, gains: Gains | Sequence[Gains] | None = None,
                  batch: int = 1):
@@ -140,15 +148,16 @@ class _TerminalSliding(Controller):
         super().__init__(nominal, gains, batch)
 
     def reset(self, X: Array, Xdot: Array) -> None:
-        Xdot = np.array(Xdot, dtype=float).reshape(self.batch, 4)
-        self._Xdot_last = Xdot
-        self._F_last = np.zeros((self.batch, 4))
+        B = self.batch
+        self._Xdot_last = np.array(Xdot, dtype=float).reshape(B, 4)
+        """Last measured velocity (B, 4), written by the kernel each step."""
+        self._F_last = np.zeros((B, 4))
         self.observer: DisturbanceObserver | None = (
-            DisturbanceObserver(self._M_home, self._g["lambda_o"], Xdot)
+            DisturbanceObserver(self._M_home, self._g["lambda_o"], self._Xdot_last)
             if self.use_observer else None)
         self.theta: Array | None = (
             _fuzzy.initial_theta(self._g["theta0"]) if self.use_fuzzy else None)
-        """Fuzzy consequents (B, 4, N_SETS) (AFTSMCO only)."""
+        """Fuzzy consequents (B, 4, N_SETS), adapted in place by ``step`` (AFTSMCO only)."""
         self._diag: dict[str, Array] = {}
 
     @property
@@ -165,38 +174,22 @@ class _TerminalSliding(Controller):
             self.observer.set_lambda(self._g["lambda_o"], self._Xdot_last)
 
     def step(self, t: float, X: Array, Xdot: Array, ref: Reference, dt: float) -> Array:
-        check_inputs(self.batch, X, Xdot, ref)
-        g = self._g
-        k1, g1, k2, g2 = g["k1"], g["g1"], g["k2"], g["g2"]
-        e = ref.X - X
-        edot = ref.Xdot - Xdot
-        s = e + k1 * sig(e, g1) + k2 * sig(edot, g2)
-        M, C, G = nominal_terms(self.nominal, X, Xdot)
-        CXd_G = mv(C, Xdot) + G
-
-        if self.theta is not None:
-            xi = _fuzzy.firing(s, g["fuzzy_range"])
-            u_f = _fuzzy.output(self.theta, xi)
-            self.theta = _fuzzy.adapt(self.theta, s, xi, g["gamma"], g["theta_max"], dt)
+        X, Xdot, rX, rXd, rXdd = as_inputs(self.batch, X, Xdot, ref)
+        obs = self.observer
+        if obs is None:
+            z, c, M_p, r_p = _NO_OBSERVER
         else:
-            u_f = g["k_switch"] * switch_tanh(s, g["phi"])
-
-        if self.observer is not None:
-            if self.observer.pending:  # applied() was not called: assume F was applied as is
-                self.observer.update(self._F_last)
-            dhat = self.observer.estimate(Xdot)
-        else:
-            dhat = np.zeros_like(X)
-
-        # equivalent control, nonsingular form: every exponent here is positive
-        gain_e = 1.0 + k1 * g1 * np.abs(e) ** (g1 - 1.0)
-        xdd_eq = ref.Xddot + gain_e * sig(edot, 2.0 - g2) / (k2 * g2)
-        F_sw = mv(M, u_f)
-        F = mv(M, xdd_eq + g["ks"] * s) + F_sw + CXd_G - dhat
-
-        if self.observer is not None:
-            self.observer.prepare(M, CXd_G, dhat, dt)
-        self._Xdot_last = np.array(Xdot, dtype=float)
+            if obs.pending:  # applied() was not called: assume F was applied as is
+                obs.update(self._F_last)
+            z, c, M_p, r_p = obs.z, obs.c, obs.M_pending, obs.r_pending
+        out = np.empty((6, self.batch, 4))
+        raise_if_outside(self.nominal, X, K.terminal_step(
+            self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, dt, self.use_observer,
+            self.use_fuzzy, _NO_THETA if self.theta is None else self.theta, z, c, M_p, r_p,
+            self._Xdot_last, out))
+        if obs is not None:
+            obs.mark_prepared(dt)
+        F, e, s, F_sw, u_f, dhat = out
         self._F_last = F
         self._diag = {"e": e, "s": s, "switching": F_sw, "u_f": u_f, "dhat": dhat}
         return F

@@ -126,6 +126,9 @@ class Controller(ABC):
     label: ClassVar[str]
     """Human-readable name."""
     gains_type: ClassVar[type[Gains]]
+    KERNEL_GAINS: ClassVar[tuple[str, ...]] = ()
+    """Gain fields packed, in this order, into ``_gk`` (n, B, 4) for the control kernel;
+    a field the gains type lacks is packed as zeros."""
 
     def __init__(self, nominal: MechanismParams, gains: Gains | Sequence[Gains] | None = None,
                  batch: int = 1):
@@ -135,13 +138,22 @@ class Controller(ABC):
         self._check_gains_type(gains)
         self.gains: Gains | list[Gains] = gains if isinstance(gains, Gains) else list(gains)
         self._g = stack_gains(self.gains, batch)
+        self._gk = self._pack(self._g)
         self.reset(np.broadcast_to(nominal.home_pose, (batch, 4)), np.zeros((batch, 4)))
 
     def set_gains(self, gains: Gains | Sequence[Gains]) -> None:
         """Replace the gains whole (one set, or one per scenario); state is kept."""
         self._check_gains_type(gains)
         g_arrays = stack_gains(gains, self.batch)
-        self.gains, self._g = (gains if isinstance(gains, Gains) else list(gains)), g_arrays
+        packed = self._pack(g_arrays)
+        self.gains, self._g, self._gk = (gains if isinstance(gains, Gains) else list(gains),
+                                         g_arrays, packed)
+
+    def _pack(self, g: dict[str, Array]) -> Array:
+        """``KERNEL_GAINS`` of the stacked gains as one C-contiguous (n, B, 4) array."""
+        zero = np.zeros((self.batch, 4))
+        return np.ascontiguousarray(np.stack([g.get(f, zero) for f in self.KERNEL_GAINS])
+                                    if self.KERNEL_GAINS else np.zeros((0, self.batch, 4)))
 
     def _check_gains_type(self, gains: Gains | Sequence[Gains]) -> None:
         seq = [gains] if isinstance(gains, Gains) else list(gains)

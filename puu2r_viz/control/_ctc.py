@@ -5,9 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from . import _defaults as D
+from . import _kernels as K
 from ._base import Array, Axis, Controller, Gains, Reference
-from ._common import check_inputs, mv, nominal_terms
+from ._common import as_inputs, raise_if_outside
 
 
 @dataclass(frozen=True)
@@ -32,17 +35,17 @@ class CTC(Controller):
     name: ClassVar[str] = "ctc"
     label: ClassVar[str] = "Computed torque"
     gains_type: ClassVar[type[Gains]] = CTCGains
+    KERNEL_GAINS: ClassVar[tuple[str, ...]] = ("kp", "kd")
 
     def reset(self, X: Array, Xdot: Array) -> None:
         self._diag: dict[str, Array] = {}
 
     def step(self, t: float, X: Array, Xdot: Array, ref: Reference, dt: float) -> Array:
-        check_inputs(self.batch, X, Xdot, ref)
-        g = self._g
-        e = ref.X - X
-        edot = ref.Xdot - Xdot
-        M, C, G = nominal_terms(self.nominal, X, Xdot)
-        F = mv(M, ref.Xddot + g["kd"] * edot + g["kp"] * e) + mv(C, Xdot) + G
+        X, Xdot, rX, rXd, rXdd = as_inputs(self.batch, X, Xdot, ref)
+        out = np.empty((2, self.batch, 4))
+        raise_if_outside(self.nominal, X,
+                         K.ctc_step(self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, out))
+        F, e = out
         self._diag = {"e": e}
         return F
 

@@ -8,8 +8,9 @@ from typing import ClassVar
 import numpy as np
 
 from . import _defaults as D
+from . import _kernels as K
 from ._base import Array, Axis, Controller, Gains, Reference
-from ._common import check_inputs, nominal_terms
+from ._common import as_inputs, nominal_terms
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,7 @@ class PID(Controller):
     name: ClassVar[str] = "pid"
     label: ClassVar[str] = "PID"
     gains_type: ClassVar[type[Gains]] = PIDGains
+    KERNEL_GAINS: ClassVar[tuple[str, ...]] = ("kp", "ki", "kd")
 
     def reset(self, X: Array, Xdot: Array) -> None:
         X = np.asarray(X, dtype=float).reshape(self.batch, 4)
@@ -50,13 +52,11 @@ class PID(Controller):
         self._diag: dict[str, Array] = {}
 
     def step(self, t: float, X: Array, Xdot: Array, ref: Reference, dt: float) -> Array:
-        check_inputs(self.batch, X, Xdot, ref)
-        g = self._g
-        e = ref.X - X
-        edot = ref.Xdot - Xdot
-        self.integral = self.integral + g["ki"] * e * dt
-        F = g["kp"] * e + self.integral + g["kd"] * edot
-        self._diag = {"e": e, "integral": self.integral.copy()}
+        X, Xdot, rX, rXd, _ = as_inputs(self.batch, X, Xdot, ref)
+        out = np.empty((3, self.batch, 4))
+        K.pid_step(self._gk, X, Xdot, rX, rXd, dt, self.integral, out)
+        F, e, self.integral = out
+        self._diag = {"e": e, "integral": self.integral}
         return F
 
     def diagnostics(self) -> dict[str, Array]:

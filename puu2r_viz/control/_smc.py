@@ -5,9 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from . import _defaults as D
+from . import _kernels as K
 from ._base import Array, Axis, Controller, Gains, Reference
-from ._common import check_inputs, mv, nominal_terms, switch
+from ._common import as_inputs, raise_if_outside
 
 
 @dataclass(frozen=True)
@@ -37,19 +40,17 @@ class SMC(Controller):
     name: ClassVar[str] = "smc"
     label: ClassVar[str] = "SMC"
     gains_type: ClassVar[type[Gains]] = SMCGains
+    KERNEL_GAINS: ClassVar[tuple[str, ...]] = ("lam", "k", "boundary")
 
     def reset(self, X: Array, Xdot: Array) -> None:
         self._diag: dict[str, Array] = {}
 
     def step(self, t: float, X: Array, Xdot: Array, ref: Reference, dt: float) -> Array:
-        check_inputs(self.batch, X, Xdot, ref)
-        g = self._g
-        e = ref.X - X
-        edot = ref.Xdot - Xdot
-        s = edot + g["lam"] * e
-        M, C, G = nominal_terms(self.nominal, X, Xdot)
-        u_sw = g["k"] * switch(s, g["boundary"])
-        F = mv(M, ref.Xddot + g["lam"] * edot) + mv(C, ref.Xdot + g["lam"] * e) + G + u_sw
+        X, Xdot, rX, rXd, rXdd = as_inputs(self.batch, X, Xdot, ref)
+        out = np.empty((4, self.batch, 4))
+        raise_if_outside(self.nominal, X,
+                         K.smc_step(self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, out))
+        F, e, s, u_sw = out
         self._diag = {"e": e, "s": s, "switching": u_sw}
         return F
 
