@@ -93,6 +93,11 @@ class Disturbance:
         # exact discretisation of a first-order low-pass driven by white noise, unit variance
         self._a = math.exp(-2 * math.pi * c.noise_cutoff * self.dt)
 
+    @property
+    def noisy(self) -> bool:
+        """True when band-limited noise is on (its value depends on ``advance`` calls)."""
+        return self._noisy
+
     def add_impulse(self, t0: float, impulse: Array, width: float = 0.02) -> None:
         """Queue a rectangular pulse carrying ``impulse`` (4,) (N s, N m s) from t0 for width s."""
         imp = np.asarray(impulse, dtype=float)

@@ -312,10 +312,16 @@ class Simulator:
 
     def step(self) -> None:
         """Advance every live scenario by one control period and record it."""
+        nsub = int(self.config.substeps)
+        Fd = self.disturbance.values(self.t + self.config.dt / nsub * self._stage_offsets)
+        self._advance(self.trajectory.sample(self.t), Fd.reshape(nsub, 3, Fd.shape[1], 4))
+
+    def _advance(self, sample: tuple[Array, Array, Array], Fd: Array) -> None:
+        """The step body, given the reference sample at t and F_d (S, 3, B or 1, 4)."""
         cfg = self.config
         dt, t = cfg.dt, self.t
         B = self.batch
-        Xr, Xrd, Xrdd = self.trajectory.sample(t)
+        Xr, Xrd, Xrdd = sample
         ref = Reference(*(np.broadcast_to(a, (B, 4)) if B > 1 else a.reshape(1, 4)
                           for a in (Xr, Xrd, Xrdd)))
         Xm, Xdm = self.X, self.Xdot
@@ -327,10 +333,7 @@ class Simulator:
         except Exception as exc:  # noqa: BLE001  a controller failure stops the run, not the thread
             self._stop_all(f"controller {self.controller.name} failed: {exc}", "controller")
             return
-        nsub = int(cfg.substeps)
-        h = dt / nsub
-        Fd = self.disturbance.values(t + h * self._stage_offsets)
-        Fd = Fd.reshape(nsub, 3, Fd.shape[1], 4)
+        h = dt / int(cfg.substeps)
         tau, F_app, q = np.zeros((B, 4)), np.zeros((B, 4)), np.empty((B, 4))
         X_new, Xd_new, err = np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
         sat = np.zeros((B, 4), dtype=bool)
@@ -346,8 +349,8 @@ class Simulator:
                             switching=diag.get("switching", 0.0))
         self.X, self.Xdot, self.q = X_new, Xd_new, q
         self.tau, self.F, self.saturated = tau, F_app, sat
-        self.t = t + dt
         self.step_count += 1
+        self.t = self.step_count * dt  # a product, not a running sum: run() precomputes times
         if self._n_stopped != np.count_nonzero(self.status):
             self._record_stops(t, err)
 
@@ -389,14 +392,30 @@ class Simulator:
         T = self.trajectory.duration if duration is None else self.t + duration
         if not math.isfinite(T):
             raise ValueError("an endless trajectory needs a duration")
-        n = int(round((T - self.t) / self.config.dt))
+        dt, nsub = self.config.dt, int(self.config.substeps)
+        n = int(round((T - self.t) / dt))
         every = max(1, n // 50)
-        for k in range(n):
-            if self._n_stopped == self.batch:
-                break
-            self.step()
-            if progress is not None and (k % every == 0 or k == n - 1):
-                progress(self.t, T)
+        k = 0
+        while k < n and self._n_stopped < self.batch:
+            # Sample the reference and (noise-free) disturbance for a chunk of steps at once.
+            K = min(n - k, 500)
+            times = (self.step_count + np.arange(K)) * dt
+            refs = self.trajectory.sample_many(times)
+            Fd_all = None
+            if not self.disturbance.noisy:
+                Fd_all = self.disturbance.values(
+                    (times[:, None] + dt / nsub * self._stage_offsets).ravel())
+                Fd_all = Fd_all.reshape(K, nsub, 3, Fd_all.shape[1], 4)
+            for j in range(K):
+                if self._n_stopped == self.batch:
+                    break
+                if Fd_all is None:
+                    self.step()
+                else:
+                    self._advance((refs[0][j], refs[1][j], refs[2][j]), Fd_all[j])
+                if progress is not None and (k % every == 0 or k == n - 1):
+                    progress(self.t, T)
+                k += 1
         return self.result()
 
     def result(self) -> RunResult:
