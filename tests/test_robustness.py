@@ -87,7 +87,8 @@ def test_config_either_valid_or_a_config_error(section, key, value):
         try:
             sim = Simulator(cfg.mechanism, ctrl, cfg.trajectory(), cfg.plant, cfg.disturbance,
                             cfg.sim)
-        except pv.WorkspaceError:
+        except ValueError as exc:  # unreachable reference or an oversized history
+            assert str(exc)
             return
         sim.run(min(0.02, cfg.duration or 0.02))
         assert np.all(np.isfinite(sim.X))

@@ -105,6 +105,9 @@ class StopReason:
     message: str
 
 
+MAX_HISTORY_BYTES = 4 * 2**30
+"""Largest history a simulator allocates (bytes); a longer run needs a ring buffer (capacity)."""
+
 HISTORY_FIELDS: tuple[str, ...] = ("ref", "X", "Xdot", "error", "q", "tau", "F", "F_d", "dhat",
                                    "switching")
 """The (B, 4) signals recorded each control step (besides time and saturation flags)."""
@@ -235,6 +238,11 @@ class Simulator:
         if capacity is None:
             T = trajectory.duration if math.isfinite(trajectory.duration) else 20.0
             capacity = int(round(T / config.dt)) + 2
+        need = capacity * self.batch * 4 * 8 * (len(HISTORY_FIELDS) + 1)
+        if need > MAX_HISTORY_BYTES:
+            raise ValueError(f"the history of this run would need {need / 2**30:.1f} GiB "
+                             f"(limit {MAX_HISTORY_BYTES / 2**30:.0f} GiB): shorten the run, "
+                             f"raise dt, use fewer scenarios or give a smaller capacity")
         self.history = History(capacity, self.batch)
         self.reset()
 
