@@ -353,52 +353,48 @@ def forward_dynamics_batch(P, X, Xd, tau, Fd, visc, coul, Xdd, status):
 
 
 @njit(cache=True)
-def rk4_batch(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, status):
-    """One classical RK4 step of length h (s) for a flat batch, zero-order-hold tau.
+def rk4_scratch():
+    """Work arrays for ``rk4_one``: the model's (``scratch()``) and RK4's stages."""
+    return scratch(), (np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4),
+                       np.empty(4))
 
-    Fd (3, N, 4) holds the disturbance at t, t + h/2 and t + h. status[n] is the first
-    non-zero kinematic status met in the four stages (a stroke overshoot does not stop
-    the integration; a negative discriminant or a singular M does).
+
+@njit(cache=True)
+def rk4_one(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks):
+    """One classical RK4 step of length h (s) for one scenario, zero-order-hold tau (4,).
+
+    Fd (3, 4) holds the disturbance at t, t + h/2 and t + h. Returns the first non-zero
+    kinematic status met in the four stages (a stroke overshoot, 5-8, does not stop the
+    integration; a negative discriminant, 1-4, or a singular M, 99, does and leaves X_out
+    unset). ws, ks: the work arrays of ``rk4_scratch()``.
     """
-    ws = scratch()
-    k1 = np.empty(4)
-    k2 = np.empty(4)
-    k3 = np.empty(4)
-    k4 = np.empty(4)
-    Xs = np.empty(4)
-    Vs = np.empty(4)
-    for n in range(X.shape[0]):
-        worst = 0
-        st = xdd_one(P, X[n], Xd[n], tau[n], Fd[0, n], visc, coul, k1, ws)
-        worst = st
-        if worst == 0 or worst > 4 and worst != 99:
-            for k in range(4):
-                Xs[k] = X[n, k] + 0.5 * h * Xd[n, k]
-                Vs[k] = Xd[n, k] + 0.5 * h * k1[k]
-            st = xdd_one(P, Xs, Vs, tau[n], Fd[1, n], visc, coul, k2, ws)
-            if worst == 0:
-                worst = st
-        if worst == 0 or worst > 4 and worst != 99:
-            for k in range(4):
-                Xs[k] = X[n, k] + 0.5 * h * (Xd[n, k] + 0.5 * h * k1[k])
-                Vs[k] = Xd[n, k] + 0.5 * h * k2[k]
-            st = xdd_one(P, Xs, Vs, tau[n], Fd[1, n], visc, coul, k3, ws)
-            if worst == 0:
-                worst = st
-        if worst == 0 or worst > 4 and worst != 99:
-            for k in range(4):
-                Xs[k] = X[n, k] + h * (Xd[n, k] + 0.5 * h * k2[k])
-                Vs[k] = Xd[n, k] + h * k3[k]
-            st = xdd_one(P, Xs, Vs, tau[n], Fd[2, n], visc, coul, k4, ws)
-            if worst == 0:
-                worst = st
-        status[n] = worst
-        if worst != 0 and (worst <= 4 or worst == 99):
-            for k in range(4):
-                X_out[n, k] = X[n, k]
-                Xd_out[n, k] = Xd[n, k]
-            continue
-        # second-order system: x' = v, v' = a(x, v)
-        for k in range(4):
-            X_out[n, k] = X[n, k] + h * (Xd[n, k] + h / 6.0 * (k1[k] + k2[k] + k3[k]))
-            Xd_out[n, k] = Xd[n, k] + h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
+    k1, k2, k3, k4, Xs, Vs = ks
+    worst = xdd_one(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
+    if worst != 0 and (worst <= 4 or worst == 99):
+        return worst
+    for k in range(4):
+        Xs[k] = X[k] + 0.5 * h * Xd[k]
+        Vs[k] = Xd[k] + 0.5 * h * k1[k]
+    st = xdd_one(P, Xs, Vs, tau, Fd[1], visc, coul, k2, ws)
+    if st != 0 and (st <= 4 or st == 99):
+        return st
+    worst = worst if worst != 0 else st
+    for k in range(4):
+        Xs[k] = X[k] + 0.5 * h * (Xd[k] + 0.5 * h * k1[k])
+        Vs[k] = Xd[k] + 0.5 * h * k2[k]
+    st = xdd_one(P, Xs, Vs, tau, Fd[1], visc, coul, k3, ws)
+    if st != 0 and (st <= 4 or st == 99):
+        return st
+    worst = worst if worst != 0 else st
+    for k in range(4):
+        Xs[k] = X[k] + h * (Xd[k] + 0.5 * h * k2[k])
+        Vs[k] = Xd[k] + h * k3[k]
+    st = xdd_one(P, Xs, Vs, tau, Fd[2], visc, coul, k4, ws)
+    if st != 0 and (st <= 4 or st == 99):
+        return st
+    worst = worst if worst != 0 else st
+    # second-order system: x' = v, v' = a(x, v)
+    for k in range(4):
+        X_out[k] = X[k] + h * (Xd[k] + h / 6.0 * (k1[k] + k2[k] + k3[k]))
+        Xd_out[k] = Xd[k] + h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
+    return worst

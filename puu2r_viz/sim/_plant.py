@@ -6,10 +6,11 @@ bound by Python overhead (see README "Speed").
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit, prange
 
-from ..model._kernels import kin_one, rk4_batch, solve4
+from ..model._kernels import kin_one, rk4_one, rk4_scratch, solve4
 
 # Plant status codes beyond the kinematic ones (1-4 discriminant, 5-8 stroke, 99 singular).
 ST_NONFINITE_FORCE = 100
@@ -17,9 +18,9 @@ ST_DIVERGED = 101
 
 
 @njit(cache=True)
-def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
-               X_out, Xd_out, err, sat, status, detail):
-    """One scenario of ``plant_step`` (1-D slices of the batch arrays; Fd is (S, 3, 4))."""
+def _plant_range(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
+                 X_out, Xd_out, err, sat, status, detail, n0, n1):
+    """``plant_step`` for scenarios n0 <= n < n1, with one set of work arrays."""
     J = np.empty((4, 4))
     H = np.empty((4, 4, 4))
     qq = np.empty(4)
@@ -28,92 +29,91 @@ def _plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, 
     Rp = np.empty((2, 3))
     JT = np.empty((4, 4))
     t_cmd = np.empty(4)
-    one = np.zeros(1, dtype=np.int64)
-    X_out[:] = X
-    Xd_out[:] = Xd
-    pos_err = 0.0
-    for k in range(4):
-        err[k] = Xr[k] - X[k]
-        if k < 3:
-            pos_err = max(pos_err, abs(err[k]))
-    if status[0] == 0 and (pos_err > max_pos or abs(err[3]) > max_ang):
-        status[0] = ST_DIVERGED
-        detail[0] = pos_err
-    if status[0] == 0:
-        st, de = kin_one(P, Xm, qq, J, H, Bp, Ap, Rp)
-        if st >= 1 and st <= 4:
-            status[0] = st
-            detail[0] = de
-        else:
-            for i in range(4):
-                for j in range(4):
-                    JT[i, j] = J[j, i]
-            ok = True
-            for k in range(4):
-                if not np.isfinite(F[k]):
-                    ok = False
-            if ok:
-                ok = solve4(JT, F, t_cmd)  # tau = J^-T F
-            if ok:
+    Xa = np.empty(4)
+    Xda = np.empty(4)
+    Xo = np.empty(4)
+    Xdo = np.empty(4)
+    ws, ks = rk4_scratch()
+    for n in range(n0, n1):
+        X_out[n] = X[n]
+        Xd_out[n] = Xd[n]
+        pos_err = 0.0
+        for k in range(4):
+            err[n, k] = Xr[n, k] - X[n, k]
+            if k < 3:
+                pos_err = max(pos_err, abs(err[n, k]))
+        if status[n] == 0 and (pos_err > max_pos or abs(err[n, 3]) > max_ang):
+            status[n] = ST_DIVERGED
+            detail[n] = pos_err
+        if status[n] == 0:
+            st, de = kin_one(P[n], Xm[n], qq, J, H, Bp, Ap, Rp)
+            if st >= 1 and st <= 4:
+                status[n] = st
+                detail[n] = de
+            else:
                 for i in range(4):
-                    if not np.isfinite(t_cmd[i]):
+                    for j in range(4):
+                        JT[i, j] = J[j, i]
+                ok = True
+                for k in range(4):
+                    if not np.isfinite(F[n, k]):
                         ok = False
-            if not ok:
-                status[0] = ST_NONFINITE_FORCE
-            else:
-                for i in range(4):
-                    tau[i] = min(max(t_cmd[i], -limit), limit)
-                    sat[i] = abs(t_cmd[i]) >= limit
-                for j in range(4):
-                    acc = 0.0
+                if ok:
+                    ok = solve4(JT, F[n], t_cmd)  # tau = J^-T F
+                if ok:
                     for i in range(4):
-                        acc += J[i, j] * tau[i]
-                    F_app[j] = acc
-    if status[0] == 0:
-        Xa = X.reshape(1, 4).copy()
-        Xda = Xd.reshape(1, 4).copy()
-        Xo = np.empty((1, 4))
-        Xdo = np.empty((1, 4))
-        tau2 = tau.reshape(1, 4)
-        for s in range(Fd.shape[0]):
-            one[0] = 0
-            rk4_batch(P, Xa, Xda, tau2, Fd[s].reshape(3, 1, 4), visc, coul, h, Xo, Xdo, one)
-            if one[0] != 0 and (one[0] <= 4 or one[0] == 99):
-                status[0] = one[0]
-                break
-            Xa[:] = Xo
-            Xda[:] = Xdo
-        if status[0] == 0:
-            st, de = kin_one(P, Xa[0], qq, J, H, Bp, Ap, Rp)
-            if st != 0:
-                status[0] = st
-                detail[0] = de
-            else:
-                X_out[:] = Xa[0]
-                Xd_out[:] = Xda[0]
-    # q of the state kept (the new one, or the last valid one for a stopped scenario)
-    kin_one(P, X_out, qq, J, H, Bp, Ap, Rp)
-    q[:] = qq
+                        if not np.isfinite(t_cmd[i]):
+                            ok = False
+                if not ok:
+                    status[n] = ST_NONFINITE_FORCE
+                else:
+                    for i in range(4):
+                        tau[n, i] = min(max(t_cmd[i], -limit[n]), limit[n])
+                        sat[n, i] = abs(t_cmd[i]) >= limit[n]
+                    for j in range(4):
+                        acc = 0.0
+                        for i in range(4):
+                            acc += J[i, j] * tau[n, i]
+                        F_app[n, j] = acc
+        if status[n] == 0:
+            Xa[:] = X[n]
+            Xda[:] = Xd[n]
+            for s in range(Fd.shape[0]):
+                st = rk4_one(P[n], Xa, Xda, tau[n], Fd[s, :, n], visc[n], coul[n], h, Xo, Xdo,
+                             ws, ks)
+                if st != 0 and (st <= 4 or st == 99):
+                    status[n] = st
+                    break
+                Xa[:] = Xo
+                Xda[:] = Xdo
+            if status[n] == 0:
+                st, de = kin_one(P[n], Xa, qq, J, H, Bp, Ap, Rp)
+                if st != 0:
+                    status[n] = st
+                    detail[n] = de
+                else:
+                    X_out[n] = Xa
+                    Xd_out[n] = Xda
+        # q of the state kept (the new one, or the last valid one for a stopped scenario)
+        kin_one(P[n], X_out[n], qq, J, H, Bp, Ap, Rp)
+        q[n] = qq
 
 
 @njit(cache=True)
 def _plant_serial(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app,
                   q, X_out, Xd_out, err, sat, status, detail):
-    for n in range(X.shape[0]):
-        fd = np.ascontiguousarray(Fd[:, :, n])
-        _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], fd, visc[n], coul[n], h, limit[n], Xr[n],
-                   max_pos, max_ang, tau[n], F_app[n], q[n],
-                   X_out[n], Xd_out[n], err[n], sat[n], status[n:n + 1], detail[n:n + 1])
+    _plant_range(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
+                 X_out, Xd_out, err, sat, status, detail, 0, X.shape[0])
 
 
 @njit(cache=True, parallel=True)
 def _plant_parallel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app,
-                    q, X_out, Xd_out, err, sat, status, detail):
-    for n in prange(X.shape[0]):
-        fd = np.ascontiguousarray(Fd[:, :, n])
-        _plant_one(P[n], Xm[n], F[n], X[n], Xd[n], fd, visc[n], coul[n], h, limit[n], Xr[n],
-                   max_pos, max_ang, tau[n], F_app[n], q[n],
-                   X_out[n], Xd_out[n], err[n], sat[n], status[n:n + 1], detail[n:n + 1])
+                    q, X_out, Xd_out, err, sat, status, detail, chunks):
+    B = X.shape[0]
+    size = (B + chunks - 1) // chunks
+    for c in prange(chunks):
+        _plant_range(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app,
+                     q, X_out, Xd_out, err, sat, status, detail, c * size, min(B, (c + 1) * size))
 
 
 PARALLEL_FROM = 16
@@ -141,6 +141,9 @@ def plant_step(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, 
     B = X.shape[0]
     if Fd.shape[2] != B:
         Fd = np.ascontiguousarray(np.broadcast_to(Fd, (Fd.shape[0], 3, B, 4)))
-    kernel = _plant_parallel if B >= PARALLEL_FROM else _plant_serial
-    kernel(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q, X_out,
-           Xd_out, err, sat, status, detail)
+    args = (P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q, X_out,
+            Xd_out, err, sat, status, detail)
+    if B >= PARALLEL_FROM:
+        _plant_parallel(*args, numba.get_num_threads())
+    else:
+        _plant_serial(*args)
