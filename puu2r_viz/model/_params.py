@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 from numpy.typing import NDArray
 
 # Index of each quantity in the flat parameter vector handed to the numba kernels.
@@ -74,7 +74,8 @@ class MechanismParams:
                 object.__setattr__(self, "home", tuple(float(v) for v in vals))
                 continue
             if not _is_real(value):
-                raise ValueError(f"{f.name}: expected a number, got {type(value).__name__} {value!r}")
+                raise ValueError(
+                    f"{f.name}: expected a number, got {type(value).__name__} {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"{f.name}: must be finite, got {value!r}")
             object.__setattr__(self, f.name, float(value))
@@ -131,7 +132,8 @@ class MechanismParams:
         return d
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], base: MechanismParams | None = None) -> MechanismParams:
+    def from_dict(cls, data: dict[str, Any],
+                  base: MechanismParams | None = None) -> MechanismParams:
         """Parameters from a dict of field values; unknown keys are a ValueError naming them."""
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - names)
