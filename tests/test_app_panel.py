@@ -258,3 +258,27 @@ def test_png_helpers_give_images(tmp_path) -> None:
     img[..., 3] = 255
     arr = png_to_array(encode_png(img))
     assert arr.shape[:2] == (10, 20) and arr[0, 0, 0] == pytest.approx(1.0)
+
+
+def test_ctrl_c_stops_cleanly() -> None:
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.Popen([sys.executable, str(root / "app.py"), "--port", "0"], cwd=root,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        out = ""
+        while "serving at" not in out and time.monotonic() < deadline:
+            out += proc.stdout.readline()
+        assert "serving at" in out, out
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, rest
+    assert "puu2r-viz stopped" in rest and "Traceback" not in rest

@@ -175,17 +175,20 @@ def main(argv: list[str] | None = None) -> int:
     def _term(signum: int, frame: Any) -> None:
         stop.set()
 
-    prev = None
+    prev: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
-        prev = signal.signal(signal.SIGTERM, _term)
+        # Ctrl-C and SIGTERM both end the wait (SIGINT explicitly: a shell may start us with
+        # it ignored), then everything is stopped and joined below.
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            prev[sig] = signal.signal(sig, _term)
     try:
         stop.wait(args.run_for) if args.run_for is not None else _wait_forever(stop)
     except KeyboardInterrupt:
         pass
     finally:
         app.close()
-        if prev is not None:
-            signal.signal(signal.SIGTERM, prev)
+        for sig, handler in prev.items():
+            signal.signal(sig, handler)
     print("puu2r-viz stopped", flush=True)
     return 0
 
