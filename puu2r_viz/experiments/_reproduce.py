@@ -12,6 +12,7 @@ Protocol (see README "Reproducing the paper"):
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import math
@@ -84,10 +85,11 @@ def _row(experiment: str, name: str, m: Metrics) -> dict[str, Any]:
 def write_table(rows: Sequence[dict[str, Any]], path_csv: Path, path_md: Path | None = None,
                 columns: Sequence[str] = TABLE_COLUMNS) -> None:
     """Write rows as CSV (full precision) and, optionally, a markdown table (rounded)."""
-    with open(path_csv, "w") as f:
-        f.write(",".join(columns) + "\n")
+    with open(path_csv, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
         for r in rows:
-            f.write(",".join(_fmt(r[c], 9) for c in columns) + "\n")
+            w.writerow([_fmt(r[c], 9) for c in columns])
     if path_md is not None:
         lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
         lines += ["| " + " | ".join(_fmt(r[c], 4) for c in columns) + " |" for r in rows]
@@ -158,7 +160,7 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
                     sweep_rows.append({"case": case, **_row(exp, v.name, result_metrics(r)),
                                        "stopped": r.stops[0].message if r.stops[0] else ""})
         write_table(sweep_rows, out / "sweep.csv", out / "sweep.md",
-                    ("case",) + TABLE_COLUMNS)
+                    ("case",) + TABLE_COLUMNS + ("stopped",))
     if figures:
         from ._figures import write_figures
         write_figures(out, results, MAIN + ("smc_robust",))
