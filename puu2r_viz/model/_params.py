@@ -13,8 +13,12 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
 import numpy as np
-import tomllib
 from numpy.typing import NDArray
 
 # Index of each quantity in the flat parameter vector handed to the numba kernels.
