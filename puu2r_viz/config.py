@@ -21,18 +21,16 @@ except ModuleNotFoundError:  # Python 3.10
 from .control import CONTROLLERS, Gains
 from .model import MechanismParams
 from .sim import (
+    TRAJECTORY_NAMES,
     DisturbanceConfig,
-    Hold,
     PlantConfig,
     SimConfig,
     Trajectory,
-    experiment1,
-    experiment2,
+    named_trajectory,
     paper_disturbance,
-    pick_and_place,
 )
 
-EXPERIMENTS = ("experiment1", "experiment2", "pick_and_place", "hold")
+EXPERIMENTS = TRAJECTORY_NAMES
 """Reference trajectories a run can name."""
 
 
@@ -41,16 +39,11 @@ class ConfigError(ValueError):
 
 
 def make_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
-    """The named reference trajectory (one of EXPERIMENTS)."""
-    if name == "experiment1":
-        return experiment1()
-    if name == "experiment2":
-        return experiment2()
-    if name == "pick_and_place":
-        return pick_and_place()
-    if name == "hold":
-        return Hold(pose=(params or MechanismParams()).home)
-    raise ConfigError(f"[run] experiment: unknown {name!r}; known: {', '.join(EXPERIMENTS)}")
+    """The named reference trajectory (one of EXPERIMENTS); ConfigError for another name."""
+    try:
+        return named_trajectory(name, params)
+    except ValueError as exc:
+        raise ConfigError(f"[run] experiment: {exc}") from None
 
 
 @dataclass(frozen=True)

@@ -198,3 +198,20 @@ def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3
         raise WorkspaceError(f"the {traj.name} reference passes a constraint singularity at "
                              f"t = {t[k]:.3f} s (margin {cons[k]:.3f})", 0, "singular", 0.0,
                              X[k].copy())
+
+
+TRAJECTORY_NAMES = ("experiment1", "experiment2", "pick_and_place", "hold")
+"""The reference trajectories that configs, the CLI and the app can name."""
+
+
+def named_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
+    """The named reference (one of TRAJECTORY_NAMES); ``hold`` holds ``params``' home pose."""
+    if name == "experiment1":
+        return experiment1()
+    if name == "experiment2":
+        return experiment2()
+    if name == "pick_and_place":
+        return pick_and_place()
+    if name == "hold":
+        return Hold(pose=(params or MechanismParams()).home)
+    raise ValueError(f"unknown trajectory {name!r}; known: {', '.join(TRAJECTORY_NAMES)}")
