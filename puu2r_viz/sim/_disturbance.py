@@ -101,8 +101,10 @@ class Disturbance:
     def add_impulse(self, t0: float, impulse: Array, width: float = 0.02) -> None:
         """Queue a rectangular pulse carrying ``impulse`` (4,) (N s, N m s) from t0 for width s."""
         imp = np.asarray(impulse, dtype=float)
-        if imp.shape != (4,) or not np.all(np.isfinite(imp)) or not width > 0:
-            raise ValueError("impulse: expected 4 finite numbers and a positive width")
+        if (imp.shape != (4,) or not np.all(np.isfinite(imp)) or not width > 0
+                or not np.all(np.isfinite(imp / width))):
+            raise ValueError("impulse: expected 4 finite numbers and a positive width "
+                             "(with a finite force impulse / width)")
         self._impulses.append((float(t0), float(t0) + width, imp / width))
 
     def advance(self) -> None:

@@ -170,18 +170,27 @@ def pick_and_place(z_work: float = -0.30, rise: float = 0.025, traverse: float =
     return Waypoints(poses=poses, durations=durations, loop=True, name="pick_and_place")
 
 
+MAX_CHECK_SAMPLES = 200_000
+"""Most poses ``check_trajectory`` samples for one endless reference (bounded memory)."""
+
+
 def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3,
                      horizon: float | None = None, min_constraint: float = 0.02) -> None:
     """Raise WorkspaceError if the reference leaves the workspace within its duration.
 
-    Samples every dt (s) up to the duration (or ``horizon`` s, default 10 s, from the start
-    time of endless ones); the message says when and which chain.
+    Samples every dt (s) up to the duration (or ``horizon`` s from the start time of endless
+    ones; default 10 s or the whole move of waypoints, whichever is longer); the message says
+    when and which chain.
     """
     if math.isfinite(traj.duration):
         t = np.arange(0.0, traj.duration + 0.5 * dt, dt)
-    else:  # an endless one from where it starts moving (a held move may start late)
+    else:  # an endless one from where it starts moving (a held move may start late), at
+        # least over its whole move (a long move to a far target ends after 10 s)
         t0 = float(getattr(traj, "start_time", 0.0))
-        t = t0 + np.arange(0.0, (horizon or 10.0) + 0.5 * dt, dt)
+        moving = float(sum(getattr(traj, "durations", ())))
+        span = horizon or max(10.0, moving + dt)
+        step = max(dt, span / MAX_CHECK_SAMPLES)  # a move of days: coarser, bounded memory
+        t = t0 + np.arange(0.0, span + 0.5 * step, step)
     X = traj.sample_many(t)[0]
     kin = _kin(params, X)
     bad = np.flatnonzero(kin.status)
