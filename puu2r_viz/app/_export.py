@@ -3,9 +3,12 @@
 A bundle is a folder ``exports/<stamp>/`` with the history CSV (one per scenario), every
 setting as JSON, PNG plots (errors, forces, XY path), the PNG of the 3-D view (when a
 browser gave one) and a self-contained HTML replay of the 3-D motion (viser's scene
-serializer). Files are written under a temporary name and renamed when complete, so a
-folder or zip that exists is whole. Nothing here touches the running simulation: it works
-on copies (``RunResult``) and may run in any thread.
+serializer). Files are written under a temporary (hidden, unique) name and renamed when
+complete, so a folder or zip that exists under its final name is whole; a failure (full
+disk, unwritable folder) removes the temporary files. Names from users are sanitised
+(``safe_name``) and every path is checked to stay inside the export folder. Nothing here
+touches the running simulation: it works on copies (``RunResult``) and may run in any
+thread.
 """
 
 from __future__ import annotations
@@ -14,7 +17,10 @@ import io
 import json
 import math
 import os
+import re
 import shutil
+import tempfile
+import threading
 import time
 import zipfile
 from collections.abc import Sequence
@@ -39,6 +45,28 @@ class Bundle:
     folder: Path
     zip_path: Path
     files: tuple[str, ...]
+
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+_NAME_LOCK = threading.Lock()
+_RESERVED: set[Path] = set()
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+def safe_name(text: str, fallback: str = "run", max_len: int = 64) -> str:
+    """A file name made from user text: only letters, digits, '.', '-', '_' (runs of anything
+    else become one '-'), no leading dots or dashes (no hidden files, no '..', no options),
+    at most ``max_len`` characters; ``fallback`` if nothing is left."""
+    name = _UNSAFE.sub("-", str(text)).strip(".-_")[:max_len].strip(".-_")
+    return name or fallback
+
+
+def _inside(folder: Path, path: Path) -> Path:
+    """``path`` if it resolves to a direct child of ``folder``; ValueError otherwise."""
+    if path.resolve().parent != folder.resolve():
+        raise ValueError(f"refusing to write {path}: outside {folder}")
+    return path
 
 
 def _json_default(o: Any) -> Any:
@@ -210,21 +238,26 @@ def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Seque
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stamp = stamp or time.strftime("run-%Y%m%d-%H%M%S")
-    final, zpath = out / stamp, out / f"{stamp}.zip"
-    n = 1
-    while final.exists() or zpath.exists():
-        final, zpath = out / f"{stamp}-{n}", out / f"{stamp}-{n}.zip"
-        n += 1
-    tmp = out / f".{final.name}.tmp"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
+    stamp = safe_name(stamp or time.strftime("run-%Y%m%d-%H%M%S"))
+    names = [safe_name(n, "scenario") for n in names]
+    with _NAME_LOCK:  # reserve a free final name (concurrent exports in this process)
+        final, zpath = out / stamp, out / f"{stamp}.zip"
+        n = 1
+        while final.exists() or zpath.exists() or final in _RESERVED:
+            final, zpath = out / f"{stamp}-{n}", out / f"{stamp}-{n}.zip"
+            n += 1
+        _inside(out, final)
+        _inside(out, zpath)
+        _RESERVED.add(final)
+    tmp: Path | None = None
+    ztmp: Path | None = None
     try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=out))
+        os.chmod(tmp, 0o777 & ~_UMASK)  # mkdtemp makes 0700; give the usual permissions
         files = []
         for res, name in zip(results, names, strict=True):
             fname = "history.csv" if len(results) == 1 else f"history_{name}.csv"
-            res.save_csv(str(tmp / fname))
+            res.save_csv(str(_inside(tmp, tmp / fname)))
             files.append(fname)
         meta = dict(settings)
         meta["export"] = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "scenarios": list(names),
@@ -246,13 +279,26 @@ def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Seque
         if replay is not None:
             (tmp / "replay.html").write_text(replay)
             files.append("replay.html")
-        ztmp = out / f".{zpath.name}.tmp"
+        fd, zname = tempfile.mkstemp(prefix=f".{zpath.name}.", suffix=".tmp", dir=out)
+        os.close(fd)
+        ztmp = Path(zname)
+        os.chmod(ztmp, 0o666 & ~_UMASK)
         with zipfile.ZipFile(ztmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             for fname in files:
                 zf.write(tmp / fname, f"{final.name}/{fname}")
-        os.replace(tmp, final)
-        os.replace(ztmp, zpath)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        os.replace(ztmp, zpath)  # the zip first: a folder under its final name means both
+        ztmp = None
+        try:
+            os.rename(tmp, final)
+        except BaseException:
+            zpath.unlink(missing_ok=True)
+            raise
+        tmp = None
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        if ztmp is not None:
+            ztmp.unlink(missing_ok=True)
+        with _NAME_LOCK:
+            _RESERVED.discard(final)
     return Bundle(final, zpath, tuple(files))

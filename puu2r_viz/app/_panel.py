@@ -29,7 +29,7 @@ import viser.transforms as vtf
 from ..control import CONTROLLERS, Gains
 from ..model import mechanism_points
 from ..sim import DisturbanceConfig, paper_disturbance
-from ._export import REPLAY_COLORS, encode_png, write_bundle
+from ._export import REPLAY_COLORS, encode_png, safe_name, write_bundle
 from ._scene import MechanismView, configure_scene
 from ._state import TRAJECTORIES, SimulationRunner, Snapshot, replace_gain
 
@@ -38,6 +38,8 @@ AXES = ("x", "y", "z", "alpha")
 AXIS_STROKES = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
 FORCE_STROKES = ("#e08a28", "#4678be", "#8c564b", "#17becf")
 DESIRED_COLOR = (70, 130, 255)
+ERROR_SECONDS = 30.0
+"""How long an internal error stays in the status line."""
 
 # ----------------------------------------------------------------------------- gain sliders
 
@@ -110,6 +112,49 @@ def _fmt(v: float) -> str:
     return f"{v:.3g}"
 
 
+REFUSED: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError)
+"""Exceptions that mean "this input or action was refused" (a message for people)."""
+
+
+def _message(exc: BaseException) -> str:
+    text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+    return str(text) or type(exc).__name__
+
+
+class _Reported(Exception):
+    """An error already shown to the client (its cause is the error)."""
+
+
+def _update_note(note: Any, title: str, body: str, auto_close: float | None = None) -> None:
+    try:
+        note.title, note.body, note.loading = title, body, False
+        note.with_close_button = True
+        if auto_close is not None:
+            note.auto_close_seconds = auto_close
+    except Exception:  # noqa: BLE001  the client went away
+        pass
+
+
+def checked_value(handle: Any, label: str | None = None,
+                  snap: Callable[[Any, float], None] | None = None) -> float:
+    """A slider's value as a finite float inside the slider's [min, max] (a client can send
+    any number, viser does not clamp); ValueError naming the control otherwise. A value out
+    by rounding only (1e-9 relative) is clamped, and written back through ``snap``."""
+    name = label or getattr(handle, "label", "value")
+    try:
+        v = float(handle.value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {handle.value!r}") from None
+    lo, hi = float(handle.min), float(handle.max)
+    tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+    if not math.isfinite(v) or not lo - tol <= v <= hi + tol:
+        raise ValueError(f"{name}: {v!r} is outside {lo:g} to {hi:g}; nothing changed")
+    c = min(max(v, lo), hi)
+    if c != v and snap is not None:
+        snap(handle, c)
+    return c
+
+
 # ----------------------------------------------------------------------------- the panel
 
 
@@ -142,6 +187,11 @@ class AppPanel:
         self.last_export: Any = None
         self._frame_times: list[float] = []
         self._plot_range: dict[int, list[Any]] = {}
+        self._gui_error: tuple[str, float] | None = None
+        """The last internal error of a callback or the render loop (text, when): shown in
+        the status line for ERROR_SECONDS."""
+        self._gain_name: str | None = None
+        self._export_lock = threading.Lock()
         configure_scene(server)
         self._build_scene()
         self._build_gui()
@@ -156,18 +206,73 @@ class AppPanel:
             self._quiet.on = False
 
     def _cb(self, fn: Callable[[Any], None]) -> Callable[[Any], None]:
-        """Wrap a callback: skip programmatic updates, report errors to the client."""
+        """Wrap a callback: skip programmatic updates; on any exception put every control
+        back to what the runner holds (nothing half-applied), log it and tell the client.
+
+        Refused input (ValueError, TypeError, KeyError, OSError: a message for people) is
+        logged at INFO and notified as "Refused"; anything else is a bug: logged with its
+        traceback, notified as "Error" and shown in the status line. Neither reaches viser's
+        thread pool, so the server and the simulation thread go on.
+        """
+
+        name = getattr(fn, "__name__", None) or getattr(getattr(fn, "func", None), "__name__",
+                                                        "callback")
 
         def wrapped(event: Any) -> None:
             if getattr(self._quiet, "on", False):
                 return
             try:
                 fn(event)
-            except Exception as exc:  # noqa: BLE001  a bad input must not kill the GUI
-                log.info("GUI action refused: %s", exc)
-                self._notify(event, "Refused", str(exc), color="red")
+            except _Reported as rep:
+                log.info("GUI action failed (%s): %s", name, rep.__cause__)
+                self._restore_controls()
+            except REFUSED as exc:
+                log.info("GUI action refused (%s): %s", name, exc)
+                self._restore_controls()
+                self._notify(event, "Refused", _message(exc), color="red")
+            except Exception as exc:  # noqa: BLE001  a bug must not kill the GUI
+                log.exception("GUI callback %s failed", name)
+                self._restore_controls()
+                text = f"internal error in {name}: {_message(exc)} (logged; the run goes on)"
+                self._gui_error = (text, time.monotonic())
+                self._notify(event, "Error", text, color="red")
 
+        wrapped.__name__ = name
         return wrapped
+
+    def _value(self, handle: Any, label: str | None = None) -> float:
+        """``checked_value`` of a slider, a rounding overshoot written back quietly."""
+        return checked_value(handle, label, snap=self._set_quiet)
+
+    def _restore_controls(self) -> None:
+        """Every run, plant and disturbance control back to the runner's values (quietly)."""
+        try:
+            r = self.runner
+            self._set_quiet(self.speed, r.speed)
+            self._set_quiet(self.loop, r.loop)
+            self._set_quiet(self.compare, r.compare)
+            self._set_quiet(self.trajectory, TRAJECTORIES[r.trajectory_name])
+            self._set_quiet(self.controller,
+                            f"{CONTROLLERS[r.controller].label} ({r.controller})")
+            p, d = r.plant, r.disturbance
+            self._set_quiet(self.payload, p.payload)
+            self._set_quiet(self.mismatch, p.mass_mismatch * 100)
+            self._set_quiet(self.noise_pos, p.noise_pos[0] * 1e3)
+            self._set_quiet(self.noise_vel, p.noise_vel[0] * 1e3)
+            for k in range(4):
+                self._set_quiet(self.amp[k], d.amplitude[k])
+                self._set_quiet(self.freq[k], d.frequency[k])
+            if not np.isfinite(self.impulse_size.value) or not (
+                    self.impulse_size.min <= self.impulse_size.value <= self.impulse_size.max):
+                self._set_quiet(self.impulse_size, 0.5)
+            rt = self.replay_time
+            if not np.isfinite(rt.value) or not rt.min <= rt.value <= rt.max:
+                self._set_quiet(rt, rt.max)
+            with self._gain_lock:
+                if self.gain_inputs and self._gain_name == r.controller:
+                    self._sync_gain_inputs(r.gains())
+        except Exception:  # noqa: BLE001  best effort; never mask the first error
+            log.exception("could not restore the controls")
 
     def _notify(self, event: Any, title: str, body: str, color: str | None = None) -> None:
         client = getattr(event, "client", None)
@@ -242,9 +347,9 @@ class AppPanel:
                 self.speed = gui.add_slider("Speed (x)", 0.1, 4.0, 0.1, r.speed,
                                             marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"),
                                                    (4.0, "4")))
-                self.speed.on_update(self._cb(lambda e: r.set_speed(self.speed.value)))
+                self.speed.on_update(self._cb(self._on_speed))
                 self.loop = gui.add_checkbox("Loop finite runs", r.loop)
-                self.loop.on_update(self._cb(lambda e: setattr(r, "loop", self.loop.value)))
+                self.loop.on_update(self._cb(self._on_loop))
                 self.compare = gui.add_checkbox(
                     "Compare mode", r.compare,
                     hint="PID, SMC and AFTSMCO side by side on the same reference and "
@@ -308,6 +413,7 @@ class AppPanel:
                                                    0.05, 0.5)
                 self.impulse_buttons = gui.add_button_group("Kick", AXES)
                 self.impulse_buttons.on_click(self._cb(self._on_impulse))
+                self.impulse_size.on_update(self._cb(self._on_impulse_size))
 
         with tabs.add_tab("Plots", viser.Icon.CHART_LINE) as self.plots_tab:
             self.force_plot = self._uplot("Actuator forces tau (N)",
@@ -327,6 +433,9 @@ class AppPanel:
                                                 hint="CSV, settings JSON, PNG plots, a PNG of "
                                                      "the view and an offline HTML replay, "
                                                      "as a zip download; the run goes on.")
+            self.export_label = gui.add_text(
+                "Label", "", hint="Optional, added to the bundle's name (letters, digits, "
+                                  "'.', '-', '_'; anything else becomes '-').")
             self.export_button.on_click(self._cb(self._on_export))
             self.export_info = gui.add_markdown("")
             with gui.add_folder("Replay"):
@@ -335,7 +444,7 @@ class AppPanel:
                 self.replay.on_update(self._cb(self._on_replay))
                 self.replay_time = gui.add_slider("Time (s)", 0.0, 1.0, 0.001, 0.0,
                                                   disabled=True)
-                self.replay_time.on_update(self._cb(lambda e: self._force.set()))
+                self.replay_time.on_update(self._cb(self._on_replay_time))
         self._build_gains()  # outside the tab's `with` (it re-enters the tab)
 
     def _uplot(self, title: str, labels: list[str], strokes: tuple[str, ...] | list[str],
@@ -371,6 +480,7 @@ class AppPanel:
         defaults = cls()
         self.gain_inputs = {}
         self._gain_specs: dict[tuple[str, int | None], SliderSpec] = {}
+        self._gain_name = name
         with self.ctrl_tab:
             with gui.add_folder(f"Gains of {CONTROLLERS[name].label}") as self._gain_folder:
                 for k, f in enumerate(dataclasses.fields(cls)):
@@ -420,8 +530,12 @@ class AppPanel:
         name = self.runner.controller
         with self._gain_lock:  # read-modify-write of one whole gain set
             old = self.runner.gains(name)
-            value = bool(h.value) if spec.kind == "bool" else spec.from_slider(h.value)
             try:
+                if spec.kind == "bool":
+                    value: Any = bool(h.value)
+                else:
+                    x = self._value(h, f"{fname}{'' if axis is None else '_' + AXES[axis]}")
+                    value = spec.from_slider(x)
                 new = replace_gain(old, fname, axis, value)
                 self.runner.set_gains(new, name)
             except Exception:
@@ -436,15 +550,29 @@ class AppPanel:
             self._sync_gain_inputs(g)
 
     def _on_controller(self, event: Any) -> None:
-        name = self._ctrl_by_label[self.controller.value]
+        name = self._ctrl_by_label.get(self.controller.value)
+        if name is None:
+            raise ValueError(f"unknown controller {self.controller.value!r}")
         self.runner.set_controller(name)
         self._build_gains()
         self._force.set()
 
     # ------------------------------------------------------------------ other callbacks
+    def _on_speed(self, event: Any) -> None:
+        self.runner.set_speed(self._value(self.speed, "speed"))
+
+    def _on_loop(self, event: Any) -> None:
+        self.runner.loop = bool(self.loop.value)
+
+    def _on_replay_time(self, event: Any) -> None:
+        self._value(self.replay_time, "replay time")
+        self._force.set()
+
     def _on_run_button(self, event: Any) -> None:
         v = self.run_buttons.value
         r = self.runner
+        if v not in ("Play", "Pause", "Step", "Reset"):
+            raise ValueError(f"unknown run command {v!r}")
         if self.replay.value and v in ("Play", "Step", "Reset"):
             self._set_quiet(self.replay, False)
             self._on_replay(event)
@@ -466,7 +594,9 @@ class AppPanel:
         self._force.set()
 
     def _on_trajectory(self, event: Any) -> None:
-        name = next(k for k, v in TRAJECTORIES.items() if v == self.trajectory.value)
+        name = next((k for k, v in TRAJECTORIES.items() if v == self.trajectory.value), None)
+        if name is None:
+            raise ValueError(f"unknown trajectory {self.trajectory.value!r}")
         try:
             self.runner.set_trajectory(name)
         except Exception:
@@ -481,31 +611,43 @@ class AppPanel:
         self._force.set()
 
     def _on_plant(self, event: Any) -> None:
-        npos = self.noise_pos.value * 1e-3
-        nvel = self.noise_vel.value * 1e-3
+        npos = self._value(self.noise_pos, "pose noise") * 1e-3
+        nvel = self._value(self.noise_vel, "velocity noise") * 1e-3
         plant = dataclasses.replace(
-            self.runner.plant, payload=self.payload.value,
-            mass_mismatch=self.mismatch.value / 100.0, noise_pos=(npos,) * 4,
+            self.runner.plant, payload=self._value(self.payload, "payload"),
+            mass_mismatch=self._value(self.mismatch, "mass mismatch") / 100.0,
+            noise_pos=(npos,) * 4,
             noise_vel=(nvel,) * 4)
         self.runner.set_plant(plant)
 
     def _on_disturbance(self, event: Any) -> None:
         d = dataclasses.replace(self.runner.disturbance,
-                                amplitude=tuple(h.value for h in self.amp),
-                                frequency=tuple(h.value for h in self.freq))
+                                amplitude=tuple(self._value(h, f"amplitude {a}")
+                                                for h, a in zip(self.amp, AXES, strict=True)),
+                                frequency=tuple(self._value(h, f"frequency {a}")
+                                                for h, a in zip(self.freq, AXES, strict=True)))
         self.runner.set_disturbance(d)
 
     def _on_dist_preset(self, event: Any) -> None:
-        d = paper_disturbance() if self.dist_buttons.value == "Paper" else DisturbanceConfig()
+        v = self.dist_buttons.value
+        if v not in ("Paper", "Off"):
+            raise ValueError(f"unknown disturbance preset {v!r}")
+        d = paper_disturbance() if v == "Paper" else DisturbanceConfig()
         self.runner.set_disturbance(d)
         for k in range(4):
             self._set_quiet(self.amp[k], d.amplitude[k])
             self._set_quiet(self.freq[k], d.frequency[k])
 
+    def _on_impulse_size(self, event: Any) -> None:
+        self._value(self.impulse_size, "impulse")  # used at the next kick
+
     def _on_impulse(self, event: Any) -> None:
-        k = AXES.index(self.impulse_buttons.value)
+        v = self.impulse_buttons.value
+        if v not in AXES:
+            raise ValueError(f"unknown impulse axis {v!r}")
+        k = AXES.index(v)
         imp = np.zeros(4)
-        imp[k] = self.impulse_size.value * (0.1 if k == 3 else 1.0)
+        imp[k] = self._value(self.impulse_size, "impulse") * (0.1 if k == 3 else 1.0)
         self.runner.impulse(imp)
 
     def _on_replay(self, event: Any) -> None:
@@ -522,48 +664,74 @@ class AppPanel:
         self._force.set()
 
     def _on_export(self, event: Any) -> None:
-        client = event.client
-        note = client.add_notification("Exporting", "writing the bundle...", loading=True,
-                                       with_close_button=False) if client else None
-        self.export_button.disabled = True
-        try:
-            bundle = self.export(client)
-        except Exception as exc:
-            if note is not None:
-                note.title, note.body, note.loading = "Export failed", str(exc), False
-                note.with_close_button = True
-            raise
-        finally:
-            self.export_button.disabled = False
-        if note is not None:
-            note.title = "Exported"
-            note.body = f"{bundle.folder} ({len(bundle.files)} files); download started"
-            note.loading = False
-            note.with_close_button = True
-            note.auto_close_seconds = 8.0
-        if client is not None:
-            client.send_file_download(bundle.zip_path.name, bundle.zip_path.read_bytes(),
-                                    save_immediately=True)
-
-    def export(self, client: Any = None) -> Any:
-        """Write an export bundle now (this thread; the run goes on); returns the Bundle."""
-        results = self.runner.results()
-        names = self.runner.scenario_names()
-        settings = self.runner.settings()
-        view_png = None
+        client = getattr(event, "client", None)
+        note = None
         if client is not None:
             try:
-                img = client.get_render(height=720, width=1080, transport_format="png",
-                                        timeout=15.0)
-                view_png = encode_png(img)
-            except Exception as exc:  # noqa: BLE001  the bundle is still useful without it
-                log.info("no render of the 3-D view: %s", exc)
-        bundle = write_bundle(self.export_dir, results, names, settings, self.params,
-                              view_png=view_png)
-        self.last_export = bundle
-        self.export_info.content = (f"Last export: `{bundle.folder}`  \n"
-                                    + ", ".join(bundle.files))
-        return bundle
+                note = client.add_notification("Exporting", "writing the bundle...",
+                                               loading=True, with_close_button=False)
+            except Exception:  # noqa: BLE001  a client that went away: export anyway
+                note = None
+        try:
+            bundle = self.export(client, label=str(self.export_label.value))
+        except Exception as exc:
+            if note is not None:
+                _update_note(note, "Export failed", _message(exc))
+                raise _Reported(exc) from exc
+            raise
+        if note is not None:
+            _update_note(note, "Exported",
+                         f"{bundle.folder} ({len(bundle.files)} files); download started", 8.0)
+        if client is not None:
+            try:
+                client.send_file_download(bundle.zip_path.name, bundle.zip_path.read_bytes(),
+                                          save_immediately=True)
+            except Exception as exc:  # noqa: BLE001  the client left mid-export: the bundle stays
+                log.info("export download not sent (%s); the bundle is in %s", exc,
+                         bundle.folder)
+
+    def export(self, client: Any = None, label: str = "") -> Any:
+        """Write an export bundle now (this thread; the run goes on); returns the Bundle.
+
+        One export at a time (another one meanwhile is refused). ``label`` (user text) is
+        sanitised into the bundle's name, which always stays inside ``export_dir``.
+
+        Raises:
+            OSError: the folder cannot be written (message says which and why); the run
+                goes on and nothing is left under a final name.
+        """
+        if not self._export_lock.acquire(blocking=False):
+            raise ValueError("an export is already being written; try again when it is done")
+        try:
+            self.export_button.disabled = True
+            results = self.runner.results()
+            names = self.runner.scenario_names()
+            settings = self.runner.settings()
+            view_png = None
+            if client is not None:
+                try:
+                    img = client.get_render(height=720, width=1080, transport_format="png",
+                                            timeout=15.0)
+                    view_png = encode_png(img)
+                except Exception as exc:  # noqa: BLE001  the bundle is useful without it
+                    log.info("no render of the 3-D view: %s", exc)
+            stamp = time.strftime("run-%Y%m%d-%H%M%S")
+            label = safe_name(label, "") if label else ""
+            if label:
+                stamp = f"{stamp}-{label}"
+            try:
+                bundle = write_bundle(self.export_dir, results, names, settings, self.params,
+                                      view_png=view_png, stamp=stamp)
+            except OSError as exc:
+                raise OSError(exc.errno, f"cannot write the export to {self.export_dir}/: "
+                                         f"{exc.strerror or exc}; the run goes on") from exc
+            self.last_export = bundle
+            self.export_info.content = (f"Last export: `{bundle.folder}`  \n"
+                                        + ", ".join(bundle.files))
+            return bundle
+        finally:
+            self.export_button.disabled = False
+            self._export_lock.release()
 
     # ------------------------------------------------------------------ render loop
     def start(self) -> AppPanel:
@@ -622,8 +790,17 @@ class AppPanel:
                     for level, msg in self.runner.pop_events():
                         if level == "error":
                             self._notify(None, "Simulation", msg, color="red")
-            except Exception:  # noqa: BLE001  the render loop must not die either
-                log.exception("render loop error")
+            except Exception as exc:  # noqa: BLE001  the render loop must not die either
+                text = f"display error: {_message(exc)} (logged; the simulation goes on)"
+                if self._gui_error is None or self._gui_error[0] != text:
+                    log.exception("render loop error")  # once per distinct error
+                    self._notify(None, "Error", text, color="red")
+                self._gui_error = (text, time.monotonic())
+                try:
+                    self.status.content = f"**ERROR**: {text}"
+                except Exception:  # noqa: BLE001
+                    pass
+                last_text = ("", "")
                 time.sleep(0.1)
             rest = period - (time.monotonic() - t0)
             if rest > 0:
@@ -754,6 +931,9 @@ class AppPanel:
             line += " (replay)"
         if warns:
             line += "  \n**Warning:** " + ", ".join(warns)
+        err = self._gui_error
+        if err is not None and time.monotonic() - err[1] < ERROR_SECONDS:
+            line += f"  \n**Error:** {err[0]}"
         line += f"  \n<small>cond {snap.condition:.1f}, constraint {snap.constraint:.2f}, " \
                 f"stroke margin {snap.min_stroke * 1e3:.0f} mm</small>"
         return line

@@ -404,6 +404,8 @@ class SimulationRunner:
         target = np.asarray(target, dtype=float).reshape(4)
         if not np.all(np.isfinite(target)):
             raise ValueError(f"target: expected 4 finite numbers, got {target!r}")
+        # the target itself first: cheap, and a far one would make a very long move
+        check_trajectory(self.params, Hold(tuple(target.tolist())))  # type: ignore[arg-type]
         with self._lock:
             t = self._primary.sim.t
             start = self._traj.sample(t)[0]
@@ -483,10 +485,10 @@ class SimulationRunner:
         name = self._check_name(name or self._controller)
         self._check_gains(name, gains)
         with self._lock:
-            self._gains[name] = gains
-            for sc in self._scenarios:
+            for sc in self._scenarios:  # one scenario per controller: whole or not at all
                 if sc.name == name:
                     sc.sim.controller.set_gains(gains)
+            self._gains[name] = gains
 
     def reset_gains(self, name: str | None = None) -> Gains:
         """Back to the controller's default gains; returns them."""
@@ -532,10 +534,20 @@ class SimulationRunner:
 
     def impulse(self, impulse: Array, width: float = 0.02) -> None:
         """A rectangular force pulse carrying ``impulse`` (4,) (N s, N m s) now, on every
-        scenario."""
+        scenario (all or none).
+
+        Raises:
+            ValueError: not 4 finite numbers, or ``width`` outside 1 ms to 1 s.
+        """
+        imp = np.asarray(impulse, dtype=float)
+        w = float(width)
+        if imp.shape != (4,) or not np.all(np.isfinite(imp)):
+            raise ValueError(f"impulse: expected 4 finite numbers, got {impulse!r}")
+        if not 1e-3 <= w <= 1.0:
+            raise ValueError(f"impulse width: must be in [0.001, 1] s, got {width!r}")
         with self._lock:
             for sc in self._scenarios:
-                sc.sim.disturbance.add_impulse(sc.sim.t, np.asarray(impulse, float), width)
+                sc.sim.disturbance.add_impulse(sc.sim.t, imp, w)
 
     # ------------------------------------------------------------------ compare mode
     @property
