@@ -48,18 +48,26 @@ def os_threads() -> int:
             return int(line.split()[1])
     return -1
 
+CAMERA = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0),
+          "position": (0.6, 0.6, 0.3),
+          "fov": 1.0, "near": 0.01, "far": 100.0, "image_height": 720, "image_width": 1080,
+          "look_at": (0.0, 0.0, -0.3), "up_direction": (0.0, 0.0, 1.0)}
+"""The first camera message: viser counts a connection as a client from then on."""
+
 
 class WsClient(threading.Thread):
     """A viser client without a browser: reads and counts every message."""
 
     def __init__(self, port: int):
         super().__init__(name="soak-ws-client", daemon=True)
+        import msgspec
         import viser
         from websockets.sync.client import connect
 
         self.ws = connect(f"ws://127.0.0.1:{port}",
                           subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
                           max_size=None, open_timeout=30)
+        self.ws.send(msgspec.msgpack.encode(CAMERA))  # now the server counts us as a client
         self.messages = 0
         self.bytes = 0
         self.error: str | None = None
@@ -103,6 +111,10 @@ def main() -> int:
         r.set_compare(True)
     client = WsClient(app.port)
     client.start()
+    deadline = time.monotonic() + 30
+    while not app.server.get_clients() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    print(f"clients connected: {len(app.server.get_clients())}", flush=True)
     t0 = time.monotonic()
     end = t0 + a.minutes * 60
     rows = []
