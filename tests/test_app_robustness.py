@@ -380,6 +380,24 @@ def test_arbitrary_gui_input_is_applied_or_refused_whole(app, actions, data) -> 
     r.reset()
 
 
+def test_a_stale_gain_slider_does_not_touch_the_new_controller(app) -> None:
+    """Client A moves a PID slider while client B has switched to CTC (both have kp)."""
+    import functools
+
+    p, r, rec = app.panel, app.runner, app.rec
+    p.controller.value = next(o for o in p.controller.options if o.endswith("(pid)"))
+    stale = p._cb(functools.partial(p._on_gain, "pid", "kp", 0))
+    p.controller.value = next(o for o in p.controller.options if o.endswith("(ctc)"))
+    before = r.gains("ctc")
+    p.gain_inputs[("kp", 0)]._impl.value = 0.5  # what the stale slider would read
+    rec.take()
+    stale(None)
+    notes = rec.take()
+    assert notes and notes[0][0] == "Refused" and "no longer shown" in notes[0][1]
+    assert r.gains("ctc") is before and r.running_gains() is before
+    p._sync_gain_inputs(r.gains())
+
+
 def test_gui_callback_exception_is_logged_and_shown(app, caplog) -> None:
     p, r, rec = app.panel, app.runner, app.rec
     rec.take()
@@ -604,10 +622,12 @@ def test_default_binding_is_loopback(app) -> None:
     assert ports.get(app.port) == "0100007F", ports.get(app.port)
 
 
-def test_non_loopback_host_warns(capsys) -> None:
+def test_non_loopback_host_warns(capsys, caplog) -> None:
     assert main(["--host", "0.0.0.0", "--port", "0", "--run-for", "0"]) == 0
     err = capsys.readouterr().err
     assert "warning" in err and "0.0.0.0" in err and "anyone" in err
+    assert any(rec.levelname == "WARNING" and "no authentication" in rec.getMessage()
+               for rec in caplog.records)  # start_app warns too (library use)
     assert main(["--port", "0", "--run-for", "0"]) == 0
     assert "warning" not in capsys.readouterr().err
 

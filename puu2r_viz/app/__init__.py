@@ -85,9 +85,14 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
               **runner_kwargs: Any) -> App:
     """Start the server, the simulation thread and the render loop; return at once.
 
-    A busy ``port`` moves to the next free one (``App.port`` says which).
+    A busy ``port`` moves to the next free one (``App.port`` says which). Any ``host`` but a
+    loopback one is logged as a warning: the app has no authentication.
     """
     import viser
+
+    if not _is_loopback(host):
+        log.warning("binding %s: the app has no authentication; anyone who can reach this "
+                    "address can control it and write exports", host)
 
     t0 = time.monotonic()
     kwargs: dict[str, Any] = {}

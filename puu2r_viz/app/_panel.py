@@ -489,7 +489,8 @@ class AppPanel:
                     if isinstance(default, bool):
                         self._gain_specs[(f.name, None)] = SliderSpec("bool")
                         h = gui.add_checkbox(f.name, bool(value), hint=hint)
-                        h.on_update(self._cb(functools.partial(self._on_gain, f.name, None)))
+                        h.on_update(self._cb(functools.partial(self._on_gain, name, f.name,
+                                                                     None)))
                         self.gain_inputs[(f.name, None)] = h
                         continue
                     per_axis = isinstance(default, tuple)
@@ -507,7 +508,7 @@ class AppPanel:
                             spec = self._gain_specs[key] = slider_spec(f.name, d)
                             h = gui.add_slider(f"{a} = {_fmt(v)}", spec.lo, spec.hi, spec.step,
                                                spec.to_slider(v))
-                            h.on_update(self._cb(functools.partial(self._on_gain, *key)))
+                            h.on_update(self._cb(functools.partial(self._on_gain, name, *key)))
                             self.gain_inputs[key] = h
 
     def _label(self, fname: str, axis: int | None, v: float) -> str:
@@ -524,11 +525,14 @@ class AppPanel:
             self._set_quiet(h, spec.to_slider(v))
             h.label = self._label(fname, axis, v)
 
-    def _on_gain(self, fname: str, axis: int | None, event: Any) -> None:
-        h = self.gain_inputs[(fname, axis)]
-        spec = self._gain_specs[(fname, axis)]
-        name = self.runner.controller
+    def _on_gain(self, name: str, fname: str, axis: int | None, event: Any) -> None:
         with self._gain_lock:  # read-modify-write of one whole gain set
+            if name != self._gain_name or name != self.runner.controller:
+                # another client switched the controller meanwhile: these sliders are gone
+                raise ValueError(f"the {name} gain sliders are no longer shown (the "
+                                 f"controller is now {self.runner.controller}); nothing changed")
+            h = self.gain_inputs[(fname, axis)]
+            spec = self._gain_specs[(fname, axis)]
             old = self.runner.gains(name)
             try:
                 if spec.kind == "bool":
@@ -553,8 +557,9 @@ class AppPanel:
         name = self._ctrl_by_label.get(self.controller.value)
         if name is None:
             raise ValueError(f"unknown controller {self.controller.value!r}")
-        self.runner.set_controller(name)
-        self._build_gains()
+        with self._gain_lock:  # no gain change lands between the switch and the new sliders
+            self.runner.set_controller(name)
+            self._build_gains()
         self._force.set()
 
     # ------------------------------------------------------------------ other callbacks
