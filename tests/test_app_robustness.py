@@ -402,7 +402,8 @@ def test_gui_callback_exception_is_logged_and_shown(app, caplog) -> None:
     p, r, rec = app.panel, app.runner, app.rec
     rec.take()
     orig = r.set_speed
-    r.set_speed = lambda v: (_ for _ in ()).throw(RuntimeError("injected GUI fault"))
+    r.set_speed = lambda v: (_ for _ in ()).throw(
+        RuntimeError("injected GUI fault <img src=x onerror=alert(1)>"))
     try:
         p.speed.value = 2.0
     finally:
@@ -412,6 +413,7 @@ def test_gui_callback_exception_is_logged_and_shown(app, caplog) -> None:
     assert any("GUI callback" in rec_.getMessage() and rec_.exc_info for rec_ in caplog.records)
     assert p.speed.value == pytest.approx(r.speed)  # put back to what runs
     assert wait_for(lambda: "injected GUI fault" in p.status.content)
+    assert "<img" not in p.status.content  # shown as text to every client, never as HTML
     assert r.thread_alive and p._thread.is_alive()
     p._gui_error = None
 

@@ -11,9 +11,11 @@ from __future__ import annotations
 import ast
 import dataclasses
 import functools
+import html
 import inspect
 import logging
 import math
+import re
 import textwrap
 import threading
 import time
@@ -133,6 +135,11 @@ def _update_note(note: Any, title: str, body: str, auto_close: float | None = No
             note.auto_close_seconds = auto_close
     except Exception:  # noqa: BLE001  the client went away
         pass
+
+
+def _md_text(text: str) -> str:
+    """Text for a markdown element that renders HTML: no tags, no markdown syntax."""
+    return re.sub(r"([\\`*_{}\[\]()#+!|~>-])", r"\\\1", html.escape(text, quote=False))
 
 
 def checked_value(handle: Any, label: str | None = None,
@@ -802,7 +809,7 @@ class AppPanel:
                     self._notify(None, "Error", text, color="red")
                 self._gui_error = (text, time.monotonic())
                 try:
-                    self.status.content = f"**ERROR**: {text}"
+                    self.status.content = f"**ERROR**: {_md_text(text)}"
                 except Exception:  # noqa: BLE001
                     pass
                 last_text = ("", "")
@@ -938,7 +945,7 @@ class AppPanel:
             line += "  \n**Warning:** " + ", ".join(warns)
         err = self._gui_error
         if err is not None and time.monotonic() - err[1] < ERROR_SECONDS:
-            line += f"  \n**Error:** {err[0]}"
+            line += f"  \n**Error:** {_md_text(err[0])}"
         line += f"  \n<small>cond {snap.condition:.1f}, constraint {snap.constraint:.2f}, " \
                 f"stroke margin {snap.min_stroke * 1e3:.0f} mm</small>"
         return line
