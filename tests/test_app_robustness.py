@@ -159,10 +159,24 @@ def _apply(r: SimulationRunner, cmd: tuple) -> None:
                [s["disturbance"] for s in after["scenarios"]]
 
 
+def _fresh(r: SimulationRunner) -> None:
+    r.pause()
+    r.set_compare(False)
+    r.set_controller("aftsmco")
+    for name in NAMES:
+        r.reset_gains(name)
+    r.set_plant(PlantConfig())
+    r.set_disturbance(DisturbanceConfig())
+    r.set_speed(1.0)
+    r.set_trajectory("pick_and_place")
+    r.pop_events()
+
+
 @FAST
 @given(st.lists(command, min_size=1, max_size=10))
 def test_arbitrary_commands_never_break_the_runner(runner, cmds) -> None:
     r = runner
+    _fresh(r)  # every example from the same start: failures reproduce and shrink
     for cmd in cmds:
         _apply(r, cmd)
         assert r.thread_alive
@@ -687,3 +701,15 @@ def test_an_impulse_with_an_infinite_force_is_refused() -> None:
     for width in (0.0, 1e-66, math.nan, 5.0):
         with pytest.raises(ValueError, match="width"):
             r.impulse(np.ones(4), width)
+
+
+def test_absurd_velocity_noise_stops_with_a_finite_history() -> None:
+    """Found here: 1.8e100 m/s of velocity noise made AFTSMCO's force non-finite; the run
+    stopped, but its last recorded row held NaN diagnostics (sim fix)."""
+    r = SimulationRunner(playing=False, controller="aftsmco", trajectory="pick_and_place",
+                         disturbance=DisturbanceConfig(), history_seconds=2.0)
+    r.set_plant(PlantConfig(noise_vel=(1.8124289100127386e100,) * 4))
+    r.step(50)
+    snap = r.snapshot()
+    assert snap.state == "stopped" and snap.scenarios[0].stop is not None
+    assert_history_finite(r)

@@ -69,7 +69,8 @@ class Gains:
                     raise ValueError(f"{f.name}: expected {want}, got {type(v).__name__} {v!r}")
                 object.__setattr__(self, f.name, bool(v))
                 continue
-            if isinstance(v, (tuple, list, np.ndarray)) or f.type in ("Axis", "tuple"):
+            if f.type in ("Axis", "tuple") or (
+                    isinstance(v, (tuple, list, np.ndarray)) and f.type not in ("float", "int")):
                 object.__setattr__(self, f.name, per_axis(v, f.name))
             elif isinstance(v, (int, float, np.floating, np.integer)):
                 if not np.isfinite(v):

@@ -352,14 +352,19 @@ class Simulator:
         self.controller.applied(F_app)
         self.disturbance.advance()
         diag = self.controller.diagnostics()
+        dhat, switching = diag.get("dhat", 0.0), diag.get("switching", 0.0)
+        stopped_now = self._n_stopped != np.count_nonzero(self.status)
+        if stopped_now:  # a controller that blew up (e.g. on absurd noise) may report NaN:
+            # the recorded history stays finite (the stop reason says what happened)
+            dhat, switching = (np.nan_to_num(np.asarray(a, dtype=float), nan=0.0, posinf=0.0,
+                                             neginf=0.0) for a in (dhat, switching))
         self.history.append(t, sat, ref=ref.X, X=self.X, Xdot=self.Xdot, error=err, q=self.q,
-                            tau=tau, F=F_app, F_d=Fd[0, 0], dhat=diag.get("dhat", 0.0),
-                            switching=diag.get("switching", 0.0))
+                            tau=tau, F=F_app, F_d=Fd[0, 0], dhat=dhat, switching=switching)
         self.X, self.Xdot, self.q = X_new, Xd_new, q
         self.tau, self.F, self.saturated = tau, F_app, sat
         self.step_count += 1
         self.t = self.step_count * dt  # a product, not a running sum: run() precomputes times
-        if self._n_stopped != np.count_nonzero(self.status):
+        if stopped_now:
             self._record_stops(t, err)
 
     def _stop_all(self, message: str, kind: str) -> None:
