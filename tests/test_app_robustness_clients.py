@@ -120,6 +120,8 @@ def test_hostile_values_over_the_websocket_are_refused(app) -> None:
         for v in (math.nan, math.inf, -1e308, 1e308, 99.0):
             a.send_value(p.speed, v)
             a.send_value(p.payload, v)
+        a.send_value(p.speed, "not a number")  # viser's own cast fails: its problem, not ours
+        a.send_value(p.loop, "yes")
         a.send_value(p.controller, "no such controller")
         a.send_value(p.trajectory, "../../etc/passwd")
         # the callbacks run in viser's pool: wait until the controls are back to what runs
@@ -128,7 +130,10 @@ def test_hostile_values_over_the_websocket_are_refused(app) -> None:
         assert r.speed == speed and r.plant.payload == payload
         b.send_value(p.speed, 2.0)  # a valid value from another client is applied
         assert wait_for(lambda: r.speed == 2.0)
-        assert _alive(app) and a.error is None and b.error is None
+        assert _alive(app) and b.error is None
+        c = WsClient(app.port)  # the server still takes new clients
+        assert wait_for(lambda: c.received > 5)
+        c.close()
     finally:
         a.close()
         b.close()
