@@ -316,6 +316,8 @@ panel_action = st.one_of(
               st.text(max_size=6) | st.just("valid")),
     st.tuples(st.just("gizmo"), pose),
     st.tuples(st.just("replay_time"), slider_value),
+    st.tuples(st.just("checkbox"), st.sampled_from(["compare", "loop", "replay"]), st.booleans()),
+    st.tuples(st.just("reset_gains"), st.just(None)),
 )
 
 
@@ -357,6 +359,12 @@ def _do(p, action, data) -> bool:
         p.gizmo.position = action[1][:3]
         p._cb(p._on_target)(None)
         return True
+    if kind == "checkbox":
+        getattr(p, action[1]).value = action[2]
+        return True
+    if kind == "reset_gains":
+        p.reset_gains.value = True  # a click
+        return True
     if kind == "replay_time":
         p.replay_time.value = action[1]
         return _inside(action[1], p.replay_time)
@@ -373,6 +381,8 @@ def test_arbitrary_gui_input_is_applied_or_refused_whole(app, actions, data) -> 
         in_range = _do(p, action, data)
         notes = rec.take()
         assert not [n for n in notes if n[0] == "Error"], (action, notes)
+        if action[0] == "checkbox" and action[1] == "replay" and notes:
+            assert notes[0][1] == "nothing recorded yet"  # right after a reset
         if not in_range:
             assert any(t == "Refused" and b for t, b in notes), (action, notes)
             after = _state_of(r)
