@@ -9,17 +9,15 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import dataclasses
 import pstats
 import time
 
 import numpy as np
+from bench_model import machine
 
 import puu2r_viz as pv
 from puu2r_viz.control import CONTROLLERS, make_controller
 from puu2r_viz.sim import PlantConfig, Simulator, experiment1, paper_disturbance
-
-from bench_model import machine
 
 
 def single(name: str, P: pv.MechanismParams, repeat: int = 3) -> float:

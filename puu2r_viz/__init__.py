@@ -41,6 +41,8 @@ from .model._kinematics import task_acceleration as task_acceleration
 from .model._kinematics import task_to_twist as task_to_twist
 from .model._kinematics import task_velocity as task_velocity
 from .model._kinematics import twist_from_joint_rates as twist_from_joint_rates
-from .model._kinematics import twist_rate_from_joint_accelerations as twist_rate_from_joint_accelerations
+from .model._kinematics import (
+    twist_rate_from_joint_accelerations as twist_rate_from_joint_accelerations,
+)
 from .model._kinematics import workspace_margins as workspace_margins
 from .model._params import MechanismParams as MechanismParams

@@ -6,10 +6,9 @@ import dataclasses
 
 import numpy as np
 import pytest
+from model_support import box_poses, circle, kinetic_energy_points, points, potential_energy_points
 
 import puu2r_viz as pv
-from model_support import (box_poses, circle, kinetic_energy_points, points,
-                           potential_energy_points)
 
 P = pv.MechanismParams()
 P1 = dataclasses.replace(P, payload=1.0)
@@ -26,7 +25,7 @@ def test_mass_matrix_spd_and_matches_kinetic_energy():
     np.testing.assert_allclose(M, np.swapaxes(M, -1, -2), atol=1e-14)
     assert np.linalg.eigvalsh(M).min() > 0
     rng = np.random.default_rng(3)
-    for X, Mi in zip(POSES[:10], M):
+    for X, Mi in zip(POSES[:10], M, strict=True):
         Xd = rng.normal(size=4) * [0.2, 0.2, 0.2, 1.0]
         assert 0.5 * Xd @ Mi @ Xd == pytest.approx(kinetic_energy_points(P1, X, Xd), rel=1e-8)
 
@@ -57,8 +56,8 @@ def test_coriolis_from_christoffel_symbols():
 def test_static_forces_are_potential_gradient():
     h = 1e-6
     for X in POSES[:10]:
-        grad = np.array([(potential_energy_points(P1, X + h * e) - potential_energy_points(P1, X - h * e))
-                         / (2 * h) for e in np.eye(4)])
+        U = lambda x: potential_energy_points(P1, x)  # noqa: E731
+        grad = np.array([(U(X + h * e) - U(X - h * e)) / (2 * h) for e in np.eye(4)])
         np.testing.assert_allclose(pv.gravity_vector(P1, X), grad, atol=1e-6)
         tau = pv.inverse_dynamics(P1, X, np.zeros(4), np.zeros(4))
         np.testing.assert_allclose(tau, np.linalg.solve(pv.jacobian(P1, X).T, grad), atol=1e-6)
@@ -77,7 +76,7 @@ def test_power_balance_along_experiment2(params):
     def energy(tt):
         Xs, Xds, _ = circle(tt, w)
         return np.array([kinetic_energy_points(params, a, b) + potential_energy_points(params, a)
-                         for a, b in zip(Xs, Xds)])
+                         for a, b in zip(Xs, Xds, strict=True)])
 
     dE = (energy(t + h) - energy(t - h)) / (2 * h)
     np.testing.assert_allclose(power, dE, atol=1e-4 * np.abs(power).max())

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from model_support import box_poses, circle, expm_so3, general_points, points
 
 import puu2r_viz as pv
-from model_support import box_poses, circle, expm_so3, general_points, points
 
 P = pv.MechanismParams()
 RNG = np.random.default_rng(7)
@@ -37,7 +37,7 @@ def test_closure_and_independent_ik():
     q = pv.inverse_kinematics(P, POSES)
     pts = pv.mechanism_points(P, POSES)
     np.testing.assert_allclose(np.linalg.norm(pts.B - pts.A, axis=-1), P.L, atol=1e-12)
-    for X, qi in zip(POSES, q):
+    for X, qi in zip(POSES, q, strict=True):
         np.testing.assert_allclose(qi, points(P, X)[3], atol=1e-12)
     # the working mode's sliders sit on the outer side of each bar point
     np.testing.assert_allclose(np.linalg.norm(pts.n, axis=-1), 1.0, atol=1e-12)
@@ -238,7 +238,8 @@ def test_outside_workspace_raises_with_chain_and_amount():
     with pytest.raises(pv.WorkspaceError) as exc:
         pv.inverse_kinematics(P, [0.08, 0.3, -0.02, 0.25])
     assert exc.value.kind == "stroke" and exc.value.chain == 2
-    assert "beyond its stroke" in str(exc.value) and exc.value.amount == pytest.approx(0.11, abs=0.01)
+    assert "beyond its stroke" in str(exc.value)
+    assert exc.value.amount == pytest.approx(0.11, abs=0.01)
     batch = np.array([P.home_pose, [0.0, 0.0, -0.7, 0.0]])
     with pytest.raises(pv.WorkspaceError, match="batch index 1"):
         pv.jacobian(P, batch)

@@ -13,8 +13,7 @@ from hypothesis import strategies as st
 import puu2r_viz as pv
 from puu2r_viz.config import ConfigError, config_from_dict
 from puu2r_viz.control import CONTROLLERS, make_controller
-from puu2r_viz.sim import (DisturbanceConfig, Hold, PlantConfig, SimConfig, Simulator,
-                           experiment1)
+from puu2r_viz.sim import DisturbanceConfig, Hold, PlantConfig, SimConfig, Simulator, experiment1
 
 P = pv.MechanismParams()
 anything = st.floats(allow_nan=True, allow_infinity=True, width=64)

@@ -33,6 +33,8 @@ from ._kinematics import task_acceleration as task_acceleration
 from ._kinematics import task_to_twist as task_to_twist
 from ._kinematics import task_velocity as task_velocity
 from ._kinematics import twist_from_joint_rates as twist_from_joint_rates
-from ._kinematics import twist_rate_from_joint_accelerations as twist_rate_from_joint_accelerations
+from ._kinematics import (
+    twist_rate_from_joint_accelerations as twist_rate_from_joint_accelerations,
+)
 from ._kinematics import workspace_margins as workspace_margins
 from ._params import MechanismParams as MechanismParams
