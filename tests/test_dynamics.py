@@ -25,7 +25,7 @@ def test_mass_matrix_spd_and_matches_kinetic_energy():
     np.testing.assert_allclose(M, np.swapaxes(M, -1, -2), atol=1e-14)
     assert np.linalg.eigvalsh(M).min() > 0
     rng = np.random.default_rng(3)
-    for X, Mi in zip(POSES[:10], M, strict=True):
+    for X, Mi in zip(POSES[:10], M[:10], strict=True):
         Xd = rng.normal(size=4) * [0.2, 0.2, 0.2, 1.0]
         assert 0.5 * Xd @ Mi @ Xd == pytest.approx(kinetic_energy_points(P1, X, Xd), rel=1e-8)
 
