@@ -142,6 +142,16 @@ def _md_text(text: str) -> str:
     return re.sub(r"([\\`*_{}\[\]()#+!|~>-])", r"\\\1", html.escape(text, quote=False))
 
 
+def _same_value(a: Any, b: Any) -> bool:
+    """Equal, with NaN equal to NaN (a refused NaN still shown counts as unchanged)."""
+    try:
+        if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+            return True
+        return bool(a == b)
+    except Exception:  # noqa: BLE001  odd types from the wire: treat as unchanged
+        return True
+
+
 def checked_value(handle: Any, label: str | None = None,
                   snap: Callable[[Any, float], None] | None = None) -> float:
     """A slider's value as a finite float inside the slider's [min, max] (a client can send
@@ -228,14 +238,16 @@ class AppPanel:
         def wrapped(event: Any) -> None:
             if getattr(self._quiet, "on", False):
                 return
+            target = getattr(event, "target", None)
+            refused_value = getattr(target, "value", None)
             try:
                 fn(event)
             except _Reported as rep:
                 log.info("GUI action failed (%s): %s", name, rep.__cause__)
-                self._restore_controls()
+                self._restore_controls(target, refused_value)
             except REFUSED as exc:
                 log.info("GUI action refused (%s): %s", name, exc)
-                self._restore_controls()
+                self._restore_controls(target, refused_value)
                 self._notify(event, "Refused", _message(exc), color="red")
             except Exception as exc:  # noqa: BLE001  a bug must not kill the GUI
                 log.exception("GUI callback %s failed", name)
@@ -251,32 +263,46 @@ class AppPanel:
         """``checked_value`` of a slider, a rounding overshoot written back quietly."""
         return checked_value(handle, label, snap=self._set_quiet)
 
-    def _restore_controls(self) -> None:
-        """Every run, plant and disturbance control back to the runner's values (quietly)."""
+    def _restore_controls(self, only: Any = None, refused_value: Any = None) -> None:
+        """Controls back to the runner's values (quietly).
+
+        After a refused value, only its own control (``only``) is put back, and only if it
+        still shows the refused value: a newer value from another client may have landed
+        meanwhile, and its own callback decides on it (putting every control back here
+        would drop such a value unseen). Without ``only`` (an internal error) every run,
+        plant, disturbance and gain control is put back.
+        """
+        if only is not None and not _same_value(getattr(only, "value", None), refused_value):
+            return
+
+        def put(handle: Any, value: Any) -> None:
+            if only is None or handle is only:
+                self._set_quiet(handle, value)
+
         try:
             r = self.runner
-            self._set_quiet(self.speed, r.speed)
-            self._set_quiet(self.loop, r.loop)
-            self._set_quiet(self.compare, r.compare)
-            self._set_quiet(self.trajectory, TRAJECTORIES[r.trajectory_name])
-            self._set_quiet(self.controller,
-                            f"{CONTROLLERS[r.controller].label} ({r.controller})")
+            put(self.speed, r.speed)
+            put(self.loop, r.loop)
+            put(self.compare, r.compare)
+            put(self.trajectory, TRAJECTORIES[r.trajectory_name])
+            put(self.controller, f"{CONTROLLERS[r.controller].label} ({r.controller})")
             p, d = r.plant, r.disturbance
-            self._set_quiet(self.payload, p.payload)
-            self._set_quiet(self.mismatch, p.mass_mismatch * 100)
-            self._set_quiet(self.noise_pos, p.noise_pos[0] * 1e3)
-            self._set_quiet(self.noise_vel, p.noise_vel[0] * 1e3)
+            put(self.payload, p.payload)
+            put(self.mismatch, p.mass_mismatch * 100)
+            put(self.noise_pos, p.noise_pos[0] * 1e3)
+            put(self.noise_vel, p.noise_vel[0] * 1e3)
             for k in range(4):
-                self._set_quiet(self.amp[k], d.amplitude[k])
-                self._set_quiet(self.freq[k], d.frequency[k])
+                put(self.amp[k], d.amplitude[k])
+                put(self.freq[k], d.frequency[k])
             if not np.isfinite(self.impulse_size.value) or not (
                     self.impulse_size.min <= self.impulse_size.value <= self.impulse_size.max):
-                self._set_quiet(self.impulse_size, 0.5)
+                put(self.impulse_size, 0.5)
             rt = self.replay_time
             if not np.isfinite(rt.value) or not rt.min <= rt.value <= rt.max:
-                self._set_quiet(rt, rt.max)
+                put(rt, rt.max)
             with self._gain_lock:
-                if self.gain_inputs and self._gain_name == r.controller:
+                if (self.gain_inputs and self._gain_name == r.controller
+                        and (only is None or any(h is only for h in self.gain_inputs.values()))):
                     self._sync_gain_inputs(r.gains())
         except Exception:  # noqa: BLE001  best effort; never mask the first error
             log.exception("could not restore the controls")
