@@ -36,10 +36,8 @@ from ..sim import (
     Trajectory,
     Waypoints,
     check_trajectory,
-    experiment1,
-    experiment2,
+    named_trajectory,
     paper_disturbance,
-    pick_and_place,
     point_to_point,
 )
 
@@ -282,18 +280,12 @@ class SimulationRunner:
         return _Scenario(name, sim)
 
     def _make_trajectory(self, name: str, target: Array | None = None) -> Trajectory:
-        if name == "experiment1":
-            return experiment1()
-        if name == "experiment2":
-            return experiment2()
-        if name == "pick_and_place":
-            return pick_and_place()
-        if name == "hold":
-            return Hold(tuple(float(v) for v in self.params.home_pose))  # type: ignore[arg-type]
         if name == "target":
             target = self.params.home_pose if target is None else target
             return Hold(tuple(float(v) for v in target))  # type: ignore[arg-type]
-        raise ValueError(f"unknown trajectory {name!r}; known: {', '.join(TRAJECTORIES)}")
+        if name not in TRAJECTORIES:
+            raise ValueError(f"unknown trajectory {name!r}; known: {', '.join(TRAJECTORIES)}")
+        return named_trajectory(name, self.params)
 
     @property
     def _primary(self) -> _Scenario:
