@@ -42,13 +42,11 @@ FAST = settings(max_examples=60, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
+from app_support import poll  # noqa: E402
+
+
 def wait_for(cond, timeout: float = 20.0, period: float = 0.02) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(period)
-    return cond()
+    return poll(cond, timeout, period)
 
 
 def assert_history_finite(r: SimulationRunner) -> None:

@@ -11,18 +11,14 @@ import time
 import msgspec
 import pytest
 import viser
+from app_support import poll
 from websockets.sync.client import connect
 
 from puu2r_viz.app import start_app
 
 
 def wait_for(cond, timeout: float = 30.0, period: float = 0.05) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(period)
-    return cond()
+    return poll(cond, timeout, period)
 
 CAMERA = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0),
           "position": (0.6, 0.6, 0.3),

@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from app_support import poll
 
 from puu2r_viz.app._state import Metrics, SimulationRunner, replace_gain
 from puu2r_viz.control import PIDGains
@@ -17,12 +18,7 @@ from puu2r_viz.sim import DisturbanceConfig, PlantConfig
 
 
 def wait_for(cond, timeout: float = 5.0, period: float = 0.02) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(period)
-    return cond()
+    return poll(cond, timeout, period)
 
 
 @pytest.fixture

@@ -1,0 +1,16 @@
+"""Shared helpers of the app tests."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+
+def poll(cond: Callable[[], object], timeout: float, period: float = 0.02) -> bool:
+    """True as soon as ``cond()`` holds, polling every ``period`` s for at most ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(period)
+    return bool(cond())
