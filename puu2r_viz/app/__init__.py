@@ -169,12 +169,6 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"error: cannot serve on {args.host}:{args.port}: {exc}", file=sys.stderr)
         return 1
-    if args.port and app.port != args.port:
-        print(f"port {args.port} is busy: serving on {app.port} instead")
-    print(f"puu2r-viz serving at {app.url}  (up in {app.startup_seconds:.1f} s; Ctrl-C stops)",
-          flush=True)
-    if args.open:
-        webbrowser.open(app.url)
     stop = threading.Event()
 
     def _term(signum: int, frame: Any) -> None:
@@ -183,10 +177,17 @@ def main(argv: list[str] | None = None) -> int:
     prev: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
         # Ctrl-C and SIGTERM both end the wait (SIGINT explicitly: a shell may start us with
-        # it ignored), then everything is stopped and joined below.
+        # it ignored), then everything is stopped and joined below. Installed before the
+        # "serving at" line, so a Ctrl-C right after it is never a traceback.
         for sig in (signal.SIGINT, signal.SIGTERM):
             prev[sig] = signal.signal(sig, _term)
     try:
+        if args.port and app.port != args.port:
+            print(f"port {args.port} is busy: serving on {app.port} instead")
+        print(f"puu2r-viz serving at {app.url}  (up in {app.startup_seconds:.1f} s; "
+              "Ctrl-C stops)", flush=True)
+        if args.open:
+            webbrowser.open(app.url)
         stop.wait(args.run_for) if args.run_for is not None else _wait_forever(stop)
     except KeyboardInterrupt:
         pass
