@@ -49,6 +49,22 @@ def wait_for(cond, timeout: float = 20.0, period: float = 0.02) -> bool:
     return poll(cond, timeout, period)
 
 
+def play_fresh(app) -> None:
+    """Put the shared app into a known, endless run (AFTSMCO on Experiment 1, looping, 1x,
+    from t = 0) and play it: earlier tests leave arbitrary controllers, trajectories, speeds
+    and loop settings behind, and a finite run that ends mid-test would look like a stall."""
+    p, r = app.panel, app.runner
+    p.replay.value = False
+    r.set_compare(False)
+    r.set_controller("aftsmco")
+    r.set_trajectory("experiment1")
+    r.set_speed(1.0)
+    r.loop = True
+    r.reset()
+    r.play()
+    assert wait_for(lambda: r.snapshot().state == "running")
+
+
 def assert_history_finite(r: SimulationRunner) -> None:
     for res in r.results():
         for f in HISTORY_FIELDS:
@@ -442,7 +458,7 @@ def test_gui_callback_exception_is_logged_and_shown(app, caplog) -> None:
 
 def test_render_loop_exception_is_shown_and_survived(app) -> None:
     p, r, rec = app.panel, app.runner, app.rec
-    r.play()
+    play_fresh(app)
     rec.take()
     orig = p._draw
     p._draw = lambda snap: (_ for _ in ()).throw(RuntimeError("injected render fault"))
@@ -460,7 +476,7 @@ def test_render_loop_exception_is_shown_and_survived(app) -> None:
 
 def test_simulation_fault_reaches_the_page_status(app) -> None:
     p, r = app.panel, app.runner
-    r.play()
+    play_fresh(app)
     sim = r.call_locked(lambda: r._primary.sim)
     sim.step = lambda *a, **k: (_ for _ in ()).throw(RuntimeError("injected sim fault"))
     try:
@@ -535,7 +551,7 @@ def _no_leftovers(folder: Path, before: set[str]) -> None:
 
 def test_export_to_an_unwritable_folder_is_a_message_and_the_run_goes_on(app, tmp_path) -> None:
     p, r, rec = app.panel, app.runner, app.rec
-    r.play()
+    play_fresh(app)
     old = p.export_dir
     try:
         # not a folder at all (root ignores permission bits, so this one works for everyone)
@@ -586,7 +602,7 @@ def test_read_only_folder_by_permission_error(app, tmp_path, monkeypatch) -> Non
 @pytest.mark.parametrize("where", ["png", "zip", "rename"])
 def test_full_disk_leaves_nothing_half_written(app, tmp_path, monkeypatch, where) -> None:
     p, r, rec = app.panel, app.runner, app.rec
-    r.play()
+    play_fresh(app)
     old_dir = p.export_dir
     p.export_dir = tmp_path
     full = OSError(errno.ENOSPC, "No space left on device")

@@ -161,9 +161,8 @@ def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
         second.goto(app.url)
         second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
         a0, b0 = _sim_time(page), _sim_time(second)
-        time.sleep(1.5)
-        a1, b1 = _sim_time(page), _sim_time(second)
-        assert a1 > a0 and b1 > b0, (a0, a1, b0, b1)
+        # both pages show time moving on (a starved software-rendered page may take a while)
+        assert wait_for(lambda: _sim_time(page) > a0 and _sim_time(second) > b0, 60), (a0, b0)
         assert len(app.server.get_clients()) >= 2
         # a change made in one tab shows in the other (one shared panel)
         second.get_by_role("button", name="Pause").click()
