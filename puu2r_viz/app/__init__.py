@@ -21,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from ._panel import AppPanel as AppPanel
+from ._scene import MeshError as MeshError
+from ._scene import check_meshes
 from ._state import SimulationRunner as SimulationRunner
 from ._state import Snapshot as Snapshot
 
@@ -107,6 +109,7 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
         except ImportError:
             pass
     kwargs.update(runner_kwargs)
+    check_meshes()  # a broken install says which file, before anything is bound
     runner = SimulationRunner(playing=playing, **kwargs)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     server.gui.set_panel_label("puu2r-viz: 2-(PUU)2R")
@@ -166,6 +169,9 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         app = start_app(args.host, args.port, config=args.config, export_dir=args.export_dir)
+    except MeshError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except OSError as exc:
         print(f"error: cannot serve on {args.host}:{args.port}: {exc}", file=sys.stderr)
         return 1

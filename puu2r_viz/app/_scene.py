@@ -19,8 +19,19 @@ from numpy.typing import NDArray
 
 from ..model import RAIL_DIRECTIONS, MechanismParams, MechanismPoints, mechanism_points
 
-MESH_DIR = Path(__file__).resolve().parents[2] / "meshes"
-"""The committed meshes (regenerate with ``python scripts/make_meshes.py``)."""
+_PACKAGE_MESHES = Path(__file__).resolve().parents[1] / "meshes"
+"""Where a wheel (``pip install .``) puts the meshes (setup.py copies them there)."""
+
+_SOURCE_MESHES = Path(__file__).resolve().parents[2] / "meshes"
+"""The committed meshes of a clone or an editable install."""
+
+MESH_DIR = _PACKAGE_MESHES if _PACKAGE_MESHES.is_dir() else _SOURCE_MESHES
+"""The meshes this process loads (regenerate with ``python scripts/make_meshes.py``)."""
+
+
+class MeshError(RuntimeError):
+    """A mesh file of the 3-D view is missing or unreadable; the message says what to do."""
+
 
 # Dimensions the meshes were generated with (scripts/make_meshes.py); the view scales the
 # arm by L, the lateral bars by r, s and the platform by e when the geometry differs.
@@ -49,14 +60,33 @@ WARNING_TINT: RGB = (245, 180, 0)
 
 @functools.cache
 def load_mesh(name: str, mesh_dir: Path = MESH_DIR) -> trimesh.Trimesh:
-    """One mesh of meshes/ by name (e.g. ``"arm"``), loaded once per process."""
+    """One mesh of meshes/ by name (e.g. ``"arm"``), loaded once per process.
+
+    Raises:
+        MeshError: the file is missing, unreadable or not a triangle mesh.
+    """
     path = Path(mesh_dir) / f"{name}.stl"
-    if not path.exists():
-        raise FileNotFoundError(
-            f"{path} is missing: run `python scripts/make_meshes.py --out {mesh_dir}`")
-    mesh = trimesh.load(path, force="mesh")
-    assert isinstance(mesh, trimesh.Trimesh)
+    fix = (f"reinstall puu2r-viz, or regenerate the meshes with "
+           f"`python scripts/make_meshes.py --out {mesh_dir}` from a clone")
+    if not path.is_file():
+        raise MeshError(f"mesh file {path} is missing: {fix}")
+    try:
+        mesh = trimesh.load(path, force="mesh")
+    except Exception as exc:  # noqa: BLE001  trimesh raises many kinds for a bad file
+        raise MeshError(f"mesh file {path} cannot be read ({exc}): {fix}") from exc
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise MeshError(f"mesh file {path} holds no triangles: {fix}")
     return mesh
+
+
+def check_meshes(mesh_dir: Path = MESH_DIR) -> None:
+    """Load every mesh the view draws (cached), so that a broken install fails at start-up.
+
+    Raises:
+        MeshError: naming the first missing or unreadable file and what to do.
+    """
+    for part in COLORS:
+        load_mesh(part, mesh_dir)
 
 
 def _wxyz_rz(angle: float | NDArray[np.float64]) -> NDArray[np.float64]:
