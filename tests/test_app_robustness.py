@@ -62,7 +62,8 @@ def play_fresh(app) -> None:
     r.loop = True
     r.reset()
     r.play()
-    assert wait_for(lambda: r.snapshot().state == "running")
+    # running, with something recorded (an export of an empty history is refused)
+    assert wait_for(lambda: r.snapshot().state == "running" and r.snapshot().steps > 50)
 
 
 def assert_history_finite(r: SimulationRunner) -> None:
