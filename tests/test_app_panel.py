@@ -12,21 +12,18 @@ import zipfile
 
 import numpy as np
 import pytest
+from app_support import poll
 from browser_support import png_to_array
 
 from puu2r_viz.app import _is_loopback, main, start_app
-from puu2r_viz.app._panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.app._state import TRAJECTORIES
+from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.control import CONTROLLERS, AFTSMCOGains, PIDGains
 
 
-def wait_for(cond, timeout: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(0.02)
-    return cond()
+def wait_for(cond, timeout: float = 30.0) -> bool:
+    """Generous: the machine's cores are shared, a first step may compile kernels."""
+    return poll(cond, timeout)
 
 
 @pytest.fixture(scope="module")
@@ -59,15 +56,16 @@ def test_field_docs_and_slider_specs() -> None:
 
 def test_controls_exist(app) -> None:
     p = app.panel
-    assert p.run_buttons.options == ("Play", "Pause", "Step", "Reset")
-    assert len(p.controller.options) == len(CONTROLLERS)
-    assert set(p.trajectory.options) == set(TRAJECTORIES.values())
+    assert p["run"].run_buttons.options == ("Play", "Pause", "Step", "Reset")
+    assert len(p["controller"].controller.options) == len(CONTROLLERS)
+    assert set(p["run"].trajectory.options) == set(TRAJECTORIES.values())
     fields = {f.name for f in dataclasses.fields(CONTROLLERS[app.runner.controller].gains_type)}
-    assert {k[0] for k in p.gain_inputs} == fields
+    assert {k[0] for k in p["controller"].gain_inputs} == fields
 
 
 def _select_controller(p, name: str) -> None:
-    p.controller.value = next(o for o in p.controller.options if o.endswith(f"({name})"))
+    h = p["controller"].controller
+    h.value = next(o for o in h.options if o.endswith(f"({name})"))
 
 
 def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
@@ -75,7 +73,7 @@ def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
     for name in ("pid", "aftsmco"):
         _select_controller(p, name)
         assert r.controller == name
-        for h in list(p.gain_inputs.values()):
+        for h in list(p["controller"].gain_inputs.values()):
             if isinstance(h.value, bool):
                 h.value = not h.value
                 h.value = not h.value
@@ -86,7 +84,7 @@ def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
                 assert isinstance(g, CONTROLLERS[name].gains_type)
                 assert r.running_gains() is g  # whole, and what the controller runs
         r.reset_gains()
-        p._sync_gain_inputs(r.gains())
+        p["controller"].show_gains(r.gains())
         assert r.gains() == CONTROLLERS[name].gains_type()
         r.reset()
     assert r.thread_alive and r.snapshot().state in ("running", "paused")
@@ -95,13 +93,13 @@ def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
 def test_gain_slider_reaches_the_controller(app) -> None:
     p, r = app.panel, app.runner
     _select_controller(p, "pid")
-    h = p.gain_inputs[("kp", 0)]
+    h = p["controller"].gain_inputs[("kp", 0)]
     h.value = 3.0
     assert r.running_gains().kp[0] == pytest.approx(1000.0)
     assert h.label == "x = 1e+03"
-    p.reset_gains.value = True  # a click
+    p["controller"].reset_gains.value = True  # a click
     assert r.gains() == PIDGains()
-    assert p.gain_inputs[("kp", 0)].label == f"x = {PIDGains().kp[0]:.3g}"
+    assert p["controller"].gain_inputs[("kp", 0)].label == f"x = {PIDGains().kp[0]:.3g}"
 
 
 def test_controller_switch_keeps_running(app) -> None:
@@ -109,7 +107,7 @@ def test_controller_switch_keeps_running(app) -> None:
     r.play()
     t0 = r.snapshot().t
     _select_controller(p, "smc")
-    assert {k[0] for k in p.gain_inputs} == {"lam", "k", "boundary"}
+    assert {k[0] for k in p["controller"].gain_inputs} == {"lam", "k", "boundary"}
     assert wait_for(lambda: r.snapshot().t > t0 + 0.2)
     snap = r.snapshot()
     assert snap.controller == "smc" and snap.scenarios[0].alive and snap.state == "running"
@@ -117,58 +115,58 @@ def test_controller_switch_keeps_running(app) -> None:
 
 def test_plant_disturbance_and_impulse_controls(app) -> None:
     p, r = app.panel, app.runner
-    for h in (p.payload, p.mismatch, p.noise_pos, p.noise_vel):
+    for h in (p["plant"].payload, p["plant"].mismatch, p["plant"].noise_pos, p["plant"].noise_vel):
         h.value = h.max
         h.value = h.min
-    p.payload.value = 2.0
+    p["plant"].payload.value = 2.0
     assert r.plant.payload == 2.0
-    p.mismatch.value = 20.0
+    p["plant"].mismatch.value = 20.0
     assert r.plant.mass_mismatch == pytest.approx(0.2)
-    for h in (*p.amp, *p.freq):
+    for h in (*p["plant"].amp, *p["plant"].freq):
         h.value = h.max
         h.value = h.min
-    p.amp[0].value = 7.0
+    p["plant"].amp[0].value = 7.0
     assert r.disturbance.amplitude[0] == 7.0
-    p.dist_buttons.value = "Off"
+    p["plant"].dist_buttons.value = "Off"
     assert r.disturbance.amplitude == (0.0,) * 4
-    p.dist_buttons.value = "Paper"
+    p["plant"].dist_buttons.value = "Paper"
     assert r.disturbance.amplitude == (5.0, 5.0, 5.0, 0.2)
-    p.impulse_buttons.value = "y"
+    p["plant"].impulse_buttons.value = "y"
     sim = r.call_locked(lambda: r._primary.sim)
     assert sim.disturbance._impulses, "impulse queued"
-    p.speed.value = p.speed.max
+    p["run"].speed.value = p["run"].speed.max
     assert r.speed == 4.0
-    p.speed.value = p.speed.min
+    p["run"].speed.value = p["run"].speed.min
     assert r.speed == pytest.approx(0.1)
-    p.speed.value = 1.0
+    p["run"].speed.value = 1.0
 
 
 def test_trajectory_dropdown_and_target(app) -> None:
     p, r = app.panel, app.runner
     for name, label in TRAJECTORIES.items():
-        p.trajectory.value = label
+        p["run"].trajectory.value = label
         assert r.trajectory_name == name
-    assert p.gizmo.visible
+    assert p["run"].gizmo.visible
     before = r.trajectory
-    p.gizmo.position = (0.3, 0.0, -0.3)  # unreachable
-    p._cb(p._on_target)(None)
+    p["run"].gizmo.position = (0.3, 0.0, -0.3)  # unreachable
+    p["run"].callback(p["run"]._on_target)(None)
     assert r.trajectory is before
-    np.testing.assert_allclose(p.gizmo.position, p._accepted_target[:3])
-    p.gizmo.position = (0.03, 0.02, -0.29)
-    p._cb(p._on_target)(None)
+    np.testing.assert_allclose(p["run"].gizmo.position, p["run"]._accepted_target[:3])
+    p["run"].gizmo.position = (0.03, 0.02, -0.29)
+    p["run"].callback(p["run"]._on_target)(None)
     assert r.trajectory is not before and r.trajectory_name == "target"
-    p.trajectory.value = TRAJECTORIES["experiment1"]
-    assert not p.gizmo.visible
+    p["run"].trajectory.value = TRAJECTORIES["experiment1"]
+    assert not p["run"].gizmo.visible
 
 
 def test_compare_mode_draws_ghosts(app) -> None:
     p, r = app.panel, app.runner
     _select_controller(p, "aftsmco")
-    p.compare.value = True
+    p["run"].compare.value = True
     assert r.scenario_names() == ["aftsmco", "pid", "smc"]
-    assert wait_for(lambda: set(p.ghosts) >= {"pid", "smc"} and p.cmp_plot is not None)
-    assert wait_for(lambda: "PID" in p.figures.content and "SMC" in p.figures.content)
-    p.compare.value = False
+    assert wait_for(lambda: set(p.ghosts) >= {"pid", "smc"} and p["run"].cmp_plot is not None)
+    assert wait_for(lambda: "PID" in p["run"].figures.content and "SMC" in p["run"].figures.content)
+    p["run"].compare.value = False
     assert r.scenario_names() == ["aftsmco"]
 
 
@@ -177,7 +175,7 @@ def test_export_from_the_panel(app) -> None:
     r.play()
     assert wait_for(lambda: r.snapshot().t > 0.5)
     s0 = r.snapshot()
-    bundle = p.export(None)
+    bundle = p["export"].export(None)
     s1 = r.snapshot()
     assert s1.t > s0.t or s1.run_id > s0.run_id  # the run went on (a loop restarts it)
     names = set(bundle.files)
@@ -187,20 +185,20 @@ def test_export_from_the_panel(app) -> None:
     assert settings["scenarios"][0]["controller"] == r.controller
     with zipfile.ZipFile(bundle.zip_path) as zf:
         assert len(zf.namelist()) == len(bundle.files)
-    assert "Last export" in p.export_info.content
+    assert "Last export" in p["export"].export_info.content
 
 
 def test_replay_scrubber(app) -> None:
     p, r = app.panel, app.runner
     assert wait_for(lambda: r.history_span()[1] > 0.3)
-    p.replay.value = True
-    assert not r.playing and not p.replay_time.disabled
+    p["export"].replay.value = True
+    assert not r.playing and not p["export"].replay_time.disabled
     t0, t1 = r.history_span()
-    assert p.replay_time.min == t0 and p.replay_time.max == t1
-    p.replay_time.value = (t0 + t1) / 2
+    assert p["export"].replay_time.min == t0 and p["export"].replay_time.max == t1
+    p["export"].replay_time.value = (t0 + t1) / 2
     time.sleep(0.1)
-    p.replay.value = False
-    p.run_buttons.value = "Play"
+    p["export"].replay.value = False
+    p["run"].run_buttons.value = "Play"
     assert r.playing
 
 

@@ -268,8 +268,8 @@ class Recorder:
 
     def __init__(self, panel):
         self.notes: list[tuple[str, str]] = []
-        self._orig = panel._notify
-        panel._notify = self
+        self._orig = panel.ctx.notify
+        panel.ctx.notify = self
 
     def __call__(self, event, title, body, color=None):
         self.notes.append((title, body))
@@ -291,10 +291,12 @@ def app(tmp_path_factory):
 
 
 def _sliders(p) -> dict[str, object]:
-    hs = {"speed": p.speed, "payload": p.payload, "mismatch": p.mismatch,
-          "noise_pos": p.noise_pos, "noise_vel": p.noise_vel, "impulse": p.impulse_size}
-    hs.update({f"amp{k}": h for k, h in enumerate(p.amp)})
-    hs.update({f"freq{k}": h for k, h in enumerate(p.freq)})
+    plant = p["plant"]
+    hs = {"speed": p["run"].speed, "payload": plant.payload, "mismatch": plant.mismatch,
+          "noise_pos": plant.noise_pos, "noise_vel": plant.noise_vel,
+          "impulse": plant.impulse_size}
+    hs.update({f"amp{k}": h for k, h in enumerate(p["plant"].amp)})
+    hs.update({f"freq{k}": h for k, h in enumerate(p["plant"].freq)})
     return hs
 
 
@@ -334,8 +336,8 @@ def _do(p, action, data) -> bool:
         h.value = v
         return _inside(v, h)
     if kind == "gain":
-        keys = sorted(p.gain_inputs, key=str)
-        h = p.gain_inputs[keys[action[1] % len(keys)]]
+        keys = sorted(p["controller"].gain_inputs, key=str)
+        h = p["controller"].gain_inputs[keys[action[1] % len(keys)]]
         v = action[2]
         if isinstance(h.value, bool):
             h.value = not h.value
@@ -343,29 +345,30 @@ def _do(p, action, data) -> bool:
         h.value = v
         return _inside(v, h)
     if kind == "dropdown":
-        h = p.controller if action[1] == "controller" else p.trajectory
+        h = p["controller"].controller if action[1] == "controller" else p["run"].trajectory
         v = data.draw(st.sampled_from(h.options)) if action[2] == "valid" else action[2]
         h.value = v
         return v in h.options
     if kind == "buttons":
-        h = {"run": p.run_buttons, "dist": p.dist_buttons, "impulse": p.impulse_buttons}[
-            action[1]]
+        h = {"run": p["run"].run_buttons, "dist": p["plant"].dist_buttons,
+             "impulse": p["plant"].impulse_buttons}[action[1]]
         v = data.draw(st.sampled_from(h.options)) if action[2] == "valid" else action[2]
         h.value = v  # a click
         return v in h.options
     if kind == "gizmo":
-        p.gizmo.position = action[1][:3]
-        p._cb(p._on_target)(None)
+        p["run"].gizmo.position = action[1][:3]
+        p["run"].callback(p["run"]._on_target)(None)
         return True
     if kind == "checkbox":
-        getattr(p, action[1]).value = action[2]
+        tab = p["export"] if action[1] == "replay" else p["run"]
+        getattr(tab, action[1]).value = action[2]
         return True
     if kind == "reset_gains":
-        p.reset_gains.value = True  # a click
+        p["controller"].reset_gains.value = True  # a click
         return True
     if kind == "replay_time":
-        p.replay_time.value = action[1]
-        return _inside(action[1], p.replay_time)
+        p["export"].replay_time.value = action[1]
+        return _inside(action[1], p["export"].replay_time)
     raise AssertionError(kind)
 
 
@@ -387,18 +390,18 @@ def test_arbitrary_gui_input_is_applied_or_refused_whole(app, actions, data) -> 
             assert after == before, f"{action} refused but changed the state"
         for name, h in _sliders(p).items():  # no control is left showing a refused value
             assert math.isfinite(h.value) and h.min <= h.value <= h.max, (name, h.value)
-        for h in p.gain_inputs.values():
+        for h in p["controller"].gain_inputs.values():
             if not isinstance(h.value, bool):
                 assert math.isfinite(h.value) and h.min <= h.value <= h.max
         assert r.thread_alive and p._thread.is_alive()
     # the panel and the runner agree, and the recorded data is clean
-    assert p.controller.value.endswith(f"({r.controller})")
-    assert p.trajectory.value == TRAJECTORIES[r.trajectory_name]
-    assert p.payload.value == pytest.approx(r.plant.payload)
-    assert r.speed == pytest.approx(p.speed.value) or p.speed.value > 4.0
+    assert p["controller"].controller.value.endswith(f"({r.controller})")
+    assert p["run"].trajectory.value == TRAJECTORIES[r.trajectory_name]
+    assert p["plant"].payload.value == pytest.approx(r.plant.payload)
+    assert r.speed == pytest.approx(p["run"].speed.value) or p["run"].speed.value > 4.0
     assert r.snapshot().fault is None
     assert_history_finite(r)
-    p.replay.value = False
+    p["export"].replay.value = False
     r.reset()
 
 
@@ -407,17 +410,18 @@ def test_a_stale_gain_slider_does_not_touch_the_new_controller(app) -> None:
     import functools
 
     p, r, rec = app.panel, app.runner, app.rec
-    p.controller.value = next(o for o in p.controller.options if o.endswith("(pid)"))
-    stale = p._cb(functools.partial(p._on_gain, "pid", "kp", 0))
-    p.controller.value = next(o for o in p.controller.options if o.endswith("(ctc)"))
+    c = p["controller"]
+    c.controller.value = next(o for o in c.controller.options if o.endswith("(pid)"))
+    stale = c.callback(functools.partial(c._on_gain, "pid", "kp", 0))
+    c.controller.value = next(o for o in c.controller.options if o.endswith("(ctc)"))
     before = r.gains("ctc")
-    p.gain_inputs[("kp", 0)]._impl.value = 0.5  # what the stale slider would read
+    p["controller"].gain_inputs[("kp", 0)]._impl.value = 0.5  # what the stale slider would read
     rec.take()
     stale(None)
     notes = rec.take()
     assert notes and notes[0][0] == "Refused" and "no longer shown" in notes[0][1]
     assert r.gains("ctc") is before and r.running_gains() is before
-    p._sync_gain_inputs(r.gains())
+    p["controller"].show_gains(r.gains())
 
 
 def test_gui_callback_exception_is_logged_and_shown(app, caplog) -> None:
@@ -427,17 +431,17 @@ def test_gui_callback_exception_is_logged_and_shown(app, caplog) -> None:
     r.set_speed = lambda v: (_ for _ in ()).throw(
         RuntimeError("injected GUI fault <img src=x onerror=alert(1)>"))
     try:
-        p.speed.value = 2.0
+        p["run"].speed.value = 2.0
     finally:
         r.set_speed = orig
     notes = rec.take()
     assert notes and notes[0][0] == "Error" and "injected GUI fault" in notes[0][1]
     assert any("GUI callback" in rec_.getMessage() and rec_.exc_info for rec_ in caplog.records)
-    assert p.speed.value == pytest.approx(r.speed)  # put back to what runs
+    assert p["run"].speed.value == pytest.approx(r.speed)  # put back to what runs
     assert wait_for(lambda: "injected GUI fault" in p.status.content)
     assert "<img" not in p.status.content  # shown as text to every client, never as HTML
     assert r.thread_alive and p._thread.is_alive()
-    p._gui_error = None
+    p.ctx.gui_error = None
 
 
 def test_render_loop_exception_is_shown_and_survived(app) -> None:
@@ -455,7 +459,7 @@ def test_render_loop_exception_is_shown_and_survived(app) -> None:
     assert wait_for(lambda: p.frames > frames + 3)  # it draws again
     assert p._thread.is_alive() and r.thread_alive
     assert len([n for n in rec.take() if "render fault" in n[1]]) == 1  # notified once
-    p._gui_error = None
+    p.ctx.gui_error = None
 
 
 def test_simulation_fault_reaches_the_page_status(app) -> None:
@@ -469,8 +473,8 @@ def test_simulation_fault_reaches_the_page_status(app) -> None:
         assert any("injected sim fault" in b for _, b in app.rec.take())
     finally:
         del sim.step
-    p.run_buttons.value = "Reset"
-    p.run_buttons.value = "Play"
+    p["run"].run_buttons.value = "Reset"
+    p["run"].run_buttons.value = "Play"
     assert wait_for(lambda: r.snapshot().state == "running")
     assert wait_for(lambda: "RUNNING" in p.status.content)
 
@@ -520,13 +524,13 @@ def _small_run() -> SimulationRunner:
 
 def test_export_label_from_the_page_cannot_escape(app) -> None:
     p = app.panel
-    p.export_label.value = "../../../tmp/evil name"
-    p.export_button.value = True  # a click (viser runs the callback)
-    assert wait_for(lambda: p.last_export is not None, 60)
-    b = p.last_export
-    assert b.folder.parent == p.export_dir and b.folder.name.endswith("-tmp-evil-name")
+    p["export"].export_label.value = "../../../tmp/evil name"
+    p["export"].export_button.value = True  # a click (viser runs the callback)
+    assert wait_for(lambda: p["export"].last_export is not None, 60)
+    b = p["export"].last_export
+    assert b.folder.parent == p["export"].export_dir and b.folder.name.endswith("-tmp-evil-name")
     assert not Path("/tmp/evil name").exists()
-    p.export_label.value = ""
+    p["export"].export_label.value = ""
 
 
 def _no_leftovers(folder: Path, before: set[str]) -> None:
@@ -536,30 +540,30 @@ def _no_leftovers(folder: Path, before: set[str]) -> None:
 def test_export_to_an_unwritable_folder_is_a_message_and_the_run_goes_on(app, tmp_path) -> None:
     p, r, rec = app.panel, app.runner, app.rec
     r.play()
-    old = p.export_dir
+    old = p["export"].export_dir
     try:
         # not a folder at all (root ignores permission bits, so this one works for everyone)
         blocker = tmp_path / "file"
         blocker.write_text("x")
-        p.export_dir = blocker / "exports"
+        p["export"].export_dir = blocker / "exports"
         rec.take()
-        p._cb(p._on_export)(Click())
+        p["export"].callback(p["export"]._on_export)(Click())
         notes = rec.take()
         assert notes and notes[0][0] == "Refused" and "cannot write the export" in notes[0][1]
         if os.geteuid() != 0:  # a read-only folder (as root, writes would succeed)
             ro = tmp_path / "ro"
             ro.mkdir()
             ro.chmod(0o555)
-            p.export_dir = ro
-            p._cb(p._on_export)(Click())
+            p["export"].export_dir = ro
+            p["export"].callback(p["export"]._on_export)(Click())
             notes = rec.take()
             assert notes and "cannot write the export" in notes[0][1], notes
             _no_leftovers(ro, set())
         t0 = r.snapshot().t
         assert wait_for(lambda: r.snapshot().t > t0 + 0.05 or r.snapshot().run_id > 0)
-        assert r.thread_alive and not p.export_button.disabled
+        assert r.thread_alive and not p["export"].export_button.disabled
     finally:
-        p.export_dir = old
+        p["export"].export_dir = old
 
 
 def test_read_only_folder_by_permission_error(app, tmp_path, monkeypatch) -> None:
@@ -567,28 +571,28 @@ def test_read_only_folder_by_permission_error(app, tmp_path, monkeypatch) -> Non
     import tempfile
 
     p, rec = app.panel, app.rec
-    old = p.export_dir
-    p.export_dir = tmp_path
+    old = p["export"].export_dir
+    p["export"].export_dir = tmp_path
     try:
         def denied(*a, **k):
             raise PermissionError(errno.EACCES, "Permission denied")
 
         monkeypatch.setattr(tempfile, "mkdtemp", denied)
         rec.take()
-        p._cb(p._on_export)(Click())
+        p["export"].callback(p["export"]._on_export)(Click())
         notes = rec.take()
         assert notes[0][0] == "Refused" and "Permission denied" in notes[0][1]
         _no_leftovers(tmp_path, set())
     finally:
-        p.export_dir = old
+        p["export"].export_dir = old
 
 
 @pytest.mark.parametrize("where", ["png", "zip", "rename"])
 def test_full_disk_leaves_nothing_half_written(app, tmp_path, monkeypatch, where) -> None:
     p, r, rec = app.panel, app.runner, app.rec
     r.play()
-    old_dir = p.export_dir
-    p.export_dir = tmp_path
+    old_dir = p["export"].export_dir
+    p["export"].export_dir = tmp_path
     full = OSError(errno.ENOSPC, "No space left on device")
 
     def raise_full(*a, **k):
@@ -604,7 +608,7 @@ def test_full_disk_leaves_nothing_half_written(app, tmp_path, monkeypatch, where
                             else real(a, b))
     try:
         rec.take()
-        p._cb(p._on_export)(Click())
+        p["export"].callback(p["export"]._on_export)(Click())
         notes = rec.take()
         assert notes and notes[0][0] == "Refused" and "No space left" in notes[0][1], notes
         _no_leftovers(tmp_path, set())
@@ -612,22 +616,22 @@ def test_full_disk_leaves_nothing_half_written(app, tmp_path, monkeypatch, where
         # the disk has room again: the next export works and the run went on
         t0 = r.snapshot().steps
         assert wait_for(lambda: r.snapshot().steps != t0)
-        b = p.export(None)
+        b = p["export"].export(None)
         assert b.folder.exists() and b.zip_path.exists()
         assert sorted(os.listdir(tmp_path)) == sorted([b.folder.name, b.zip_path.name])
     finally:
-        p.export_dir = old_dir
+        p["export"].export_dir = old_dir
     assert r.thread_alive
 
 
 def test_one_export_at_a_time(app) -> None:
     p = app.panel
-    assert p._export_lock.acquire()
+    assert p["export"]._export_lock.acquire()
     try:
         with pytest.raises(ValueError, match="already"):
-            p.export(None)
+            p["export"].export(None)
     finally:
-        p._export_lock.release()
+        p["export"]._export_lock.release()
 
 
 # ----------------------------------------------------------------------------- security

@@ -114,17 +114,19 @@ def test_hostile_values_over_the_websocket_are_refused(app) -> None:
         assert wait_for(lambda: len(app.server.get_clients()) >= 2)
         speed, payload = r.speed, r.plant.payload
         for v in (math.nan, math.inf, -1e308, 1e308, 99.0):
-            a.send_value(p.speed, v)
-            a.send_value(p.payload, v)
-        a.send_value(p.speed, "not a number")  # viser's own cast fails: its problem, not ours
-        a.send_value(p.loop, "yes")
-        a.send_value(p.controller, "no such controller")
-        a.send_value(p.trajectory, "../../etc/passwd")
+            a.send_value(p["run"].speed, v)
+            a.send_value(p["plant"].payload, v)
+        # viser's own cast fails: its problem, not ours
+        a.send_value(p["run"].speed, "not a number")
+        a.send_value(p["run"].loop, "yes")
+        a.send_value(p["controller"].controller, "no such controller")
+        a.send_value(p["run"].trajectory, "../../etc/passwd")
         # the callbacks run in viser's pool: wait until the controls are back to what runs
-        assert wait_for(lambda: p.speed.value == r.speed and p.payload.value == r.plant.payload
-                        and p.controller.value.endswith(f"({r.controller})"))
+        assert wait_for(lambda: p["run"].speed.value == r.speed
+                        and p["plant"].payload.value == r.plant.payload
+                        and p["controller"].controller.value.endswith(f"({r.controller})"))
         assert r.speed == speed and r.plant.payload == payload
-        b.send_value(p.speed, 2.0)  # a valid value from another client is applied
+        b.send_value(p["run"].speed, 2.0)  # a valid value from another client is applied
         assert wait_for(lambda: r.speed == 2.0)
         assert _alive(app) and b.error is None
         c = WsClient(app.port)  # the server still takes new clients
@@ -138,11 +140,11 @@ def test_hostile_values_over_the_websocket_are_refused(app) -> None:
 def test_gain_changes_from_two_clients_apply_whole(app) -> None:
     r, p = app.runner, app.panel
     r.set_controller("pid")
-    p._build_gains()
+    p["controller"]._build_gains()
     a, b = WsClient(app.port), WsClient(app.port)
     try:
         assert wait_for(lambda: len(app.server.get_clients()) >= 2)
-        hx, hy = p.gain_inputs[("kp", 0)], p.gain_inputs[("kp", 1)]
+        hx, hy = p["controller"].gain_inputs[("kp", 0)], p["controller"].gain_inputs[("kp", 1)]
         for k in range(10):
             a.send_value(hx, 3.0 + 0.01 * k)
             b.send_value(hy, 3.0 + 0.01 * k)
@@ -173,13 +175,13 @@ def test_clients_leave_mid_export(app) -> None:
 
         def run() -> None:
             try:
-                p._on_export(Click())
-                result["bundle"] = p.last_export
+                p["export"]._on_export(Click())
+                result["bundle"] = p["export"].last_export
             except Exception as exc:  # noqa: BLE001
                 result["error"] = exc
 
         t = threading.Thread(target=run)
-        before = p.last_export
+        before = p["export"].last_export
         t.start()
         time.sleep(0.3)
         leaving.drop()
@@ -187,7 +189,7 @@ def test_clients_leave_mid_export(app) -> None:
         t.join(120)
         assert not t.is_alive()
         assert "error" not in result, result
-        bundle = p.last_export
+        bundle = p["export"].last_export
         assert bundle is not None and bundle is not before
         assert bundle.zip_path.exists() and "history.csv" in bundle.files
         n = staying.received
@@ -206,7 +208,7 @@ def test_two_exports_at_once_both_whole_or_refused(app) -> None:
 
     def run() -> None:
         try:
-            out.append(p.export(None))
+            out.append(p["export"].export(None))
         except ValueError as exc:  # "already being written"
             out.append(exc)
 
@@ -220,5 +222,5 @@ def test_two_exports_at_once_both_whole_or_refused(app) -> None:
     assert len(out) == 3 and bundles and all("already" in str(e) for e in refused)
     for b in bundles:
         assert b.zip_path.exists() and (b.folder / "settings.json").exists()
-    assert not [f for f in p.export_dir.iterdir() if f.name.startswith(".")]
+    assert not [f for f in p["export"].export_dir.iterdir() if f.name.startswith(".")]
     assert _alive(app)

@@ -295,7 +295,9 @@ def test_metrics_match_the_recorded_history(paused) -> None:
     m1.update(res.t, e, tau)
     for k in range(0, len(res.t), 137):
         m2.update(res.t[k:k + 137], e[k:k + 137], tau[k:k + 137])
-    assert m1.figures() == pytest.approx(m2.figures())
+    f1, f2 = m1.figures(), m2.figures()  # pytest.approx takes no nested lists in a dict
+    assert f1.pop("max_error_mm") == pytest.approx(f2.pop("max_error_mm"))
+    assert f1 == pytest.approx(f2)
 
 
 def test_snapshot_warnings_and_status(paused) -> None:

@@ -104,10 +104,10 @@ def test_page_loads_draws_and_has_controls(page, tmp_path) -> None:
 
 def test_gain_change_from_the_page_reaches_the_controller(page, app) -> None:
     _tab(page, "Controller")
-    _select(page, app.panel.controller, "PID (pid)")
+    _select(page, app.panel["controller"].controller, "PID (pid)")
     assert wait_for(lambda: app.runner.controller == "pid")
-    assert wait_for(lambda: ("kp", 0) in app.panel.gain_inputs)
-    slider = app.panel.gain_inputs[("kp", 0)]
+    assert wait_for(lambda: ("kp", 0) in app.panel["controller"].gain_inputs)
+    slider = app.panel["controller"].gain_inputs[("kp", 0)]
     box = _by_handle(page, slider).locator("xpath=..").locator("input:not([type=hidden])").first
     box.wait_for(timeout=10_000)
     box.fill("3")  # log10: kp_x = 1000 N/m
@@ -123,13 +123,13 @@ def test_gain_change_from_the_page_reaches_the_controller(page, app) -> None:
 def test_switching_controller_from_the_page_keeps_running(page, app) -> None:
     _tab(page, "Controller")
     t0 = app.runner.snapshot().t
-    _select(page, app.panel.controller, "SMC (smc)")
+    _select(page, app.panel["controller"].controller, "SMC (smc)")
     assert wait_for(lambda: app.runner.controller == "smc")
     assert wait_for(lambda: app.runner.snapshot().t > t0 + 0.5)
     snap = app.runner.snapshot()
     assert snap.state == "running" and snap.scenarios[0].alive
     page.get_by_text("Gains of SMC").wait_for(timeout=10_000)
-    _select(page, app.panel.controller, "AFTSMCO (aftsmco)")
+    _select(page, app.panel["controller"].controller, "AFTSMCO (aftsmco)")
     assert wait_for(lambda: app.runner.controller == "aftsmco")
 
 

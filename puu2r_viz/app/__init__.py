@@ -2,8 +2,8 @@
 
 ``python app.py`` or ``puu2r-viz`` runs ``main``; ``start_app`` returns a running ``App``
 without blocking (tests, notebooks). Layers: ``_state`` (the simulation runner: all state
-and logic), ``_panel`` (the GUI and the 3-D view following it), ``_export`` (bundles),
-``_scene`` (the mechanism's scene nodes).
+and logic), ``panel`` (the GUI, one component per tab, and the 3-D view following it),
+``_export`` (bundles), ``_scene`` (the mechanism's scene nodes).
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._panel import AppPanel as AppPanel
 from ._state import SimulationRunner as SimulationRunner
 from ._state import Snapshot as Snapshot
+from .panel import AppPanel as AppPanel
 
 log = logging.getLogger("puu2r_viz.app")
 

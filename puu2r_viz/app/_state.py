@@ -151,6 +151,8 @@ class Snapshot:
         scenarios: the primary scenario first. speed: asked factor; achieved: measured.
         run_id: changes on every reset (clear traces). traj_id: changes with the reference.
         steps: control steps so far (changes while running). margins: of the primary pose.
+        loop, plant, disturbance: the settings in use; gains: of the primary controller
+            (the frozen objects the runner holds, not copies).
     """
 
     t: float
@@ -170,6 +172,10 @@ class Snapshot:
     constraint: float
     min_stroke: float
     fault: str | None
+    loop: bool
+    plant: PlantConfig
+    disturbance: DisturbanceConfig
+    gains: Gains
 
 
 class SimulationRunner:
@@ -680,7 +686,9 @@ class SimulationRunner:
             common = dict(controller=self._controller, trajectory=self._traj_name,
                           compare=self._compare, speed=self._speed, achieved=self._achieved,
                           run_id=self._run_id, traj_id=self._traj_id,
-                          steps=sum(sc.sim.step_count for sc in self._scenarios))
+                          steps=sum(sc.sim.step_count for sc in self._scenarios),
+                          loop=self.loop, plant=self._plant, disturbance=self._disturbance,
+                          gains=self._gains[self._controller])
         p = scs[0]
         m = workspace_margins(self.params, p.X)
         cond, cons = float(m.condition), float(m.constraint)

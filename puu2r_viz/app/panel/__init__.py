@@ -1,0 +1,28 @@
+"""The viser panel as components, one per tab.
+
+``AppPanel`` assembles components (``Component`` subclasses) into tabs and runs the render
+loop; each component builds its widgets, keeps its callbacks, declares its sliders' unit
+conversions as ``Field`` specs and puts its widgets back from a ``Snapshot`` in ``sync``.
+A new tab is a new ``Component`` passed to ``AppPanel(components=...)`` (or added to
+``default_components``).
+"""
+
+from ._app import AppPanel as AppPanel
+from ._app import default_components as default_components
+from ._base import AXES as AXES
+from ._base import Component as Component
+from ._base import Field as Field
+from ._base import PanelContext as PanelContext
+from ._base import checked_value as checked_value
+from ._controller import ControllerTab as ControllerTab
+from ._controller import SliderSpec as SliderSpec
+from ._controller import field_docs as field_docs
+from ._controller import slider_spec as slider_spec
+from ._export import ExportTab as ExportTab
+from ._plant import PlantTab as PlantTab
+from ._plots import PlotsTab as PlotsTab
+from ._run import RunTab as RunTab
+
+__all__ = ["AXES", "AppPanel", "Component", "ControllerTab", "ExportTab", "Field",
+           "PanelContext", "PlantTab", "PlotsTab", "RunTab", "SliderSpec", "checked_value",
+           "default_components", "field_docs", "slider_spec"]

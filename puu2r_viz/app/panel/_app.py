@@ -1,0 +1,280 @@
+"""``AppPanel``: assembles the components into tabs, owns the 3-D view, runs the render loop.
+
+The render thread draws snapshots: the scene at up to ``fps`` inside ``server.atomic()``,
+plots at ``plot_hz`` (each component's ``plot``), text at 5 Hz (the status line and each
+component's ``refresh`` and ``follow``). The GUI lives in ``server.gui``, so every browser
+tab sees the same panel.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import viser
+
+from ...control import CONTROLLERS
+from ...model import mechanism_points
+from .._export import REPLAY_COLORS
+from .._scene import MechanismView, configure_scene
+from .._state import SimulationRunner, Snapshot
+from ._base import Component, PanelContext, md_text, message
+from ._controller import ControllerTab
+from ._export import ExportTab
+from ._plant import PlantTab
+from ._plots import PlotsTab
+from ._run import RunTab
+
+log = logging.getLogger("puu2r_viz.app")
+DESIRED_COLOR = (70, 130, 255)
+ERROR_SECONDS = 30.0
+"""How long an internal error stays in the status line."""
+BADGES = {"running": "RUNNING", "paused": "PAUSED", "finished": "FINISHED",
+          "stopped": "STOPPED", "error": "ERROR"}
+
+ComponentFactory = Callable[[PanelContext], Component]
+
+
+def default_components(export_dir: str | Path = "exports") -> tuple[ComponentFactory, ...]:
+    """The app's tabs, in order: Run, Controller, Plant, Plots, Export."""
+    return (RunTab, ControllerTab, PlantTab, PlotsTab,
+            functools.partial(ExportTab, export_dir=export_dir))
+
+
+class AppPanel:
+    """The whole browser UI over one runner.
+
+    Args:
+        server: the viser server (GUI and scene are shared by every client).
+        runner: the simulation state; started and closed by the caller.
+        export_dir: where export bundles go (the default Export tab's).
+        fps: scene update rate (Hz); plot_hz: plot refresh rate (Hz).
+        components: factories ``ctx -> Component``, one tab each, in order; default
+            ``default_components(export_dir)``.
+
+    Attributes:
+        ctx: the shared ``PanelContext``. components: name -> component (e.g. 'run').
+        status: the status markdown above the tabs. view, desired, ghosts: the 3-D views.
+    """
+
+    def __init__(self, server: viser.ViserServer, runner: SimulationRunner, *,
+                 export_dir: str | Path = "exports", fps: float = 60.0, plot_hz: float = 10.0,
+                 components: Sequence[ComponentFactory] | None = None):
+        self.server, self.runner, self.params = server, runner, runner.params
+        self.fps, self.plot_hz = fps, plot_hz
+        self.ctx = PanelContext(server, runner)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.frames = 0
+        """Scene updates sent so far (for the measured rate)."""
+        self._frame_times: list[float] = []
+        configure_scene(server)
+        self._build_scene()
+        gui = server.gui
+        gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
+        self.status = gui.add_markdown("**starting**")
+        tabs = gui.add_tab_group()
+        self.components: dict[str, Component] = {}
+        for make in components or default_components(export_dir):
+            c = make(self.ctx)
+            with tabs.add_tab(c.title, c.icon) as c.tab:
+                c.build()
+            self.components[c.name] = c
+            self.ctx.components.append(c)
+
+    def __getitem__(self, name: str) -> Component:
+        """The component called ``name`` (``panel["run"]``)."""
+        return self.components[name]
+
+    # ------------------------------------------------------------------ scene
+    def _build_scene(self) -> None:
+        sc = self.server.scene
+        self.view = MechanismView(sc, self.params, prefix="/mechanism")
+        self.desired = MechanismView(sc, self.params, prefix="/desired", color=DESIRED_COLOR,
+                                     opacity=0.22, static_parts=False)
+        self.ghosts: dict[str, MechanismView] = {}
+
+    def _ghost(self, name: str) -> MechanismView:
+        """The compare ghost of a controller, made once per name (bounded)."""
+        if name not in self.ghosts:
+            color = REPLAY_COLORS.get(name, (150, 150, 150))
+            g = MechanismView(self.server.scene, self.params, prefix=f"/compare/{name}",
+                              color=color, opacity=0.45, static_parts=False, trace_capacity=600)
+            g.trace.colors = np.array(color, np.uint8)
+            self.ghosts[name] = g
+        return self.ghosts[name]
+
+    def _points(self, X: np.ndarray) -> Any:
+        try:
+            return mechanism_points(self.params, X)
+        except Exception:  # noqa: BLE001  an unreachable pose (after a stop): keep the last
+            return None
+
+    def _draw(self, snap: Snapshot) -> None:
+        p = snap.scenarios[0]
+        pts, ref_pts = self._points(p.X), self._points(p.ref)
+        others = snap.scenarios[1:]
+        used = {s.name for s in others}
+        ghost_pts = [(self._ghost(s.name), self._points(s.X), s) for s in others]
+        with self.server.atomic():
+            if pts is not None:
+                self.view.update(pts)
+                self.view.trace_append(p.X[:3])
+            self.view.set_saturation(p.saturated)
+            self.view.set_warning(bool({"near singularity", "near stroke limit"}
+                                       & set(snap.warnings)) or snap.state == "stopped")
+            if ref_pts is not None:
+                self.desired.update(ref_pts)
+            for g, gp, s in ghost_pts:
+                if gp is not None:
+                    g.update(gp)
+                    g.trace_append(s.X[:3])
+                g.set_visible(True)
+            for name, g in self.ghosts.items():
+                if name not in used:
+                    g.set_visible(False)
+                    g.trace_clear()
+        self.frames += 1
+        now = time.monotonic()
+        self._frame_times.append(now)
+        while self._frame_times and self._frame_times[0] < now - 2.0:
+            self._frame_times.pop(0)
+
+    def _draw_replay(self, t: float) -> None:
+        poses = self.runner.recorded_poses(t)
+        if not poses:
+            return
+        with self.server.atomic():
+            name, X, ref, sat = poses[0]
+            pts, ref_pts = self._points(X), self._points(ref)
+            if pts is not None:
+                self.view.update(pts)
+            self.view.set_saturation(sat)
+            if ref_pts is not None:
+                self.desired.update(ref_pts)
+            for name, X, _, _ in poses[1:]:
+                gp = self._points(X)
+                if gp is not None:
+                    self._ghost(name).update(gp)
+
+    # ------------------------------------------------------------------ render loop
+    def start(self) -> AppPanel:
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._loop, name="puu2r-render", daemon=True)
+            self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(5.0)
+            self._thread = None
+        for c in self.components.values():
+            c.close()
+
+    def frame_rate(self) -> float:
+        """Scene updates per second over the last ~2 s."""
+        ts = self._frame_times
+        if len(ts) < 2:
+            return 0.0
+        return (len(ts) - 1) / (ts[-1] - ts[0])
+
+    def _loop(self) -> None:
+        period = 1.0 / self.fps
+        seen = {"steps": -1, "run": -1, "traj": -1, "status": ""}
+        next_plot = next_text = 0.0
+        while not self._stop.is_set():
+            t0 = time.monotonic()
+            try:
+                snap = self.runner.snapshot()
+                forced = self.ctx.take_redraw()
+                self._frame(snap, forced, seen)
+                if t0 >= next_plot and not self.ctx.replay.active:
+                    next_plot = t0 + 1.0 / self.plot_hz
+                    if snap.state == "running" or forced:
+                        self._plots(snap)
+                if t0 >= next_text:
+                    next_text = t0 + 0.2
+                    self._text(snap, seen)
+            except Exception as exc:  # noqa: BLE001  the render loop must not die either
+                self._show_render_error(exc)
+                seen["status"] = ""
+                time.sleep(0.1)
+            rest = period - (time.monotonic() - t0)
+            if rest > 0:
+                self._stop.wait(rest)
+
+    def _frame(self, snap: Snapshot, forced: bool, seen: dict[str, Any]) -> None:
+        if snap.traj_id != seen["traj"]:
+            self.view.set_path(self.runner.reference_path())
+            seen["traj"] = snap.traj_id
+        if snap.run_id != seen["run"]:
+            for v in (self.view, *self.ghosts.values()):
+                v.trace_clear()
+            seen["run"] = snap.run_id
+        replay = self.ctx.replay
+        if replay.active:
+            if forced:
+                self._draw_replay(replay.time)
+        elif forced or snap.steps != seen["steps"]:
+            self._draw(snap)
+            seen["steps"] = snap.steps
+
+    def _plots(self, snap: Snapshot) -> None:
+        data = self.runner.plot_data(seconds=self.ctx.plot_seconds, points=400)
+        if len(data["t"]) < 2:
+            return
+        data["t"] = data["t"] - snap.t
+        for c in self.components.values():
+            c.plot(snap, data)
+
+    def _text(self, snap: Snapshot, seen: dict[str, Any]) -> None:
+        text = self._status_md(snap)
+        if text != seen["status"]:
+            self.status.content = text
+            seen["status"] = text
+        for c in self.components.values():
+            c.refresh(snap)
+            c.follow(snap)
+        for level, msg in self.runner.pop_events():
+            if level == "error":
+                self.ctx.notify(None, "Simulation", msg, color="red")
+
+    def _show_render_error(self, exc: Exception) -> None:
+        text = f"display error: {message(exc)} (logged; the simulation goes on)"
+        err = self.ctx.gui_error
+        if err is None or err[0] != text:
+            log.exception("render loop error")  # once per distinct error
+            self.ctx.notify(None, "Error", text, color="red")
+        self.ctx.gui_error = (text, time.monotonic())
+        try:
+            self.status.content = f"**ERROR**: {md_text(text)}"
+        except Exception:  # noqa: BLE001
+            pass
+
+    def _status_md(self, snap: Snapshot) -> str:
+        state = snap.status.split(" | ")
+        head, warns = state[0], state[1:]
+        badge = BADGES[snap.state]
+        rest = head[len(snap.state):] if head.startswith(snap.state) else ": " + head
+        line = f"**{badge}**{rest}  \nt = {snap.t:.2f} s, speed {snap.speed:g}x, "
+        line += f"{CONTROLLERS[snap.controller].label}, {snap.trajectory}"
+        if self.ctx.replay.active:
+            line += " (replay)"
+        if warns:
+            line += "  \n**Warning:** " + ", ".join(warns)
+        err = self.ctx.gui_error
+        if err is not None and time.monotonic() - err[1] < ERROR_SECONDS:
+            line += f"  \n**Error:** {md_text(err[0])}"
+        line += f"  \n<small>cond {snap.condition:.1f}, constraint {snap.constraint:.2f}, " \
+                f"stroke margin {snap.min_stroke * 1e3:.0f} mm</small>"
+        return line
+
+
+__all__ = ["AppPanel", "default_components"]

@@ -1,0 +1,334 @@
+"""What every panel component shares: the context, the ``Component`` base, ``Field``.
+
+A component owns one tab (or folder) of the panel: it builds its widgets in ``build``,
+keeps their callbacks beside them (wrapped by ``Component.callback``), declares the unit
+conversions of its sliders once as ``Field`` specs, and puts its widgets back from the
+runner's state in one ``sync(snapshot)``. ``AppPanel`` only assembles components and runs
+the render loop, which calls ``plot`` (at the plot rate) and ``refresh`` (at 5 Hz).
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+import re
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+import viser
+
+from .._state import SimulationRunner, Snapshot
+
+if TYPE_CHECKING:
+    from ._plot import PlotData
+
+log = logging.getLogger("puu2r_viz.app")
+
+AXES = ("x", "y", "z", "alpha")
+
+REFUSED: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError)
+"""Exceptions that mean "this input or action was refused" (a message for people)."""
+
+
+def message(exc: BaseException) -> str:
+    """The text of an exception for people (a KeyError's argument without quotes)."""
+    text = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+    return str(text) or type(exc).__name__
+
+
+class Reported(Exception):
+    """An error already shown to the client (its cause is the error)."""
+
+
+def md_text(text: str) -> str:
+    """Text for a markdown element that renders HTML: no tags, no markdown syntax."""
+    return re.sub(r"([\\`*_{}\[\]()#+!|~>-])", r"\\\1", html.escape(text, quote=False))
+
+
+def same_value(a: Any, b: Any) -> bool:
+    """Equal, with NaN equal to NaN (a refused NaN still shown counts as unchanged)."""
+    try:
+        if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+            return True
+        return bool(a == b)
+    except Exception:  # noqa: BLE001  odd types from the wire: treat as unchanged
+        return True
+
+
+def checked_value(handle: Any, label: str | None = None,
+                  snap: Callable[[Any, float], None] | None = None) -> float:
+    """A slider's value as a finite float inside the slider's [min, max] (a client can send
+    any number, viser does not clamp); ValueError naming the control otherwise. A value out
+    by rounding only (1e-9 relative) is clamped, and written back through ``snap``."""
+    name = label or getattr(handle, "label", "value")
+    try:
+        v = float(handle.value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {handle.value!r}") from None
+    lo, hi = float(handle.min), float(handle.max)
+    tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+    if not math.isfinite(v) or not lo - tol <= v <= hi + tol:
+        raise ValueError(f"{name}: {v!r} is outside {lo:g} to {hi:g}; nothing changed")
+    c = min(max(v, lo), hi)
+    if c != v and snap is not None:
+        snap(handle, c)
+    return c
+
+
+@dataclass(frozen=True)
+class Field:
+    """One slider's quantity, declared once: its name in messages, its label and unit in
+    the GUI, the scale from SI to the GUI unit and the GUI range.
+
+    ``to_gui(si) = si * scale``; ``to_si(gui) = gui / scale``. ``lo``, ``hi``, ``step`` are
+    in GUI units. The slider's label is ``"{label} ({unit})"``.
+    """
+
+    name: str
+    label: str
+    unit: str
+    lo: float
+    hi: float
+    step: float
+    scale: float = 1.0
+    marks: tuple[tuple[float, str], ...] | None = None
+
+    @property
+    def title(self) -> str:
+        return f"{self.label} ({self.unit})"
+
+    def to_gui(self, si: float) -> float:
+        return float(si) * self.scale
+
+    def to_si(self, gui: float) -> float:
+        return float(gui) / self.scale if self.scale != 1.0 else float(gui)
+
+    def add(self, gui: viser.GuiApi, si: float, **kwargs: Any) -> Any:
+        """Add the slider showing the SI value ``si``; extra keywords go to viser."""
+        if self.marks is not None:
+            kwargs.setdefault("marks", self.marks)
+        return gui.add_slider(self.title, self.lo, self.hi, self.step, self.to_gui(si),
+                              **kwargs)
+
+
+def update_note(note: Any, title: str, body: str, auto_close: float | None = None) -> None:
+    """Turn a loading notification into a final one (ignored if its client went away)."""
+    try:
+        note.title, note.body, note.loading = title, body, False
+        note.with_close_button = True
+        if auto_close is not None:
+            note.auto_close_seconds = auto_close
+    except Exception:  # noqa: BLE001  the client went away
+        pass
+
+
+class NoReplay:
+    """The replay seen by components when no component offers one."""
+
+    active = False
+    time = 0.0
+
+    def leave(self, event: Any) -> None:
+        pass
+
+
+class PanelContext:
+    """What components share: the server, the runner and the panel's services.
+
+    Attributes:
+        server, runner, params: the viser server, the simulation runner, its mechanism.
+        gui_lock: held while a thread adds widgets into a container (one at a time).
+        gui_error: the last internal error (text, monotonic time), shown in the status.
+        replay: the replay state (``active``, ``time``, ``leave(event)``), set by the
+            component that offers it (the Export tab).
+        plot_seconds: the time window of the live plots (s).
+    """
+
+    def __init__(self, server: viser.ViserServer, runner: SimulationRunner):
+        self.server = server
+        self.runner = runner
+        self.params = runner.params
+        self.gui_lock = threading.RLock()
+        self.gui_error: tuple[str, float] | None = None
+        self.replay: Any = NoReplay()
+        self.plot_seconds = 5.0
+        self.components: list[Component] = []
+        self._quiet = threading.local()
+        self._force = threading.Event()
+
+    def set_quiet(self, handle: Any, value: Any) -> None:
+        """Assign a GUI value without running its callback (viser calls it synchronously)."""
+        self._quiet.on = True
+        try:
+            handle.value = value
+        finally:
+            self._quiet.on = False
+
+    @property
+    def quiet(self) -> bool:
+        return bool(getattr(self._quiet, "on", False))
+
+    def redraw(self) -> None:
+        """Ask the render loop to draw the scene and the plots at its next frame."""
+        self._force.set()
+
+    def take_redraw(self) -> bool:
+        forced = self._force.is_set()
+        self._force.clear()
+        return forced
+
+    def notify(self, event: Any, title: str, body: str, color: str | None = None) -> None:
+        """A notification to the event's client, or to every client without one."""
+        client = getattr(event, "client", None)
+        targets = [client] if client is not None else list(self.server.get_clients().values())
+        for c in targets:
+            try:
+                c.add_notification(title, body, auto_close_seconds=6.0, color=color)
+            except Exception:  # noqa: BLE001  a client that went away
+                pass
+
+    def restore_all(self) -> None:
+        """Every component's controls back to the runner's state (after an internal error)."""
+        for c in self.components:
+            c.restore()
+
+    def state_changed(self, source: Component | None = None) -> None:
+        """A command changed the runner's state: the other components follow it now."""
+        snap = self.runner.snapshot()
+        for c in self.components:
+            if c is not source:
+                c.follow(snap)
+
+
+class Component:
+    """One part of the panel (usually one tab): builds its widgets, keeps their callbacks,
+    puts them back from the state.
+
+    Subclasses set ``name`` (key in ``AppPanel.components``), ``title`` and ``icon`` (the
+    tab), and implement ``build`` (called inside the tab, once); they may override
+    ``sync``, ``follow``, ``plot``, ``refresh`` and ``close``. ``self.tab`` is the tab
+    handle (enter it with ``with self.ctx.gui_lock, self.tab:`` to add widgets later).
+    """
+
+    name: ClassVar[str] = ""
+    title: ClassVar[str] = ""
+    icon: ClassVar[Any] = None
+
+    def __init__(self, ctx: PanelContext):
+        self.ctx = ctx
+        self.runner = ctx.runner
+        self.tab: Any = None
+        self._only = threading.local()
+
+    # ------------------------------------------------------------------ to implement
+    def build(self) -> None:
+        """Add the widgets (the tab is entered) and hook their callbacks."""
+        raise NotImplementedError
+
+    def sync(self, snap: Snapshot) -> None:
+        """Put every control of this component back to the state in ``snap``, through
+        ``self.put`` (which ``restore`` narrows to one control)."""
+
+    def follow(self, snap: Snapshot) -> None:
+        """Show what another component (or the runner's own logic) changed; called after
+        every command of another component and at 5 Hz. Default: nothing."""
+
+    def plot(self, snap: Snapshot, data: PlotData) -> None:
+        """Refresh live plots (render thread, at the plot rate while running)."""
+
+    def refresh(self, snap: Snapshot) -> None:
+        """Refresh text (render thread, 5 Hz)."""
+
+    def close(self) -> None:
+        """Stop anything this component started (background work)."""
+
+    # ------------------------------------------------------------------ services
+    def put(self, handle: Any, value: Any) -> None:
+        """Inside ``sync``: show ``value`` in ``handle`` quietly (unless narrowed away)."""
+        only = getattr(self._only, "handle", None)
+        if only is None or handle is only:
+            self.ctx.set_quiet(handle, value)
+
+    def restoring(self, handles: Iterable[Any]) -> bool:
+        """Inside ``sync``: whether any of ``handles`` is being put back."""
+        only = getattr(self._only, "handle", None)
+        return only is None or any(h is only for h in handles)
+
+    def restore(self, only: Any = None, refused_value: Any = None) -> None:
+        """Controls back to the runner's values (quietly).
+
+        After a refused value, only its own control (``only``) is put back, and only if it
+        still shows the refused value: a newer value from another client may have landed
+        meanwhile, and its own callback decides on it. Without ``only`` every control of
+        this component is put back.
+        """
+        if only is not None and not same_value(getattr(only, "value", None), refused_value):
+            return
+        self._only.handle = only
+        try:
+            self.sync(self.runner.snapshot())
+        except Exception:  # noqa: BLE001  best effort; never mask the first error
+            log.exception("could not restore the controls of %s", self.name)
+        finally:
+            self._only.handle = None
+
+    def value(self, handle: Any, label: str | None = None) -> float:
+        """``checked_value`` of a slider, a rounding overshoot written back quietly."""
+        return checked_value(handle, label, snap=self.ctx.set_quiet)
+
+    def read(self, handle: Any, field: Field) -> float:
+        """A slider's checked value converted to SI by its ``Field``."""
+        return field.to_si(self.value(handle, field.name))
+
+    def callback(self, fn: Callable[[Any], None]) -> Callable[[Any], None]:
+        """Wrap a callback: skip programmatic updates; on any exception put the controls
+        back to what the runner holds (nothing half-applied), log it and tell the client.
+
+        Refused input (ValueError, TypeError, KeyError, OSError: a message for people) is
+        logged at INFO, notified as "Refused" and puts back only its own control; anything
+        else is a bug: logged with its traceback, notified as "Error", shown in the status
+        line, and every control of every component is put back. Neither reaches viser's
+        thread pool, so the server and the simulation thread go on. After a successful
+        command the other components ``follow`` the new state.
+        """
+        name = getattr(fn, "__name__", None) or getattr(getattr(fn, "func", None), "__name__",
+                                                        "callback")
+        ctx = self.ctx
+
+        def wrapped(event: Any) -> None:
+            if ctx.quiet:
+                return
+            target = getattr(event, "target", None)
+            refused_value = getattr(target, "value", None)
+            try:
+                fn(event)
+            except Reported as rep:
+                log.info("GUI action failed (%s): %s", name, rep.__cause__)
+                self.restore(target, refused_value)
+            except REFUSED as exc:
+                log.info("GUI action refused (%s): %s", name, exc)
+                self.restore(target, refused_value)
+                ctx.notify(event, "Refused", message(exc), color="red")
+            except Exception as exc:  # noqa: BLE001  a bug must not kill the GUI
+                log.exception("GUI callback %s failed", name)
+                ctx.restore_all()
+                text = f"internal error in {name}: {message(exc)} (logged; the run goes on)"
+                ctx.gui_error = (text, time.monotonic())
+                ctx.notify(event, "Error", text, color="red")
+            else:
+                try:
+                    ctx.state_changed(self)
+                except Exception:  # noqa: BLE001  the render loop follows at 5 Hz anyway
+                    log.exception("components could not follow %s", name)
+
+        wrapped.__name__ = name
+        return wrapped
+
+
+__all__ = ["AXES", "REFUSED", "Component", "Field", "PanelContext", "Reported",
+           "checked_value", "md_text", "message", "same_value", "update_note"]

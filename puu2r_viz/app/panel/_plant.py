@@ -1,0 +1,117 @@
+"""The Plant tab: the true plant (payload, mass mismatch, noise), the sinusoidal
+disturbance and impulse kicks."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import viser
+
+from ...sim import DisturbanceConfig, paper_disturbance
+from .._state import Snapshot
+from ._base import AXES, Component, Field
+
+PAYLOAD = Field("payload", "Payload", "kg", 0.0, 3.0, 0.05)
+MISMATCH = Field("mass mismatch", "Mass mismatch", "%", -50.0, 100.0, 1.0, scale=100.0)
+NOISE_POS = Field("pose noise", "Pose noise", "mm, mrad", 0.0, 0.5, 0.005, scale=1e3)
+NOISE_VEL = Field("velocity noise", "Velocity noise", "mm/s", 0.0, 20.0, 0.1, scale=1e3)
+AMPLITUDE = tuple(Field(f"amplitude {a}", f"Amplitude {a}", "N m" if a == "alpha" else "N",
+                        0.0, 1.0 if a == "alpha" else 20.0, 0.01 if a == "alpha" else 0.1)
+                  for a in AXES)
+FREQUENCY = tuple(Field(f"frequency {a}", f"Frequency {a}", "Hz", 0.0, 10.0, 0.1)
+                  for a in AXES)
+IMPULSE = Field("impulse", "Impulse", "N s; alpha N m s /10", 0.0, 2.0, 0.05)
+IMPULSE_DEFAULT = 0.5
+"""The impulse slider's initial value (N s)."""
+PRESETS = ("Paper", "Off")
+
+
+class PlantTab(Component):
+    """Attributes: payload, mismatch, noise_pos, noise_vel (sliders), dist_buttons, amp and
+    freq (4 sliders each, x y z alpha), impulse_size, impulse_buttons."""
+
+    name = "plant"
+    title = "Plant"
+    icon = viser.Icon.WEIGHT
+
+    def build(self) -> None:
+        gui, r = self.ctx.server.gui, self.runner
+        with gui.add_folder("Plant (true, unknown to the controllers)"):
+            p = r.plant
+            self.payload = PAYLOAD.add(gui, p.payload)
+            self.mismatch = MISMATCH.add(gui, p.mass_mismatch)
+            self.noise_pos = NOISE_POS.add(gui, p.noise_pos[0])
+            self.noise_vel = NOISE_VEL.add(gui, p.noise_vel[0])
+            for h in (self.payload, self.mismatch, self.noise_pos, self.noise_vel):
+                h.on_update(self.callback(self._on_plant))
+        with gui.add_folder("Disturbance F_d (sinusoids)"):
+            d = r.disturbance
+            self.dist_buttons = gui.add_button_group("Preset", PRESETS)
+            self.dist_buttons.on_click(self.callback(self._on_dist_preset))
+            self.amp = [f.add(gui, d.amplitude[k]) for k, f in enumerate(AMPLITUDE)]
+            self.freq = [f.add(gui, d.frequency[k]) for k, f in enumerate(FREQUENCY)]
+            for h in (*self.amp, *self.freq):
+                h.on_update(self.callback(self._on_disturbance))
+        with gui.add_folder("Impulse"):
+            self.impulse_size = IMPULSE.add(gui, IMPULSE_DEFAULT)
+            self.impulse_buttons = gui.add_button_group("Kick", AXES)
+            self.impulse_buttons.on_click(self.callback(self._on_impulse))
+            self.impulse_size.on_update(self.callback(self._on_impulse_size))
+
+    def _on_plant(self, event: Any) -> None:
+        npos = self.read(self.noise_pos, NOISE_POS)
+        nvel = self.read(self.noise_vel, NOISE_VEL)
+        plant = dataclasses.replace(
+            self.runner.plant, payload=self.read(self.payload, PAYLOAD),
+            mass_mismatch=self.read(self.mismatch, MISMATCH),
+            noise_pos=(npos,) * 4, noise_vel=(nvel,) * 4)
+        self.runner.set_plant(plant)
+
+    def _on_disturbance(self, event: Any) -> None:
+        d = dataclasses.replace(
+            self.runner.disturbance,
+            amplitude=tuple(self.read(h, f) for h, f in zip(self.amp, AMPLITUDE, strict=True)),
+            frequency=tuple(self.read(h, f) for h, f in zip(self.freq, FREQUENCY, strict=True)))
+        self.runner.set_disturbance(d)
+
+    def _on_dist_preset(self, event: Any) -> None:
+        v = self.dist_buttons.value
+        if v not in PRESETS:
+            raise ValueError(f"unknown disturbance preset {v!r}")
+        d = paper_disturbance() if v == "Paper" else DisturbanceConfig()
+        self.runner.set_disturbance(d)
+        self._show_disturbance(d, self.ctx.set_quiet)
+
+    def _on_impulse_size(self, event: Any) -> None:
+        self.read(self.impulse_size, IMPULSE)  # used at the next kick
+
+    def _on_impulse(self, event: Any) -> None:
+        v = self.impulse_buttons.value
+        if v not in AXES:
+            raise ValueError(f"unknown impulse axis {v!r}")
+        k = AXES.index(v)
+        imp = np.zeros(4)
+        imp[k] = self.read(self.impulse_size, IMPULSE) * (0.1 if k == 3 else 1.0)
+        self.runner.impulse(imp)
+
+    def _show_disturbance(self, d: DisturbanceConfig, put: Any) -> None:
+        for k in range(4):
+            put(self.amp[k], AMPLITUDE[k].to_gui(d.amplitude[k]))
+            put(self.freq[k], FREQUENCY[k].to_gui(d.frequency[k]))
+
+    def sync(self, snap: Snapshot) -> None:
+        p = snap.plant
+        self.put(self.payload, PAYLOAD.to_gui(p.payload))
+        self.put(self.mismatch, MISMATCH.to_gui(p.mass_mismatch))
+        self.put(self.noise_pos, NOISE_POS.to_gui(p.noise_pos[0]))
+        self.put(self.noise_vel, NOISE_VEL.to_gui(p.noise_vel[0]))
+        self._show_disturbance(snap.disturbance, self.put)
+        h = self.impulse_size
+        if not np.isfinite(h.value) or not h.min <= h.value <= h.max:
+            self.put(h, IMPULSE_DEFAULT)
+
+
+__all__ = ["AMPLITUDE", "FREQUENCY", "IMPULSE", "MISMATCH", "NOISE_POS", "NOISE_VEL",
+           "PAYLOAD", "PlantTab"]

@@ -1,0 +1,76 @@
+"""Live uPlot charts with a fixed time window and a y range that changes rarely."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import viser
+
+PlotData = dict[str, Any]
+"""``SimulationRunner.plot_data`` with 't' made relative to now (s, <= 0)."""
+
+AXIS_STROKES = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
+FORCE_STROKES = ("#e08a28", "#4678be", "#8c564b", "#17becf")
+
+
+def _nice(v: float) -> float:
+    if not math.isfinite(v) or v <= 0:
+        return 1.0
+    e = 10 ** math.floor(math.log10(v))
+    return next(m * e for m in (1, 2, 5, 10) if m * e >= v)
+
+
+def _scales(seconds: float, yrange: float) -> dict[str, Any]:
+    # x is time relative to now over a fixed window: no rescaling while it scrolls
+    return {"x": {"time": False, "auto": False, "range": (-seconds, 0.0)},
+            "y": {"auto": False, "range": (-yrange, yrange)}}
+
+
+class LivePlot:
+    """One uPlot over the last ``seconds``: ``set(t, ys)`` replaces its data.
+
+    Args:
+        gui: where to add it (the current container). labels: one per series.
+        strokes: their colours. yrange: initial half range; fixed: never rescale.
+        dashed: indices of dashed series.
+    """
+
+    def __init__(self, gui: viser.GuiApi, title: str, labels: Sequence[str],
+                 strokes: Sequence[str], yrange: float, *, seconds: float = 5.0,
+                 fixed: bool = False, dashed: tuple[int, ...] = ()):
+        self.seconds, self.yrange, self.fixed = seconds, yrange, fixed
+        x = np.array([-seconds, 0.0])
+        data = (x,) + tuple(np.zeros(2) for _ in labels)
+        series: list[dict[str, Any]] = [{"label": "t - now (s)"}]
+        for k, (lab, s) in enumerate(zip(labels, strokes, strict=False)):
+            d: dict[str, Any] = {"label": lab, "stroke": s, "width": 1.5}
+            if k in dashed:
+                d["dash"] = (6, 4)
+            series.append(d)
+        # never set extra attributes on a viser handle: they would be sent as props
+        self.handle = gui.add_uplot(
+            data, tuple(series), title=title, aspect=1.7,
+            scales=_scales(seconds, yrange), legend={"show": True}, cursor={"show": False})
+
+    def set(self, t: np.ndarray, ys: list[np.ndarray]) -> None:
+        """New data: t (n,) s relative to now, ys series of (n,) values."""
+        finite = np.concatenate([y[np.isfinite(y)] for y in ys]) if ys else np.zeros(1)
+        if not self.fixed and finite.size:
+            peak = float(np.max(np.abs(finite))) * 1.1
+            r = self.yrange
+            if peak > r or peak < 0.2 * r:  # change the fixed range rarely
+                r = _nice(max(peak, 1e-6))
+                if r != self.yrange:
+                    self.yrange = r
+                    self.handle.scales = _scales(self.seconds, r)
+        # contiguous float64 copies: viser ships the raw buffers (a strided column would not)
+        self.handle.data = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (t, *ys))
+
+    def remove(self) -> None:
+        self.handle.remove()
+
+
+__all__ = ["AXIS_STROKES", "FORCE_STROKES", "LivePlot", "PlotData"]

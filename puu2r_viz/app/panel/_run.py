@@ -1,0 +1,202 @@
+"""The Run tab: play/pause/step/reset, speed, loop, compare mode, the reference (with the
+draggable target gizmo), the figures table and the tracking-error plot."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from ...control import CONTROLLERS
+from .._export import REPLAY_COLORS
+from .._state import TRAJECTORIES, Snapshot
+from ._base import AXES, Component, Field, PanelContext
+from ._plot import AXIS_STROKES, LivePlot, PlotData
+
+SPEED = Field("speed", "Speed", "x", 0.1, 4.0, 0.1,
+              marks=((0.1, "0.1"), (1.0, "1"), (2.0, "2"), (4.0, "4")))
+RUN_COMMANDS = ("Play", "Pause", "Step", "Reset")
+
+
+def figures_md(snap: Snapshot) -> str:
+    """The figures table of every scenario (markdown)."""
+    rows = ["| | Jc | Jc t>1s | max e xyz mm | max e alpha mrad | chatter N |",
+            "|---|---|---|---|---|---|"]
+    for s in snap.scenarios:
+        f = s.figures
+        after = f["jc_after_1s"]
+        me = f["max_error_mm"]
+        label = s.label + ("" if s.alive else " (stopped)")
+        rows.append(f"| {label} | {f['jc'] * 1e3:.3f} | "
+                    f"{'-' if after is None else f'{after * 1e3:.3f}'} | "
+                    f"{max(me[:3]):.2f} | {me[3]:.1f} | {f['chattering']:.3f} |")
+    return "<small>Jc x 1000 (SI: m, rad)</small>\n\n" + "\n".join(rows)
+
+
+class RunTab(Component):
+    """Attributes: run_buttons, speed, loop, compare, trajectory, target_hint, gizmo (the
+    scene's target), figures (markdown), err_plot, cmp_plot (compare mode only)."""
+
+    name = "run"
+    title = "Run"
+    icon = viser.Icon.PLAYER_PLAY
+
+    def __init__(self, ctx: PanelContext):
+        super().__init__(ctx)
+        self.cmp_plot: LivePlot | None = None
+        self._cmp_names: tuple[str, ...] = ()
+        self._last_figures = ""
+
+    def build(self) -> None:
+        gui, r = self.ctx.server.gui, self.runner
+        with gui.add_folder("Run"):
+            self.run_buttons = gui.add_button_group("Run", RUN_COMMANDS)
+            self.run_buttons.on_click(self.callback(self._on_run_button))
+            self.speed = SPEED.add(gui, r.speed)
+            self.speed.on_update(self.callback(self._on_speed))
+            self.loop = gui.add_checkbox("Loop finite runs", r.loop)
+            self.loop.on_update(self.callback(self._on_loop))
+            self.compare = gui.add_checkbox(
+                "Compare mode", r.compare,
+                hint="PID, SMC and AFTSMCO side by side on the same reference and "
+                     "disturbance (restarts the run); the others are drawn as ghosts.")
+            self.compare.on_update(self.callback(self._on_compare))
+        with gui.add_folder("Trajectory"):
+            self.trajectory = gui.add_dropdown("Reference", tuple(TRAJECTORIES.values()),
+                                               initial_value=TRAJECTORIES[r.trajectory_name])
+            self.trajectory.on_update(self.callback(self._on_trajectory))
+            self.target_hint = gui.add_markdown(
+                "Drag the gizmo (arrows: move, rings: turn about Z); on release the "
+                "platform moves there on a smooth path. Unreachable targets are refused.",
+                visible=r.trajectory_name == "target")
+        with gui.add_folder("Figures"):
+            self.figures = gui.add_markdown("")
+        self.err_plot = LivePlot(gui, "Tracking error (mm, alpha mrad)",
+                                 [f"e_{a}" for a in AXES], AXIS_STROKES, 1.0,
+                                 seconds=self.ctx.plot_seconds)
+        self._build_gizmo()
+
+    # ------------------------------------------------------------------ run controls
+    def _on_run_button(self, event: Any) -> None:
+        v = self.run_buttons.value
+        r = self.runner
+        if v not in RUN_COMMANDS:
+            raise ValueError(f"unknown run command {v!r}")
+        if self.ctx.replay.active and v in ("Play", "Step", "Reset"):
+            self.ctx.replay.leave(event)
+        if v == "Play":
+            r.play()
+        elif v == "Pause":
+            r.pause()
+        elif v == "Step":
+            r.pause()
+            r.step(1)
+        elif v == "Reset":
+            r.reset()
+        self.ctx.redraw()
+
+    def _on_speed(self, event: Any) -> None:
+        self.runner.set_speed(self.read(self.speed, SPEED))
+
+    def _on_loop(self, event: Any) -> None:
+        self.runner.loop = bool(self.loop.value)
+
+    def _on_compare(self, event: Any) -> None:
+        self.runner.set_compare(self.compare.value)
+        self.ctx.redraw()
+
+    # ------------------------------------------------------------------ trajectory, target
+    def _on_trajectory(self, event: Any) -> None:
+        name = next((k for k, v in TRAJECTORIES.items() if v == self.trajectory.value), None)
+        if name is None:
+            raise ValueError(f"unknown trajectory {self.trajectory.value!r}")
+        try:
+            self.runner.set_trajectory(name)
+        except Exception:
+            self.ctx.set_quiet(self.trajectory, TRAJECTORIES[self.runner.trajectory_name])
+            raise
+        is_target = name == "target"
+        self.target_hint.visible = is_target
+        if is_target:
+            self._accepted_target = self.runner.current_reference()
+            self._place_gizmo(self._accepted_target)
+        self.gizmo.visible = is_target
+        self.ctx.redraw()
+
+    def _build_gizmo(self) -> None:
+        pose = self.runner.current_reference()
+        self.gizmo = self.ctx.server.scene.add_transform_controls(
+            "/target", scale=0.12, position=tuple(pose[:3]), wxyz=tuple(vtf.SO3.from_z_radians(
+                pose[3]).wxyz), depth_test=False, visible=False, line_width=3.0)
+        self._accepted_target = pose.copy()
+        self.gizmo.on_update(self.callback(self._on_gizmo))
+
+    def _on_gizmo(self, event: Any) -> None:
+        if getattr(event, "phase", "end") == "end":  # act on release, not while dragging
+            self._on_target(event)
+
+    def _on_target(self, event: Any) -> None:
+        g = self.gizmo
+        yaw = float(vtf.SO3(np.asarray(g.wxyz)).as_rpy_radians().yaw)
+        target = np.array([*np.asarray(g.position, float), yaw])
+        try:
+            self.runner.set_target(target)
+        except Exception:
+            self._place_gizmo(self._accepted_target)
+            raise
+        self._accepted_target = target
+        self._place_gizmo(target)  # drop any tilt: the platform only turns about Z
+        if self.trajectory.value != TRAJECTORIES["target"]:
+            self.ctx.set_quiet(self.trajectory, TRAJECTORIES["target"])
+        if not self.runner.playing:
+            self.runner.play()
+
+    def _place_gizmo(self, pose: np.ndarray) -> None:
+        with self.ctx.server.atomic():
+            self.gizmo.position = tuple(float(v) for v in pose[:3])
+            self.gizmo.wxyz = tuple(vtf.SO3.from_z_radians(float(pose[3])).wxyz)
+
+    # ------------------------------------------------------------------ state, display
+    def sync(self, snap: Snapshot) -> None:
+        self.put(self.speed, SPEED.to_gui(snap.speed))
+        self.put(self.loop, snap.loop)
+        self.put(self.compare, snap.compare)
+        self.put(self.trajectory, TRAJECTORIES[snap.trajectory])
+
+    def plot(self, snap: Snapshot, data: PlotData) -> None:
+        t, order = data["t"], tuple(data["order"])
+        e = data[order[0]]["error"] * 1e3
+        self.err_plot.set(t, [e[:, k] for k in range(4)])
+        if len(order) > 1:
+            if order != self._cmp_names:
+                self._rebuild_cmp_plot(order)
+            assert self.cmp_plot is not None
+            self.cmp_plot.set(t, [np.linalg.norm(data[n]["error"][:, :3], axis=1) * 1e3
+                                  for n in order])
+        elif self.cmp_plot is not None:
+            self.cmp_plot.remove()
+            self.cmp_plot, self._cmp_names = None, ()
+
+    def _rebuild_cmp_plot(self, order: tuple[str, ...]) -> None:
+        if self.cmp_plot is not None:
+            self.cmp_plot.remove()
+        strokes = ["#{:02x}{:02x}{:02x}".format(*REPLAY_COLORS.get(n, (120, 120, 120)))
+                   for n in order]
+        strokes[0] = "#222222"
+        with self.ctx.gui_lock, self.tab:
+            self.cmp_plot = LivePlot(self.ctx.server.gui,
+                                     "Position error |e| (mm) per controller",
+                                     [CONTROLLERS[n].label for n in order], strokes, 1.0,
+                                     seconds=self.ctx.plot_seconds)
+        self._cmp_names = order
+
+    def refresh(self, snap: Snapshot) -> None:
+        text = figures_md(snap)
+        if text != self._last_figures:
+            self.figures.content = text
+            self._last_figures = text
+
+
+__all__ = ["RUN_COMMANDS", "SPEED", "RunTab", "figures_md"]
