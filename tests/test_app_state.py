@@ -303,12 +303,17 @@ def test_metrics_match_the_recorded_history(paused) -> None:
 def test_snapshot_warnings_and_status(paused) -> None:
     snap = paused.snapshot()
     assert snap.state == "paused" and snap.warnings == ()
+    assert snap.headline == "paused" and snap.status == "paused"
+    assert snap.plant is paused.plant and snap.disturbance is paused.disturbance
+    assert snap.gains is paused.gains() and snap.loop == paused.loop
     assert 1.0 < snap.condition < 3.0 and snap.constraint > 0.2
     # saturate: huge gains on a target move
     paused.set_gains(PIDGains(kp=(1e6,) * 4, ki=(0.0,) * 4, kd=(1e3,) * 4))
     paused.step(2)
     snap = paused.snapshot()
     assert "saturated" in snap.warnings and "saturated" in snap.status
+    assert "saturated" not in snap.headline  # fields, never parsed back from one string
+    assert snap.status == " | ".join([snap.headline, *snap.warnings])
 
 
 def test_replace_gain_validates() -> None:

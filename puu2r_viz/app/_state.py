@@ -146,7 +146,8 @@ class Snapshot:
 
     Attributes:
         t: simulated time (s). state: 'running', 'paused', 'finished', 'stopped', 'error'.
-        status: one line for people (state, warnings, stop reason).
+        headline: what the state means for people (e.g. 'running at 0.52x (asked 1x)', a
+            stop reason with 'press Reset', the fault).
         warnings: e.g. ('saturated', 'near singularity', 'near stroke limit').
         scenarios: the primary scenario first. speed: asked factor; achieved: measured.
         run_id: changes on every reset (clear traces). traj_id: changes with the reference.
@@ -157,7 +158,7 @@ class Snapshot:
 
     t: float
     state: str
-    status: str
+    headline: str
     warnings: tuple[str, ...]
     scenarios: tuple[ScenarioState, ...]
     controller: str
@@ -176,6 +177,11 @@ class Snapshot:
     plant: PlantConfig
     disturbance: DisturbanceConfig
     gains: Gains
+
+    @property
+    def status(self) -> str:
+        """One line for logs and messages: the headline, then the warnings."""
+        return " | ".join([self.headline, *self.warnings])
 
 
 class SimulationRunner:
@@ -719,8 +725,7 @@ class SimulationRunner:
                     for s in scs if s.stop is not None]
             if dead:
                 head += " (" + ", ".join(dead) + ")"
-        status = " | ".join([head, *warnings])
-        return Snapshot(t=max(s.t for s in scs), state=state, status=status,
+        return Snapshot(t=max(s.t for s in scs), state=state, headline=head,
                         warnings=tuple(warnings), scenarios=tuple(scs), condition=cond,
                         constraint=cons, min_stroke=min_stroke, fault=fault, **common)
 

@@ -259,8 +259,7 @@ class AppPanel:
             pass
 
     def _status_md(self, snap: Snapshot) -> str:
-        state = snap.status.split(" | ")
-        head, warns = state[0], state[1:]
+        head, warns = snap.headline, snap.warnings
         badge = BADGES[snap.state]
         rest = head[len(snap.state):] if head.startswith(snap.state) else ": " + head
         line = f"**{badge}**{rest}  \nt = {snap.t:.2f} s, speed {snap.speed:g}x, "
