@@ -271,7 +271,7 @@ def test_plant_and_disturbance_reach_every_scenario(paused) -> None:
     dist = DisturbanceConfig(amplitude=(1.0, 2.0, 3.0, 0.1), frequency=(0.5, 1, 2, 4))
     paused.set_plant(plant)
     paused.set_disturbance(dist)
-    sims = paused.call_locked(lambda: [sc.sim for sc in paused._scenarios])
+    sims = paused.call_locked(lambda: [sc.sim for sc in paused._sc.items])
     assert all(s.plants == [plant] and s.disturbance.config == dist for s in sims)
     paused.step(50)
     assert paused.snapshot().scenarios[0].alive

@@ -1,0 +1,226 @@
+"""The scenarios the runner steps in lockstep: one simulator each, its running metrics, and
+the reads of their recorded histories (plots, replay, export). Not thread-safe: the
+runner calls everything here under its lock."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..control import CONTROLLERS, Controller, Gains
+from ..model import MechanismParams
+from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator, Trajectory
+from ._snapshot import ScenarioState
+
+Array = NDArray[np.float64]
+
+
+@dataclass
+class Metrics:
+    """Running figures of one scenario since its reset (not limited by the ring buffer).
+
+    Jc = sqrt(mean(ex^2 + ey^2 + ez^2 + ealpha^2)) in SI units (MECHANISM.md), also after
+    the first second; max |e| per axis; chattering = mean |tau(k) - tau(k-1)| per step (N).
+    """
+
+    n: int = 0
+    sum_sq: float = 0.0
+    n_after: int = 0
+    sum_sq_after: float = 0.0
+    max_abs: Array = field(default_factory=lambda: np.zeros(4))
+    n_chatter: int = 0
+    chatter_sum: float = 0.0
+    last_tau: Array | None = None
+    settle_time: float = 1.0
+
+    def update(self, t: Array, error: Array, tau: Array) -> None:
+        """Add steps at times t (n,) with errors (n, 4) (m, rad) and forces tau (n, 4) (N)."""
+        if len(t) == 0:
+            return
+        sq = np.sum(error**2, axis=1)
+        self.n += len(t)
+        self.sum_sq += float(sq.sum())
+        late = t >= self.settle_time
+        self.n_after += int(late.sum())
+        self.sum_sq_after += float(sq[late].sum())
+        self.max_abs = np.maximum(self.max_abs, np.abs(error).max(axis=0))
+        taus = tau if self.last_tau is None else np.concatenate([self.last_tau[None], tau])
+        d = np.abs(np.diff(taus, axis=0))
+        self.n_chatter += len(d)
+        self.chatter_sum += float(d.mean(axis=1).sum()) if len(d) else 0.0
+        self.last_tau = tau[-1].copy()
+
+    def figures(self) -> dict[str, Any]:
+        """JSON-ready figures: jc, jc_after_1s (SI), max_error_mm (x, y, z mm; alpha mrad),
+        chattering (N per step)."""
+        return {
+            "jc": math.sqrt(self.sum_sq / self.n) if self.n else 0.0,
+            "jc_after_1s": math.sqrt(self.sum_sq_after / self.n_after) if self.n_after else None,
+            "max_error_mm": [float(v) * 1e3 for v in self.max_abs],
+            "chattering": self.chatter_sum / self.n_chatter if self.n_chatter else 0.0,
+            "steps": self.n,
+        }
+
+
+@dataclass
+class Scenario:
+    """One simulator (controller ``name``) and its metrics; ``counted``: steps in them."""
+
+    name: str
+    sim: Simulator
+    metrics: Metrics = field(default_factory=Metrics)
+    counted: int = 0
+
+    def update_metrics(self) -> None:
+        """Add the steps since the last call (before the ring buffer wraps over them)."""
+        h = self.sim.history
+        new = min(self.sim.step_count - self.counted, len(h))
+        if new > 0:
+            self.metrics.update(h.times(new), h.get("error", new)[:, 0],
+                                h.get("tau", new)[:, 0])
+        self.counted = self.sim.step_count
+
+    def reset(self) -> None:
+        self.sim.reset()
+        self.metrics = Metrics()
+        self.counted = 0
+
+    def state(self, traj: Trajectory) -> ScenarioState:
+        """A copy of the current instant (the reference sampled from ``traj``)."""
+        sim = self.sim
+        return ScenarioState(
+            self.name, CONTROLLERS[self.name].label, sim.t, sim.X[0].copy(),
+            traj.sample(sim.t)[0], sim.tau[0].copy(), sim.saturated[0].copy(),
+            bool(sim.alive[0]), sim.stops[0], self.metrics.figures())
+
+
+class Scenarios:
+    """The scenarios of a run, primary first, on one reference, plant and disturbance.
+
+    Args:
+        params: the nominal mechanism. config: timing and stopping rules.
+        capacity: ring-buffer length (steps) of every simulator.
+    """
+
+    def __init__(self, params: MechanismParams, config: SimConfig, capacity: int):
+        self.params, self.config, self.capacity = params, config, capacity
+        self.items: list[Scenario] = []
+
+    def make(self, name: str, controller: Controller, traj: Trajectory, plant: PlantConfig,
+             disturbance: DisturbanceConfig) -> Scenario:
+        sim = Simulator(self.params, controller, traj, plant=plant, disturbance=disturbance,
+                        config=self.config, capacity=self.capacity)
+        return Scenario(name, sim)
+
+    @property
+    def primary(self) -> Scenario:
+        return self.items[0]
+
+    def names(self) -> list[str]:
+        return [sc.name for sc in self.items]
+
+    def time(self) -> float:
+        """The latest simulated time of any scenario (s)."""
+        return max(sc.sim.t for sc in self.items)
+
+    def alive(self) -> bool:
+        return any(bool(sc.sim.alive.all()) for sc in self.items)
+
+    def steps(self) -> int:
+        return sum(sc.sim.step_count for sc in self.items)
+
+    def reset(self) -> None:
+        for sc in self.items:
+            sc.reset()
+
+    def step(self) -> None:
+        """One control step of every live scenario."""
+        for sc in self.items:
+            if sc.sim.alive.all():
+                sc.sim.step()
+
+    def first_stop(self) -> Any:
+        return next((sc.sim.stops[0] for sc in self.items if sc.sim.stops[0]), None)
+
+    def update_metrics(self) -> None:
+        for sc in self.items:
+            sc.update_metrics()
+
+    # ------------------------------------------------------------------ settings for all
+    def set_trajectory(self, traj: Trajectory, restart_time: bool | None = None) -> None:
+        for sc in self.items:
+            if restart_time is None:
+                sc.sim.set_trajectory(traj)
+            else:
+                sc.sim.set_trajectory(traj, restart_time=restart_time)
+
+    def set_plant(self, plant: PlantConfig) -> None:
+        for sc in self.items:
+            sc.sim.set_plant(plant)
+
+    def set_disturbance(self, config: DisturbanceConfig) -> None:
+        for sc in self.items:
+            sc.sim.set_disturbance(config)
+
+    def impulse(self, impulse: Array, width: float) -> None:
+        for sc in self.items:
+            sc.sim.disturbance.add_impulse(sc.sim.t, impulse, width)
+
+    def set_gains(self, name: str, gains: Gains) -> None:
+        for sc in self.items:  # one scenario per controller: whole or not at all
+            if sc.name == name:
+                sc.sim.controller.set_gains(gains)
+
+    # ------------------------------------------------------------------ reads
+    def states(self, traj: Trajectory) -> list[ScenarioState]:
+        return [sc.state(traj) for sc in self.items]
+
+    def results(self) -> list[RunResult]:
+        return [sc.sim.result() for sc in self.items]
+
+    def plot_data(self, seconds: float, points: int) -> dict[str, Any]:
+        """See ``SimulationRunner.plot_data``."""
+        h0 = self.primary.sim.history
+        n = min(int(seconds / self.config.dt), len(h0))
+        stride = max(1, n // max(points, 1))
+        out: dict[str, Any] = {"t": h0.times(n)[::stride].copy(), "order": []}
+        for sc in self.items:
+            h = sc.sim.history
+            k = min(n, len(h))
+            d = {f: h.get(f, k)[::stride, 0] for f in ("error", "tau", "F_d", "dhat",
+                                                       "switching")}
+            if k < n:  # a stopped scenario has a shorter history: pad with NaN
+                m = len(out["t"]) - len(d["error"])
+                d = {f: np.concatenate([v, np.full((m, 4), np.nan)]) for f, v in d.items()}
+            out[sc.name] = d
+            out["order"].append(sc.name)
+        return out
+
+    def history_span(self) -> tuple[float, float]:
+        """(first, last) recorded time (s) of the primary scenario; (0, 0) if empty."""
+        h = self.primary.sim.history
+        if len(h) == 0:
+            return 0.0, 0.0
+        t = h.times()
+        return float(t[0]), float(t[-1])
+
+    def recorded_poses(self, t: float) -> list[tuple[str, Array, Array, NDArray[np.bool_]]]:
+        """Per scenario (name, X, X_d, saturated) recorded nearest to time t (s)."""
+        out = []
+        for sc in self.items:
+            h = sc.sim.history
+            if len(h) == 0:
+                continue
+            times = h.times()
+            k = int(np.clip(np.searchsorted(times, t), 0, len(times) - 1))
+            n = len(times) - k
+            out.append((sc.name, h.get("X", n)[0, 0].copy(), h.get("ref", n)[0, 0].copy(),
+                        h.get("saturated", n)[0, 0].copy()))
+        return out
+
+
+__all__ = ["Metrics", "Scenario", "Scenarios"]

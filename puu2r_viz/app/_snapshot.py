@@ -1,0 +1,145 @@
+"""What the GUI shows: ``Snapshot`` (state, headline and warnings as fields) and how the
+runner's flags and the primary pose's margins become them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..control import Gains
+from ..model import MechanismParams, workspace_margins
+from ..sim import DisturbanceConfig, PlantConfig, StopReason
+
+Array = NDArray[np.float64]
+
+# Warning thresholds (MECHANISM.md: condition ~1.3 at home, > 20 near the edges; constraint
+# margin 0.32 at home, > 0.08 over the working box).
+COND_WARN = 20.0
+CONSTRAINT_WARN = 0.08
+STROKE_WARN = 0.02  # m
+STOP_KINDS = {"diverged": "diverged", "nonfinite": "diverged", "workspace": "out of workspace",
+              "stroke": "out of workspace", "singular": "singular pose",
+              "controller": "controller failed"}
+
+
+@dataclass(frozen=True)
+class ScenarioState:
+    """One scenario at one instant (copies). X, ref (4,) (m, rad); tau (4,) (N)."""
+
+    name: str
+    label: str
+    t: float
+    X: Array
+    ref: Array
+    tau: Array
+    saturated: NDArray[np.bool_]
+    alive: bool
+    stop: StopReason | None
+    figures: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What the GUI shows, copied under the lock.
+
+    Attributes:
+        t: simulated time (s). state: 'running', 'paused', 'finished', 'stopped', 'error'.
+        headline: what the state means for people (e.g. 'running at 0.52x (asked 1x)', a
+            stop reason with 'press Reset', the fault).
+        warnings: e.g. ('saturated', 'near singularity', 'near stroke limit').
+        scenarios: the primary scenario first. speed: asked factor; achieved: measured.
+        run_id: changes on every reset (clear traces). traj_id: changes with the reference.
+        steps: control steps so far (changes while running). margins: of the primary pose.
+        loop, plant, disturbance: the settings in use; gains: of the primary controller
+            (the frozen objects the runner holds, not copies).
+    """
+
+    t: float
+    state: str
+    headline: str
+    warnings: tuple[str, ...]
+    scenarios: tuple[ScenarioState, ...]
+    controller: str
+    trajectory: str
+    compare: bool
+    speed: float
+    achieved: float
+    run_id: int
+    traj_id: int
+    steps: int
+    condition: float
+    constraint: float
+    min_stroke: float
+    fault: str | None
+    loop: bool
+    plant: PlantConfig
+    disturbance: DisturbanceConfig
+    gains: Gains
+
+    @property
+    def status(self) -> str:
+        """One line for logs and messages: the headline, then the warnings."""
+        return " | ".join([self.headline, *self.warnings])
+
+
+@dataclass(frozen=True)
+class RunFlags:
+    """The runner's flags at the instant of a snapshot."""
+
+    playing: bool
+    finished: bool
+    fault: str | None
+    speed: float
+    achieved: float
+
+
+def _headline(scs: list[ScenarioState], flags: RunFlags) -> tuple[str, str]:
+    """(state, headline) of the run."""
+    p = scs[0]
+    if flags.fault is not None:
+        return "error", flags.fault
+    if not any(s.alive for s in scs):
+        stop = p.stop or next(s.stop for s in scs if s.stop)
+        return "stopped", f"{STOP_KINDS.get(stop.kind, stop.kind)}: {stop.message} (press Reset)"
+    if flags.finished:
+        return "finished", f"finished at t = {p.t:.2f} s"
+    if flags.playing:
+        state, head = "running", "running"
+        if flags.achieved and flags.achieved < 0.8 * flags.speed:
+            head += f" at {flags.achieved:.2f}x (asked {flags.speed:g}x)"
+    else:
+        state, head = "paused", "paused"
+    dead = [f"{s.label} {STOP_KINDS.get(s.stop.kind, s.stop.kind)}"
+            for s in scs if s.stop is not None]
+    if dead:
+        head += " (" + ", ".join(dead) + ")"
+    return state, head
+
+
+def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunFlags,
+                  **settings: Any) -> Snapshot:
+    """The snapshot of copied scenario states: margins and warnings of the primary pose,
+    the state and its headline. ``settings``: the remaining ``Snapshot`` fields."""
+    p = scs[0]
+    m = workspace_margins(params, p.X)
+    cond, cons = float(m.condition), float(m.constraint)
+    min_stroke = float(np.min(m.stroke))
+    warnings = []
+    if p.saturated.any():
+        warnings.append("saturated")
+    if cond > COND_WARN or cons < CONSTRAINT_WARN:
+        warnings.append("near singularity")
+    if min_stroke < STROKE_WARN:
+        warnings.append("near stroke limit")
+    state, head = _headline(scs, flags)
+    return Snapshot(t=max(s.t for s in scs), state=state, headline=head,
+                    warnings=tuple(warnings), scenarios=tuple(scs), condition=cond,
+                    constraint=cons, min_stroke=min_stroke, fault=flags.fault,
+                    speed=flags.speed, achieved=flags.achieved, **settings)
+
+
+__all__ = ["COND_WARN", "CONSTRAINT_WARN", "STOP_KINDS", "STROKE_WARN", "RunFlags",
+           "ScenarioState", "Snapshot", "make_snapshot"]
