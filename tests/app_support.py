@@ -14,3 +14,9 @@ def poll(cond: Callable[[], object], timeout: float, period: float = 0.02) -> bo
             return True
         time.sleep(period)
     return bool(cond())
+
+
+def wait_for(cond: Callable[[], object], timeout: float = 30.0, period: float = 0.02) -> bool:
+    """``poll`` with a generous deadline: the machine's cores are shared with other jobs and
+    a first step may compile kernels; a condition that holds returns at once."""
+    return poll(cond, timeout, period)

@@ -12,7 +12,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from app_support import poll
+from app_support import wait_for
 from browser_support import png_to_array
 
 from puu2r_viz.app import _is_loopback, main, start_app
@@ -21,17 +21,9 @@ from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.control import CONTROLLERS, AFTSMCOGains, PIDGains
 
 
-def wait_for(cond, timeout: float = 30.0) -> bool:
-    """Generous: the machine's cores are shared, a first step may compile kernels."""
-    return poll(cond, timeout)
-
-
 @pytest.fixture(scope="module")
-def app(tmp_path_factory):
-    a = start_app("127.0.0.1", 0, export_dir=tmp_path_factory.mktemp("exports"))
-    yield a
-    a.close()
-    assert not a.runner.thread_alive
+def app(app_server):
+    return app_server()
 
 
 def test_starts_fast_and_serves(app) -> None:

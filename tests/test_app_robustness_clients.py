@@ -6,19 +6,12 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 
 import msgspec
 import pytest
 import viser
-from app_support import poll
+from app_support import wait_for
 from websockets.sync.client import connect
-
-from puu2r_viz.app import start_app
-
-
-def wait_for(cond, timeout: float = 30.0, period: float = 0.05) -> bool:
-    return poll(cond, timeout, period)
 
 CAMERA = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0),
           "position": (0.6, 0.6, 0.3),
@@ -70,12 +63,9 @@ class WsClient:
 
 
 @pytest.fixture(scope="module")
-def app(tmp_path_factory):
-    a = start_app("127.0.0.1", 0, export_dir=tmp_path_factory.mktemp("exports"), fps=20.0,
-                  controller="pid", trajectory="pick_and_place", history_seconds=3.0)
-    yield a
-    a.close()
-    assert not a.runner.thread_alive
+def app(app_server):
+    return app_server(fps=20.0, controller="pid", trajectory="pick_and_place",
+                      history_seconds=3.0)
 
 
 def _alive(app) -> bool:
@@ -183,7 +173,7 @@ def test_clients_leave_mid_export(app) -> None:
         t = threading.Thread(target=run)
         before = p["export"].last_export
         t.start()
-        time.sleep(0.3)
+        wait_for(lambda: p["export"]._export_lock.locked() or not t.is_alive())  # mid-export
         leaving.drop()
         more = WsClient(app.port)  # and one joins mid-export
         t.join(120)

@@ -9,16 +9,12 @@ import time
 
 import numpy as np
 import pytest
-from app_support import poll
+from app_support import wait_for
 
 from puu2r_viz.app._state import Metrics, SimulationRunner, replace_gain
 from puu2r_viz.control import PIDGains
 from puu2r_viz.model import WorkspaceError
 from puu2r_viz.sim import DisturbanceConfig, PlantConfig
-
-
-def wait_for(cond, timeout: float = 5.0, period: float = 0.02) -> bool:
-    return poll(cond, timeout, period)
 
 
 @pytest.fixture
@@ -115,9 +111,11 @@ def test_gain_sets_are_never_torn_while_running() -> None:
         r.set_gains(PIDGains(kp=(1000.0,) * 4, ki=(10000.0,) * 4, kd=(100.0,) * 4))
         th = threading.Thread(target=writer)
         th.start()
-        time.sleep(0.6)
-        stop.set()
-        th.join()
+        try:  # as many steps as it takes on a shared CPU, each racing the writer
+            wait_for(lambda: steps[0] > 100)
+        finally:
+            stop.set()
+            th.join()
         assert steps[0] > 100
         assert not torn
 

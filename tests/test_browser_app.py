@@ -10,9 +10,8 @@ import time
 import zipfile
 
 import pytest
-from browser_support import chromium, png_to_array  # noqa: F401  (chromium is a fixture)
-
-from puu2r_viz.app import start_app
+from app_support import wait_for
+from browser_support import png_to_array
 
 pytestmark = pytest.mark.browser
 
@@ -20,21 +19,12 @@ VIEWPORT = {"width": 1000, "height": 680}
 """Small: software WebGL on a shared 2-core machine renders every pixel on the CPU."""
 
 
-def wait_for(cond, timeout: float = 20.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return cond()
 
 
 @pytest.fixture(scope="module")
-def app(tmp_path_factory):
+def app(app_server):
     # 20 scene updates/s is plenty to test with and leaves the CPU to the browser
-    a = start_app("127.0.0.1", 0, export_dir=tmp_path_factory.mktemp("exports"), fps=20)
-    yield a
-    a.close()
+    return app_server(fps=20)
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +151,7 @@ def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
         second.goto(app.url)
         second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
         a0, b0 = _sim_time(page), _sim_time(second)
-        time.sleep(1.5)
+        wait_for(lambda: _sim_time(page) > a0 and _sim_time(second) > b0, period=0.25)
         a1, b1 = _sim_time(page), _sim_time(second)
         assert a1 > a0 and b1 > b0, (a0, a1, b0, b1)
         assert len(app.server.get_clients()) >= 2

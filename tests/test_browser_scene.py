@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 import viser
-from browser_support import chromium, png_to_array  # noqa: F401  (chromium is a fixture)
+from browser_support import png_to_array
 
 from puu2r_viz.app._scene import MechanismView, configure_scene
 from puu2r_viz.model import MechanismParams, mechanism_points

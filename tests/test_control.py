@@ -7,7 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from test_control_support import circle_reference, closed_loop, hold_reference, rk4_step
+from control_support import circle_reference, closed_loop, hold_reference, rk4_step
 
 import puu2r_viz as pv
 from puu2r_viz import control as pc

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from control_support import closed_loop, hold_reference, rk4_step
 from scipy.integrate import quad, solve_ivp
-from test_control_support import closed_loop, hold_reference, rk4_step
 
 import puu2r_viz as pv
 from puu2r_viz import control as pc

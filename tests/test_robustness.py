@@ -132,3 +132,20 @@ def test_extreme_plant_and_disturbance_stop_cleanly():
         assert np.all(np.isfinite(v.astype(float)))
     sim.reset()
     assert sim.alive.all()
+
+
+def test_a_long_held_move_is_checked_to_its_end() -> None:
+    """Found here: a held move longer than the 10 s check horizon was checked only for
+    10 s, so a far target was accepted and a later reset failed (sim fix)."""
+    from puu2r_viz.model import MechanismParams, WorkspaceError
+    from puu2r_viz.sim import check_trajectory, point_to_point
+
+    P = MechanismParams()
+    far = point_to_point(P.home_pose, np.array([3.0, 0.0, 2.0, 0.0]), start_time=0.02,
+                         hold=True)
+    assert sum(far.durations) > 10
+    with pytest.raises(WorkspaceError):
+        check_trajectory(P, far)
+    huge = point_to_point(P.home_pose, np.array([1e6, 1e6, 1e6, 0.0]), hold=True)
+    with pytest.raises(WorkspaceError):  # bounded samples, not 25 GiB
+        check_trajectory(P, huge)
