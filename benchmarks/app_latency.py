@@ -72,7 +72,7 @@ def main() -> int:
             speed = (s1 - s0) / (w1 - w0)
 
             page.get_by_role("tab", name="Controller").click()
-            slider = p.gain_inputs[("kp", 0)]
+            slider = p["controller"].gain_inputs[("kp", 0)]
             box = page.locator(f"[id='{slider._impl.uuid}']").locator("xpath=..").locator(
                 "input:not([type=hidden])").first
             e2e, handover = [], []
