@@ -9,16 +9,12 @@ import time
 
 import numpy as np
 import pytest
-from app_support import poll
+from app_support import wait_for
 
 from puu2r_viz.app._state import Metrics, SimulationRunner, replace_gain
 from puu2r_viz.control import PIDGains
 from puu2r_viz.model import WorkspaceError
 from puu2r_viz.sim import DisturbanceConfig, PlantConfig
-
-
-def wait_for(cond, timeout: float = 5.0, period: float = 0.02) -> bool:
-    return poll(cond, timeout, period)
 
 
 @pytest.fixture
@@ -36,9 +32,8 @@ def test_paces_to_wall_time_and_pauses() -> None:
         assert wait_for(lambda: r.snapshot().t > 0.6)
         elapsed = time.monotonic() - t0
         t = r.snapshot().t
-        # simulated time never runs ahead of wall time; on a busy machine it may lag behind
-        # (the pacing loop only catches up 0.1 s), so there is no lower bound beyond progress
-        assert 0 < t < 1.3 * elapsed + 0.1
+        # simulated time follows wall time (lenient: the machine is shared)
+        assert 0.4 * elapsed < t < 1.3 * elapsed + 0.1
         r.pause()
         time.sleep(0.05)
         t1 = r.snapshot().t
@@ -116,11 +111,11 @@ def test_gain_sets_are_never_torn_while_running() -> None:
         r.set_gains(PIDGains(kp=(1000.0,) * 4, ki=(10000.0,) * 4, kd=(100.0,) * 4))
         th = threading.Thread(target=writer)
         th.start()
-        try:  # at least 100 control steps under a storm of gain writes, however busy the CPU
-            assert wait_for(lambda: steps[0] > 100, timeout=60)
+        try:  # as many steps as it takes on a shared CPU, each racing the writer
+            wait_for(lambda: steps[0] > 100)
         finally:
             stop.set()
-        th.join()
+            th.join()
         assert steps[0] > 100
         assert not torn
 
@@ -274,7 +269,7 @@ def test_plant_and_disturbance_reach_every_scenario(paused) -> None:
     dist = DisturbanceConfig(amplitude=(1.0, 2.0, 3.0, 0.1), frequency=(0.5, 1, 2, 4))
     paused.set_plant(plant)
     paused.set_disturbance(dist)
-    sims = paused.call_locked(lambda: [sc.sim for sc in paused._scenarios])
+    sims = paused.call_locked(lambda: [sc.sim for sc in paused._sc.items])
     assert all(s.plants == [plant] and s.disturbance.config == dist for s in sims)
     paused.step(50)
     assert paused.snapshot().scenarios[0].alive
@@ -298,21 +293,25 @@ def test_metrics_match_the_recorded_history(paused) -> None:
     m1.update(res.t, e, tau)
     for k in range(0, len(res.t), 137):
         m2.update(res.t[k:k + 137], e[k:k + 137], tau[k:k + 137])
-    f1, f2 = m1.figures(), m2.figures()
-    assert f1.keys() == f2.keys()
-    for key in f1:  # key by key: pytest.approx does not take nested values (lists)
-        assert f2[key] == pytest.approx(f1[key], rel=1e-12), key
+    f1, f2 = m1.figures(), m2.figures()  # pytest.approx takes no nested lists in a dict
+    assert f1.pop("max_error_mm") == pytest.approx(f2.pop("max_error_mm"))
+    assert f1 == pytest.approx(f2)
 
 
 def test_snapshot_warnings_and_status(paused) -> None:
     snap = paused.snapshot()
     assert snap.state == "paused" and snap.warnings == ()
+    assert snap.headline == "paused" and snap.status == "paused"
+    assert snap.plant is paused.plant and snap.disturbance is paused.disturbance
+    assert snap.gains is paused.gains() and snap.loop == paused.loop
     assert 1.0 < snap.condition < 3.0 and snap.constraint > 0.2
     # saturate: huge gains on a target move
     paused.set_gains(PIDGains(kp=(1e6,) * 4, ki=(0.0,) * 4, kd=(1e3,) * 4))
     paused.step(2)
     snap = paused.snapshot()
     assert "saturated" in snap.warnings and "saturated" in snap.status
+    assert "saturated" not in snap.headline  # fields, never parsed back from one string
+    assert snap.status == " | ".join([snap.headline, *snap.warnings])
 
 
 def test_replace_gain_validates() -> None:

@@ -10,9 +10,8 @@ import time
 import zipfile
 
 import pytest
-from browser_support import chromium, png_to_array  # noqa: F401  (chromium is a fixture)
-
-from puu2r_viz.app import start_app
+from app_support import wait_for
+from browser_support import png_to_array
 
 pytestmark = pytest.mark.browser
 
@@ -20,21 +19,12 @@ VIEWPORT = {"width": 1000, "height": 680}
 """Small: software WebGL on a shared 2-core machine renders every pixel on the CPU."""
 
 
-def wait_for(cond, timeout: float = 20.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return cond()
 
 
 @pytest.fixture(scope="module")
-def app(tmp_path_factory):
+def app(app_server):
     # 20 scene updates/s is plenty to test with and leaves the CPU to the browser
-    a = start_app("127.0.0.1", 0, export_dir=tmp_path_factory.mktemp("exports"), fps=20)
-    yield a
-    a.close()
+    return app_server(fps=20)
 
 
 @pytest.fixture(scope="module")
@@ -104,10 +94,10 @@ def test_page_loads_draws_and_has_controls(page, tmp_path) -> None:
 
 def test_gain_change_from_the_page_reaches_the_controller(page, app) -> None:
     _tab(page, "Controller")
-    _select(page, app.panel.controller, "PID (pid)")
+    _select(page, app.panel["controller"].controller, "PID (pid)")
     assert wait_for(lambda: app.runner.controller == "pid")
-    assert wait_for(lambda: ("kp", 0) in app.panel.gain_inputs)
-    slider = app.panel.gain_inputs[("kp", 0)]
+    assert wait_for(lambda: ("kp", 0) in app.panel["controller"].gain_inputs)
+    slider = app.panel["controller"].gain_inputs[("kp", 0)]
     box = _by_handle(page, slider).locator("xpath=..").locator("input:not([type=hidden])").first
     box.wait_for(timeout=10_000)
     box.fill("3")  # log10: kp_x = 1000 N/m
@@ -123,13 +113,13 @@ def test_gain_change_from_the_page_reaches_the_controller(page, app) -> None:
 def test_switching_controller_from_the_page_keeps_running(page, app) -> None:
     _tab(page, "Controller")
     t0 = app.runner.snapshot().t
-    _select(page, app.panel.controller, "SMC (smc)")
+    _select(page, app.panel["controller"].controller, "SMC (smc)")
     assert wait_for(lambda: app.runner.controller == "smc")
     assert wait_for(lambda: app.runner.snapshot().t > t0 + 0.5)
     snap = app.runner.snapshot()
     assert snap.state == "running" and snap.scenarios[0].alive
     page.get_by_text("Gains of SMC").wait_for(timeout=10_000)
-    _select(page, app.panel.controller, "AFTSMCO (aftsmco)")
+    _select(page, app.panel["controller"].controller, "AFTSMCO (aftsmco)")
     assert wait_for(lambda: app.runner.controller == "aftsmco")
 
 
@@ -161,8 +151,9 @@ def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
         second.goto(app.url)
         second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
         a0, b0 = _sim_time(page), _sim_time(second)
-        # both pages show time moving on (a starved software-rendered page may take a while)
-        assert wait_for(lambda: _sim_time(page) > a0 and _sim_time(second) > b0, 60), (a0, b0)
+        wait_for(lambda: _sim_time(page) > a0 and _sim_time(second) > b0, period=0.25)
+        a1, b1 = _sim_time(page), _sim_time(second)
+        assert a1 > a0 and b1 > b0, (a0, a1, b0, b1)
         assert len(app.server.get_clients()) >= 2
         # a change made in one tab shows in the other (one shared panel)
         second.get_by_role("button", name="Pause").click()

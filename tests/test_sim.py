@@ -300,3 +300,23 @@ def test_configs_validate():
         SimConfig(dt=1.0)
     with pytest.raises(ValueError, match="unknown"):
         PlantConfig.from_dict({"paylod": 1.0})
+
+
+def test_a_start_beyond_the_edge_stops_at_t0_with_a_reason() -> None:
+    """A reference held at the workspace's edge (reachable) whose offset start is not:
+    no exception, a finite state at X_d(0), a 'workspace' stop at t = 0, nothing recorded."""
+    from puu2r_viz.control import make_controller
+    from puu2r_viz.model import WorkspaceError, inverse_kinematics
+    from puu2r_viz.sim import Hold
+
+    p = P
+    Xd = np.array([-0.1539, -0.1717, -0.026, 0.0])
+    inverse_kinematics(p, Xd)  # reachable ...
+    with pytest.raises(WorkspaceError, match="slider 4"):  # ... but not with the offset
+        inverse_kinematics(p, Xd + np.array(SimConfig().initial_offset))
+    sim = Simulator(p, make_controller("pid", p), Hold(tuple(Xd)))
+    (stop,) = sim.stops
+    assert stop.kind == "workspace" and stop.time == 0.0 and "initial offset" in stop.message
+    np.testing.assert_array_equal(sim.X[0], Xd)
+    np.testing.assert_allclose(sim.q[0], inverse_kinematics(p, Xd))
+    assert len(sim.run(0.05).t) == 0 and not sim.alive.any()

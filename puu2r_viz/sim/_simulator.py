@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control._base import Axis, Controller, Gains, Reference
-from ..model import MechanismParams, inverse_kinematics
+from ..model import MechanismParams, WorkspaceError, inverse_kinematics
 from ..model._kinematics import describe_status
 from ._disturbance import Disturbance, DisturbanceConfig
 from ._plant import ST_DIVERGED, ST_NONFINITE_FORCE, plant_step
@@ -290,10 +290,10 @@ class Simulator:
         """Back to t = 0 at rest at X_d(0) + initial_offset; history cleared."""
         self.t = 0.0
         self.step_count = 0
-        X0 = self.trajectory.sample(0.0)[0] + np.asarray(self.config.initial_offset)
+        X0, q0, unreachable = self._start_pose()
         self.X = np.tile(X0, (self.batch, 1))
         self.Xdot = np.zeros((self.batch, 4))
-        self.q = np.tile(inverse_kinematics(self.nominal, X0), (self.batch, 1))
+        self.q = np.tile(q0, (self.batch, 1))
         self.tau = np.zeros((self.batch, 4))
         self.F = np.zeros((self.batch, 4))
         self.saturated = np.zeros((self.batch, 4), dtype=bool)
@@ -307,6 +307,26 @@ class Simulator:
         self.disturbance.reset()
         self.history.clear()
         self.controller.reset(self.X.copy(), self.Xdot.copy())
+        if unreachable:
+            self._stop_all(unreachable, "workspace")
+
+    def _start_pose(self) -> tuple[Array, Array, str]:
+        """The start X_d(0) + initial_offset (4,), its joints q (4,), and '' or why the run
+        cannot start: a reference that starts at the workspace's edge (a dragged target, a
+        held pose) may be reachable while the offset start is not. Then the state is put at
+        X_d(0) itself, finite, and every scenario stops at t = 0 with that reason.
+
+        Raises:
+            WorkspaceError: X_d(0) itself is outside the workspace.
+        """
+        Xd0 = self.trajectory.sample(0.0)[0]
+        X0 = Xd0 + np.asarray(self.config.initial_offset)
+        try:
+            return X0, inverse_kinematics(self.nominal, X0), ""
+        except WorkspaceError as exc:
+            return Xd0, inverse_kinematics(self.nominal, Xd0), (
+                f"the start X_d(0) + initial offset is outside the workspace ({exc}); "
+                "choose a reference that starts further inside")
 
     @property
     def alive(self) -> NDArray[np.bool_]:
