@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..colors import DESIRED, FORCE_COLORS, TRACE, controller_color, hex_color
 from ..model import MechanismParams, mechanism_points
 from ..sim import RunResult
 
 AXES = ("x", "y", "z", "alpha")
-AXIS_COLORS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,8 @@ def plot_forces(results: Sequence[RunResult], names: Sequence[str]) -> bytes:
     for ax, res, name in zip(axs, results, names, strict=True):
         tau = res["tau"][:, 0]
         for i in range(4):
-            ax.plot(res.t, tau[:, i], lw=0.8, color=AXIS_COLORS[i], label=f"tau_{i + 1}")
+            ax.plot(res.t, tau[:, i], lw=0.8, color=hex_color(FORCE_COLORS[i]),
+                    label=f"tau_{i + 1}")
         ax.set_ylabel("force (N)")
         ax.set_title(name, fontsize=9)
         ax.grid(alpha=0.3)
@@ -153,8 +154,6 @@ def encode_png(image: NDArray[Any]) -> bytes:
     return buf.getvalue()
 
 
-REPLAY_COLORS = {"pid": (235, 125, 30), "smc": (165, 70, 205), "aftsmco": (30, 170, 90),
-                 "ctc": (200, 180, 30), "tsm": (90, 160, 220), "tsmo": (220, 90, 140)}
 """Ghost colour per controller (RGB), the same in the live view and the replay."""
 
 
@@ -178,10 +177,10 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
     try:
         configure_scene(server)
         main = MechanismView(server.scene, params, prefix="/mechanism")
-        desired = MechanismView(server.scene, params, prefix="/desired", color=(70, 130, 255),
+        desired = MechanismView(server.scene, params, prefix="/desired", color=DESIRED,
                                 opacity=0.25, static_parts=False)
         ghosts = [MechanismView(server.scene, params, prefix=f"/compare/{n}",
-                                color=REPLAY_COLORS.get(n, (150, 150, 150)), opacity=0.45,
+                                color=controller_color(n), opacity=0.45,
                                 static_parts=False) for n in names[1:]]
         t = results[0].t
         if len(t) < 2:
@@ -190,7 +189,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
         main.trace.visible = False
         server.scene.add_line_segments(
             "/actual_path", points=_segments(results[0]["X"][:, 0, :3][::10]),
-            colors=(230, 40, 120), thickness=0.003)
+            colors=TRACE, thickness=0.003)
         dt = float(np.median(np.diff(t)))
         stride = max(1, int(round(1.0 / (fps * dt))))
         ser = server.get_scene_serializer()

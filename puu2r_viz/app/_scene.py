@@ -17,6 +17,7 @@ import viser
 import viser.transforms as vtf
 from numpy.typing import NDArray
 
+from ..colors import PART_COLORS, RGB, SATURATED, TRACE, WARNING_TINT
 from ..model import RAIL_DIRECTIONS, MechanismParams, MechanismPoints, mechanism_points
 
 _PACKAGE_MESHES = Path(__file__).resolve().parents[1] / "meshes"
@@ -37,25 +38,8 @@ class MeshError(RuntimeError):
 # arm by L, the lateral bars by r, s and the platform by e when the geometry differs.
 _MESH_L, _MESH_E, _MESH_R, _MESH_S = 1.0, 0.08, 0.06, 0.05
 
-RGB = tuple[int, int, int]
+COLORS = PART_COLORS  # the parts this view draws, in their colours
 
-COLORS: dict[str, RGB] = {
-    "base_frame": (118, 126, 138),
-    "rail": (176, 182, 190),
-    "slider": (232, 142, 40),
-    "ujoint": (60, 64, 72),
-    "arm": (70, 120, 190),
-    "lateral_bar": (150, 156, 166),
-    "rjoint": (60, 64, 72),
-    "platform": (40, 160, 150),
-}
-"""Default part colours (RGB 0-255)."""
-
-SATURATED: RGB = (220, 30, 30)
-"""Slider colour when its actuator force is at the limit."""
-
-WARNING_TINT: RGB = (245, 180, 0)
-"""Colour of the moving platform and bars while a warning is shown."""
 
 
 @functools.cache
@@ -202,7 +186,7 @@ class MechanismView:
             name("path"), points=np.zeros((1, 2, 3)), colors=(40, 90, 230), thickness=0.003,
             visible=False)
         self.trace = scene.add_line_segments(
-            name("trace"), points=np.zeros((1, 2, 3)), colors=(230, 40, 120), thickness=0.003,
+            name("trace"), points=np.zeros((1, 2, 3)), colors=TRACE, thickness=0.003,
             visible=False)
         self._trace_buf = np.zeros((0, 3))
         self._trace_capacity = int(trace_capacity)

@@ -10,10 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..colors import controller_color, hex_color  # noqa: E402
 from ..sim import RunResult  # noqa: E402
-
-COLORS = {"pid": "tab:blue", "smc": "tab:orange", "aftsmco": "tab:green", "ctc": "tab:purple",
-          "tsm": "tab:brown", "tsmo": "tab:pink", "smc_robust": "tab:red", "smc_bl": "tab:olive"}
 
 
 def plot_xy(ax, results: dict[str, RunResult]) -> None:
@@ -23,7 +21,8 @@ def plot_xy(ax, results: dict[str, RunResult]) -> None:
     ax.plot(ref[:, 0] * 1e3, ref[:, 1] * 1e3, "k--", lw=1.2, label="reference")
     for name, r in results.items():
         X = r["X"][:, 0]
-        ax.plot(X[:, 0] * 1e3, X[:, 1] * 1e3, lw=0.9, color=COLORS.get(name), label=name)
+        ax.plot(X[:, 0] * 1e3, X[:, 1] * 1e3, lw=0.9, color=hex_color(controller_color(name)),
+                label=name)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_aspect("equal", adjustable="datalim")
@@ -35,7 +34,7 @@ def plot_errors(axes, results: dict[str, RunResult]) -> None:
     for name, r in results.items():
         e = r["error"][:, 0]
         for k, ax in enumerate(axes):
-            ax.plot(r.t, e[:, k] * 1e3, lw=0.8, color=COLORS.get(name), label=name)
+            ax.plot(r.t, e[:, k] * 1e3, lw=0.8, color=hex_color(controller_color(name)), label=name)
     for k, ax in enumerate(axes):
         ax.set_ylabel(f"e_{'xy'[k]} (mm)")
         ax.grid(alpha=0.3)
@@ -48,7 +47,7 @@ def plot_forces(axes, results: dict[str, RunResult]) -> None:
     for name, r in results.items():
         tau = r["tau"][:, 0]
         for i, ax in enumerate(axes):
-            ax.plot(r.t, tau[:, i], lw=0.6, color=COLORS.get(name), label=name)
+            ax.plot(r.t, tau[:, i], lw=0.6, color=hex_color(controller_color(name)), label=name)
     for i, ax in enumerate(axes):
         ax.set_ylabel(f"tau_{i + 1} (N)")
         ax.grid(alpha=0.3)

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 import viser
 
+from ...colors import DESIRED, controller_color
 from ...control import CONTROLLERS
 from ...model import mechanism_points
-from .._export import REPLAY_COLORS
 from .._scene import MechanismView, configure_scene
 from .._state import SimulationRunner, Snapshot
 from ._base import Component, PanelContext, md_text, message
@@ -32,7 +32,6 @@ from ._plots import PlotsTab
 from ._run import RunTab
 
 log = logging.getLogger("puu2r_viz.app")
-DESIRED_COLOR = (70, 130, 255)
 ERROR_SECONDS = 30.0
 """How long an internal error stays in the status line."""
 BADGES = {"running": "RUNNING", "paused": "PAUSED", "finished": "FINISHED",
@@ -96,14 +95,14 @@ class AppPanel:
     def _build_scene(self) -> None:
         sc = self.server.scene
         self.view = MechanismView(sc, self.params, prefix="/mechanism")
-        self.desired = MechanismView(sc, self.params, prefix="/desired", color=DESIRED_COLOR,
+        self.desired = MechanismView(sc, self.params, prefix="/desired", color=DESIRED,
                                      opacity=0.22, static_parts=False)
         self.ghosts: dict[str, MechanismView] = {}
 
     def _ghost(self, name: str) -> MechanismView:
         """The compare ghost of a controller, made once per name (bounded)."""
         if name not in self.ghosts:
-            color = REPLAY_COLORS.get(name, (150, 150, 150))
+            color = controller_color(name)
             g = MechanismView(self.server.scene, self.params, prefix=f"/compare/{name}",
                               color=color, opacity=0.45, static_parts=False, trace_capacity=600)
             g.trace.colors = np.array(color, np.uint8)

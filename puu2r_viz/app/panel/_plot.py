@@ -9,11 +9,13 @@ from typing import Any
 import numpy as np
 import viser
 
+from ...colors import AXIS_COLORS, FORCE_COLORS, hex_color
+
 PlotData = dict[str, Any]
 """``SimulationRunner.plot_data`` with 't' made relative to now (s, <= 0)."""
 
-AXIS_STROKES = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
-FORCE_STROKES = ("#e08a28", "#4678be", "#8c564b", "#17becf")
+AXIS_STROKES = tuple(hex_color(c) for c in AXIS_COLORS)
+FORCE_STROKES = tuple(hex_color(c) for c in FORCE_COLORS)
 
 
 def _nice(v: float) -> float:

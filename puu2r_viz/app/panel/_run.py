@@ -9,8 +9,8 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
+from ...colors import controller_color, hex_color
 from ...control import CONTROLLERS
-from .._export import REPLAY_COLORS
 from .._state import TRAJECTORIES, Snapshot
 from ._base import AXES, Component, Field, PanelContext
 from ._plot import AXIS_STROKES, LivePlot, PlotData
@@ -182,7 +182,7 @@ class RunTab(Component):
     def _rebuild_cmp_plot(self, order: tuple[str, ...]) -> None:
         if self.cmp_plot is not None:
             self.cmp_plot.remove()
-        strokes = ["#{:02x}{:02x}{:02x}".format(*REPLAY_COLORS.get(n, (120, 120, 120)))
+        strokes = [hex_color(controller_color(n))
                    for n in order]
         strokes[0] = "#222222"
         with self.ctx.gui_lock, self.tab:

@@ -1,0 +1,64 @@
+"""The one colour table of puu2r-viz: the 3-D scene, the live plots, the exported figures,
+the replay and the legends all read their colours here (RGB 0-255), so a colour means the
+same thing everywhere. No GUI or plotting imports."""
+
+from __future__ import annotations
+
+RGB = tuple[int, int, int]
+
+PART_COLORS: dict[str, RGB] = {
+    "base_frame": (118, 126, 138),
+    "rail": (176, 182, 190),
+    "slider": (232, 142, 40),
+    "ujoint": (60, 64, 72),
+    "arm": (70, 120, 190),
+    "lateral_bar": (150, 156, 166),
+    "rjoint": (60, 64, 72),
+    "platform": (40, 160, 150),
+}
+"""Parts of the mechanism as drawn (one mesh each)."""
+
+SATURATED: RGB = (220, 30, 30)
+"""A slider whose actuator force is at the limit."""
+
+WARNING_TINT: RGB = (245, 180, 0)
+"""The moving platform and bars while a warning (near singularity or stroke) is shown."""
+
+DESIRED: RGB = (70, 130, 255)
+"""The desired pose (ghost) and the desired path."""
+
+TRACE: RGB = (230, 40, 120)
+"""The actual path of the platform centre."""
+
+CONTROLLER_COLORS: dict[str, RGB] = {
+    "pid": (235, 125, 30), "smc": (165, 70, 205), "aftsmco": (30, 170, 90),
+    "ctc": (200, 180, 30), "tsm": (90, 160, 220), "tsmo": (220, 90, 140),
+    "smc_robust": (200, 40, 40), "smc_bl": (130, 130, 40),
+}
+"""Controllers (and named variants) in compare mode, exported figures and tables."""
+
+OTHER_CONTROLLER: RGB = (150, 150, 150)
+"""A controller without an entry above (e.g. a user's own)."""
+
+AXIS_COLORS: tuple[RGB, RGB, RGB, RGB] = ((214, 39, 40), (44, 160, 44), (31, 119, 180),
+                                          (148, 103, 189))
+"""Task axes x, y, z, alpha in plots."""
+
+FORCE_COLORS: tuple[RGB, RGB, RGB, RGB] = ((224, 138, 40), (70, 120, 190), (140, 86, 75),
+                                           (23, 190, 207))
+"""Actuator forces tau_1..4 in plots."""
+
+
+def controller_color(name: str) -> RGB:
+    """The colour of a controller id or variant name."""
+    return CONTROLLER_COLORS.get(name, OTHER_CONTROLLER)
+
+
+def hex_color(rgb: RGB) -> str:
+    """'#rrggbb' (CSS, uPlot, matplotlib)."""
+    return "#{:02x}{:02x}{:02x}".format(*rgb)
+
+
+__all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "DESIRED", "FORCE_COLORS", "OTHER_CONTROLLER",
+           "PART_COLORS", "RGB", "SATURATED", "TRACE", "WARNING_TINT", "controller_color",
+           "hex_color"]
