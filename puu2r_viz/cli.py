@@ -1,4 +1,4 @@
-"""Command line: ``python -m puu2r_viz {reproduce, run, app}``.
+"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, app}``.
 
 Errors in the input (config, flags, an unreachable trajectory) print one line to stderr
 and exit with status 2; nothing is written.
@@ -14,8 +14,9 @@ import time
 from pathlib import Path
 
 from .config import EXPERIMENTS, Config, ConfigError, load_config
-from .control import CONTROLLERS, make_controller
+from .control import PRESETS, make_controller
 from .model import WorkspaceError
+from .studies._dask import DaskError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,17 +34,188 @@ def _progress(enabled: bool):
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .experiments import reproduce
+    from .experiments import reproduce, reproduce_tuned
 
     cfg = load_config(args.config) if args.config else Config()
-    summary = reproduce(args.out, cfg, duration_scale=args.duration_scale,
-                        sweeps=not args.no_sweeps, figures=not args.no_figures,
-                        progress=_progress(not args.quiet))
+    if not args.tuned:
+        if args.budget is not None or args.dask:
+            raise ConfigError("--budget and --dask go with --tuned")
+        summary = reproduce(args.out, cfg, duration_scale=args.duration_scale,
+                            sweeps=not args.no_sweeps, figures=not args.no_figures,
+                            progress=_progress(not args.quiet))
+    else:
+        if args.budget is None:
+            raise ConfigError("--tuned needs --budget N (evaluations per family)")
+        _check_budget(args.budget)
+        with _executor(args) as ex:
+            summary = reproduce_tuned(
+                args.out, args.budget, cfg, seed=args.seed, duration_scale=args.duration_scale,
+                sweeps=not args.no_sweeps, figures=not args.no_figures, executor=ex,
+                threads=args.threads, progress=_progress(not args.quiet),
+                tune_progress=lambda row: _tune_bar(args, f"tune {row}"))
     print(Path(args.out, "table4.md").read_text())
     for claim, value in summary["claims"].items():
         print(f"- {claim}: {value}")
+    if args.tuned:
+        print(Path(args.out, "table4_tuned.md").read_text())
+        for claim, value in summary["tuned_claims"].items():
+            print(f"- tuned {claim}: {value}")
     print(f"wrote {args.out}")
     return 0
+
+
+def _check_budget(n: int) -> None:
+    if n < 1:
+        raise ConfigError(f"--budget: must be a whole number >= 1, got {n}")
+
+
+class _executor:
+    """The study executor of --dask (connected before anything is written), closed on exit."""
+
+    def __init__(self, args: argparse.Namespace):
+        from .studies import make_executor
+        self.ex = make_executor(args.dask, args.workers)
+
+    def __enter__(self):  # noqa: ANN204
+        return self.ex
+
+    def __exit__(self, *exc: object) -> None:
+        self.ex.close()
+
+
+def _tune_bar(args: argparse.Namespace, label: str):  # noqa: ANN202
+    """A progress callback: a tqdm bar on a terminal, else a line per generation."""
+    if args.quiet:
+        return None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+        bar = tqdm(total=1, desc=label, unit="trial", file=sys.stderr, leave=True,
+                   bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.1f}/{total} trials "
+                              "[{elapsed}<{remaining}] {postfix}")
+
+        def show(done: float, budget: int, best: float) -> None:
+            bar.total = budget
+            bar.n = done
+            bar.set_postfix_str(f"best {best * 1e3:.4g}e-3" if best == best else "no feasible")
+            if done >= budget:
+                bar.close()
+        return show
+    say = _progress(True)
+    last = [-1]
+
+    def line(done: float, budget: int, best: float) -> None:
+        if done == int(done) and int(done) != last[0]:
+            last[0] = int(done)
+            say(f"{label}: {int(done)}/{budget} trials, best "
+                + (f"{best * 1e3:.4g}e-3" if best == best else "none feasible yet"))
+    return line
+
+
+def _study_config(args: argparse.Namespace) -> Config:
+    return load_config(args.config) if args.config else Config()
+
+
+def _centre(cfg: Config, name: str):  # noqa: ANN202
+    """Gains from [gains.<name>] of --config, else None (the preset's own)."""
+    return dict(cfg.gains).get(name)
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from .studies import tune
+    from .studies._tune import open_storage
+
+    _check_budget(args.budget)
+    cfg = _study_config(args)
+    name = args.controller
+    out = Path(args.out)
+    with _executor(args) as ex:
+        if args.storage:
+            storage = open_storage(args.storage)
+            url = args.storage
+        else:
+            out.mkdir(parents=True, exist_ok=True)
+            url = f"sqlite:///{out / 'study.db'}"
+            storage = open_storage(url)
+        try:
+            res = tune(name, args.budget, storage, seed=args.seed, centre=_centre(cfg, name),
+                       mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=args.duration_scale,
+                       popsize=args.population, executor=ex, threads=args.threads,
+                       progress=_tune_bar(args, f"tune {name}"))
+        except KeyboardInterrupt:
+            print(f"interrupted: the finished trials are kept in {url}; the same command "
+                  "continues the study", file=sys.stderr)
+            return 130
+    res.storage = url
+    res.write(out)
+    b = res.best
+    if b is None:
+        print(f"no feasible trial in {len(res.trials)}; best.toml holds the preset's gains")
+    else:
+        print(f"best of {len(res.trials)} trials: #{b['number']}, objective "
+              f"{b['value'] * 1e3:.4g}e-3 (Jc after 1 s {b['cost_after_1s'] * 1e3:.4g}e-3, "
+              f"chattering {b['chattering']:.3g} N/step)")
+    print(f"wrote {out} (study in {url})")
+    return 0
+
+
+def _bar_fraction(args: argparse.Namespace, label: str):  # noqa: ANN202
+    show = _tune_bar(args, label)
+    return None if show is None else (lambda f: show(round(f * 100, 1), 100, float("nan")))
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .studies import sweep
+
+    cfg = _study_config(args)
+    with _executor(args) as ex:
+        res = sweep(args.controller, args.gain, args.points, gains=_centre(cfg, args.controller),
+                    mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=args.duration_scale,
+                    executor=ex, threads=args.threads,
+                    progress=_bar_fraction(args, f"sweep {args.controller}.{args.gain} %"))
+    res.write(args.out)
+    print(f"wrote {Path(args.out) / 'sweep.csv'} and sweep.png")
+    return 0
+
+
+def _cmd_map(args: argparse.Namespace) -> int:
+    from .studies import parse_grid, robustness_map
+
+    cfg = _study_config(args)
+    P = parse_grid(args.payload, "--payload")
+    A = parse_grid(args.amplitude, "--amplitude")
+    names = [n.strip() for n in args.controller.split(",") if n.strip()]
+    if not names:
+        raise ConfigError("--controller: give one name or several, comma-separated")
+    for n in names:
+        if n not in PRESETS:
+            raise ConfigError(f"--controller {n!r}: unknown; known: {', '.join(PRESETS)}")
+    from .config import make_trajectory
+    T = make_trajectory(args.experiment, cfg.mechanism).duration * args.duration_scale
+    with _executor(args) as ex:
+        res = robustness_map([(n, _centre(cfg, n)) for n in names], P, A,
+                             experiment=args.experiment, plant=cfg.plant,
+                             disturbance=cfg.disturbance, duration=T, mechanism=cfg.mechanism,
+                             sim=cfg.sim, executor=ex, threads=args.threads,
+                             progress=_bar_fraction(args, "map %"))
+    res.write(args.out)
+    print(f"wrote {Path(args.out) / 'map.csv'} and map.png")
+    return 0
+
+
+def _study_flags(p: argparse.ArgumentParser, tune_like: bool = True) -> None:
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="run the chunks on a Dask cluster: a scheduler address, or 'local'")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes of --dask local (default: the CPU count)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="numba threads per chunk in-process (default 1; see README)")
+    p.add_argument("--duration-scale", type=float, default=1.0,
+                   help="shorten every run by this factor (smoke tests); default 1")
+    p.add_argument("--config", help="TOML file: [gains.<name>] sets the gains, plus "
+                   "[mechanism], [plant], [disturbance], [run] seed")
+    if tune_like:
+        p.add_argument("--seed", type=int, default=0, help="CMA-ES seed (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -107,10 +279,47 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-sweeps", action="store_true", help="skip payload / noise sweeps")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--tuned", action="store_true",
+                   help="also tune pid, smc (sign and boundary layer), aftsmco at one budget: "
+                        "table4_tuned.csv/.md")
+    r.add_argument("--budget", type=int, help="evaluations per family for --tuned")
+    r.add_argument("--seed", type=int, default=0, help="CMA-ES seed of --tuned (default 0)")
+    r.add_argument("--dask", metavar="ADDRESS", help="--tuned on a Dask cluster ('local' or "
+                   "a scheduler address)")
+    r.add_argument("--workers", type=int, default=None, help="processes of --dask local")
+    r.add_argument("--threads", type=int, default=1, help="numba threads per chunk")
     r.set_defaults(func=_cmd_reproduce)
+    t = sub.add_parser("tune", help="tune one controller's gains (Optuna CMA-ES): best.toml, "
+                       "trials.csv, convergence.png")
+    t.add_argument("--controller", required=True, choices=sorted(PRESETS), metavar="NAME",
+                   help="controller id or preset (the centre of the search space)")
+    t.add_argument("--budget", type=int, required=True, help="finished evaluations wanted")
+    t.add_argument("--out", required=True, help="output folder (holds study.db by default)")
+    t.add_argument("--storage", help="Optuna storage URL (default sqlite:///OUT/study.db)")
+    t.add_argument("--population", type=int, help="CMA-ES population (default 4 + 3 ln n)")
+    _study_flags(t)
+    t.set_defaults(func=_cmd_tune)
+    w = sub.add_parser("sweep", help="cost against one gain (the others fixed): sweep.csv/.png")
+    w.add_argument("--controller", required=True, choices=sorted(PRESETS), metavar="NAME")
+    w.add_argument("--gain", required=True, help="gain field, e.g. kp, lam, lambda_o")
+    w.add_argument("--points", type=int, default=13, help="grid points (default 13)")
+    w.add_argument("--out", required=True)
+    _study_flags(w, tune_like=False)
+    w.set_defaults(func=_cmd_sweep)
+    m = sub.add_parser("map", help="payload x disturbance-amplitude robustness map: "
+                       "map.csv, map.png")
+    m.add_argument("--controller", required=True, help="NAME[,NAME...] (same colour scale)")
+    m.add_argument("--payload", default="0:3:16", help="START:STOP:COUNT in kg (0:3:16)")
+    m.add_argument("--amplitude", default="0:20:16",
+                   help="START:STOP:COUNT, factors on the paper's F_d (0:20:16)")
+    m.add_argument("--experiment", default="experiment1", choices=EXPERIMENTS)
+    m.add_argument("--out", required=True)
+    _study_flags(m, tune_like=False)
+    m.set_defaults(func=_cmd_map)
     s = sub.add_parser("run", help="one closed-loop run: history.csv, metrics.json, figures")
     s.add_argument("--experiment", choices=EXPERIMENTS)
-    s.add_argument("--controller", choices=sorted(CONTROLLERS))
+    s.add_argument("--controller", choices=sorted(PRESETS),
+                   help="a controller id or a named gain preset (e.g. smc_robust)")
     s.add_argument("--config", help="TOML file (see README)")
     s.add_argument("--duration", type=float, help="seconds (default: the experiment's)")
     s.add_argument("--out", required=True, help="output folder")
@@ -135,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return args.func(args)
-    except (ConfigError, WorkspaceError, ValueError) as exc:
+    except (ConfigError, WorkspaceError, ValueError, DaskError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

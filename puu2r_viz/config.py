@@ -18,7 +18,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .control import CONTROLLERS, Gains
+from .control import CONTROLLERS, PRESETS, Gains, get_preset
 from .model import MechanismParams
 from .sim import (
     TRAJECTORY_NAMES,
@@ -72,15 +72,20 @@ class Config:
         if self.experiment not in EXPERIMENTS:
             raise ConfigError(f"[run] experiment: unknown {self.experiment!r}; "
                               f"known: {', '.join(EXPERIMENTS)}")
-        if self.controller not in CONTROLLERS:
+        if self.controller not in CONTROLLERS and self.controller not in PRESETS:
             raise ConfigError(f"[run] controller: unknown {self.controller!r}; "
-                              f"known: {', '.join(CONTROLLERS)}")
+                              f"known: {', '.join(PRESETS)}")
         if self.duration is not None and not (0 < self.duration <= 3600):
             raise ConfigError(f"[run] duration: must be in (0, 3600] s, got {self.duration!r}")
 
     def gains_for(self, name: str) -> Gains:
-        """The gains of controller ``name``: the configured ones, else its defaults."""
-        return dict(self.gains).get(name) or CONTROLLERS[name].gains_type()
+        """The gains of controller or preset ``name``: the configured ones ([gains.<name>]),
+        else the preset's (a controller id's preset is its defaults)."""
+        return dict(self.gains).get(name) or get_preset(name).gains
+
+    def resolve_controller(self) -> tuple[str, Gains]:
+        """The family id and the gains of ``controller`` (a controller id or a preset)."""
+        return get_preset(self.controller).controller, self.gains_for(self.controller)
 
     def with_gains(self, name: str, gains: Gains) -> Config:
         """A copy with controller ``name``'s gains replaced."""
@@ -143,13 +148,14 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
                   base.disturbance)
     gains = dict(base.gains)
     for name, table in _section(data, "gains").items():
-        if name not in CONTROLLERS:
-            raise ConfigError(f"[gains.{name}]: unknown controller; "
-                              f"known: {', '.join(CONTROLLERS)}")
+        if name not in PRESETS:
+            raise ConfigError(f"[gains.{name}]: unknown controller or preset; "
+                              f"known: {', '.join(PRESETS)}")
         if not isinstance(table, dict):
             raise ConfigError(f"[gains.{name}]: expected a table")
-        gtype = CONTROLLERS[name].gains_type
-        gains[name] = _build(f"gains.{name}", gtype.from_dict, table, gains.get(name) or gtype())
+        gtype = CONTROLLERS[PRESETS[name].controller].gains_type
+        gains[name] = _build(f"gains.{name}", gtype.from_dict, table,
+                             gains.get(name) or PRESETS[name].gains)
     run = dict(_section(data, "run"))
     unknown = sorted(set(run) - _RUN_KEYS)
     if unknown:

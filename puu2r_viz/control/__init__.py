@@ -23,6 +23,11 @@ from ._fuzzy import N_SETS as N_SETS
 from ._observer import DisturbanceObserver as DisturbanceObserver
 from ._pid import PID as PID
 from ._pid import PIDGains as PIDGains
+from ._presets import PRESETS as PRESETS
+from ._presets import Preset as Preset
+from ._presets import get_preset as get_preset
+from ._presets import load_preset as load_preset
+from ._presets import register_preset as register_preset
 from ._registry import CONTROLLERS as CONTROLLERS
 from ._registry import make_controller as make_controller
 from ._smc import SMC as SMC

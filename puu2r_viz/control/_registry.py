@@ -20,7 +20,8 @@ def make_controller(name: str, nominal: MechanismParams,
     """The controller called ``name`` (case-insensitive) on the nominal model.
 
     Args:
-        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco).
+        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco) or a preset of
+            ``PRESETS`` (e.g. smc_robust: its family with its gains unless ``gains`` is given).
         nominal: the model the controller believes in.
         gains: one gain set, B of them, or None for the defaults.
         batch: number B of scenarios stepped together.
@@ -29,5 +30,10 @@ def make_controller(name: str, nominal: MechanismParams,
     """
     key = name.strip().lower()
     if key not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+        from ._presets import PRESETS
+        if key in PRESETS:  # a named gain preset: its family, its gains unless given
+            p = PRESETS[key]
+            return CONTROLLERS[p.controller](nominal, p.gains if gains is None else gains, batch)
+        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}; "
+                         f"presets: {', '.join(k for k in PRESETS if k not in CONTROLLERS)}")
     return CONTROLLERS[key](nominal, gains, batch)

@@ -9,5 +9,6 @@ from ._reproduce import Variant as Variant
 from ._reproduce import check_claims as check_claims
 from ._reproduce import default_variants as default_variants
 from ._reproduce import reproduce as reproduce
+from ._reproduce import reproduce_tuned as reproduce_tuned
 from ._reproduce import run_variant as run_variant
 from ._reproduce import write_table as write_table

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import Config, make_trajectory
-from ..control import CONTROLLERS, Gains, SMCGains, make_controller
+from ..control import PRESETS, Gains, make_controller
 from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator
 from ._metrics import Metrics, result_metrics
@@ -31,36 +31,31 @@ TABLE_COLUMNS = ("experiment", "controller", "cost", "cost_after_1s", "rms_x_mm"
                  "rms_z_mm", "rms_alpha_mrad", "max_pos_error_mm", "max_pos_error_after_1s_mm",
                  "chattering_N")
 
-# SMC switching gains (N, N, N, N m). Disturbance alone: its amplitude (5 N, 0.2 N m) plus
-# 10 %. Disturbance plus a 1 kg payload: its weight (9.81 N on z) and its inertial force in
-# Experiment 2 (R w^2 = 7.9 m/s^2 on x, y; h w^2 = 1.6 m/s^2 on z) added, plus 20 %.
-SMC_K_DISTURBANCE = (5.5, 5.5, 5.5, 0.22)
-SMC_K_DOMINANT = (16.0, 16.0, 20.0, 0.25)
-# Boundary layer of smc_bl (m/s, rad/s): twice the discrete switching band K dt / m of
-# smc_robust (4.7e-3 m/s on x, y, z; 1.3e-2 rad/s on alpha), or it would not smooth anything.
-SMC_BOUNDARY = (1e-2, 1e-2, 1e-2, 2.5e-2)
-
-
 @dataclass(frozen=True)
 class Variant:
-    """A row of the table: a controller id and its gains (``name`` may differ from it)."""
+    """A row of the table: a name, a controller id and its gains."""
 
     name: str
     controller: str
     gains: Gains
 
 
+TABLE_PRESETS = (("pid", "pid"), ("smc", "smc_disturbance"), ("smc_robust", "smc_robust"),
+                 ("smc_bl", "smc_bl"), ("aftsmco", "aftsmco"), ("tsm", "tsm_sized"),
+                 ("tsmo", "tsmo_sized"), ("ctc", "ctc"))
+"""Table rows (row name, gain preset of ``puu2r_viz.control.PRESETS``): ``smc`` is the
+switching gain sized for the disturbance alone, the ablations tsm and tsmo have their fixed
+switching gain sized like the dominant SMC (smc_robust's K / M^)."""
+
+
 def default_variants() -> list[Variant]:
     """The controllers and gain sets the reproduction compares, in table order."""
-    smc = SMCGains()
-    v = [Variant("pid", "pid", CONTROLLERS["pid"].gains_type()),
-         Variant("smc", "smc", dataclasses.replace(smc, k=SMC_K_DISTURBANCE)),
-         Variant("smc_robust", "smc", dataclasses.replace(smc, k=SMC_K_DOMINANT)),
-         Variant("smc_bl", "smc", dataclasses.replace(smc, k=SMC_K_DOMINANT,
-                                                     boundary=SMC_BOUNDARY)),
-         Variant("aftsmco", "aftsmco", CONTROLLERS["aftsmco"].gains_type())]
-    v += [Variant(n, n, CONTROLLERS[n].gains_type()) for n in ("tsm", "tsmo", "ctc")]
-    return v
+    return [Variant(row, PRESETS[p].controller, PRESETS[p].gains) for row, p in TABLE_PRESETS]
+
+
+FAMILIES = {"pid": ("pid",), "smc": ("smc", "smc_robust", "smc_bl"), "aftsmco": ("aftsmco",)}
+"""The paper's families and their table variants: a claim 'A beats B' is judged against the
+best surviving variant of B (MECHANISM.md "Fair comparison")."""
 
 
 MAIN = ("pid", "smc", "aftsmco")
@@ -96,8 +91,11 @@ def write_table(rows: Sequence[dict[str, Any]], path_csv: Path, path_md: Path | 
         notes = [f"- {r['experiment']} {r['controller']}"
                  + (f" ({r['case']})" if "case" in r else "") + f": {r['stopped']}"
                  for r in rows if r.get("stopped")]
+        notes += [f"- {r['experiment']} {r['controller']}: {r['infeasible']}"
+                  for r in rows if r.get("infeasible")]
         if notes:
-            lines += ["", "Runs that stopped early (metrics cover the run until the stop):"]
+            lines += ["", "Runs that stopped early (metrics cover the run until the stop) "
+                      "or have no feasible tuning:"]
             lines += notes
         path_md.write_text("\n".join(lines) + "\n")
 
@@ -195,26 +193,62 @@ def _best(by: dict[str, dict[str, Any]], names: Sequence[str], col: str) -> str 
     return min(names, key=lambda k: _rank_key(col)(by[k]))
 
 
-def check_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The paper's claims, checked on the table rows (True / False, with the numbers)."""
+def _survivors(by: dict[str, dict[str, Any]], names: Sequence[str], col: str) -> list[str]:
+    return [k for k in names if k in by and not by[k].get("stopped")
+            and not by[k].get("infeasible") and not math.isnan(by[k][col])]
+
+
+def check_claims(rows: Sequence[dict[str, Any]],
+                 families: dict[str, Sequence[str]] | None = None,
+                 subject: str = "aftsmco") -> dict[str, Any]:
+    """The paper's claims on the table rows, each judged against the best SURVIVING variant
+    of every other family (a variant that stopped is never the comparison).
+
+    Args:
+        rows: table rows (experiment, controller, metrics..., stopped).
+        families: family -> its variants' row names (default ``FAMILIES``).
+        subject: the row of the paper's controller.
+    Returns:
+        claim -> True / False (or a number: the chattering ratio), plus, per claim, an
+        entry ``<claim>: numbers`` saying which variants were compared with which values.
+    """
+    fams = families or FAMILIES
     res: dict[str, Any] = {}
     for exp in ("experiment1", "experiment2"):
         by = _by(rows, exp)
-        if not all(k in by for k in MAIN):
+        if subject not in by:
             continue
+        me = by[subject]
         for col in ("cost", "cost_after_1s"):
-            best = _best(by, MAIN, col)
-            if best is None:
+            if math.isnan(me[col]) and not me.get("stopped"):
                 continue
-            res[f"{exp}: aftsmco lowest {col} among pid, smc, aftsmco"] = best == "aftsmco"
+            rivals, holds = [], not me.get("stopped")
+            for fam, names in fams.items():
+                if subject in names:
+                    continue
+                alive = _survivors(by, names, col)
+                if not alive:
+                    rivals.append(f"{fam}: every variant stopped")
+                    continue
+                best = min(alive, key=lambda k: by[k][col])
+                rivals.append(f"{fam}: {best} {by[best][col]:.4g}")
+                holds = holds and me[col] < by[best][col]
+            claim = (f"{exp}: {subject} lowest {col} against the best surviving variant "
+                     "of each family")
+            res[claim] = holds
+            mine = "stopped" if me.get("stopped") else f"{me[col]:.4g}"
+            res[f"{claim}: numbers"] = f"{subject} {mine}; " + "; ".join(rivals)
             res[f"{exp}: lowest {col} of all variants"] = _best(by, list(by), col)
-        res[f"{exp}: aftsmco chattering / smc_robust chattering"] = (
-            by["aftsmco"]["chattering_N"] / max(by.get("smc_robust", by["smc"])["chattering_N"],
-                                                1e-12))
+        smcs = _survivors(by, fams.get("smc", ()), "cost")
+        if smcs and not me.get("stopped"):
+            best = min(smcs, key=lambda k: by[k]["cost"])
+            res[f"{exp}: {subject} chattering / best surviving smc ({best}) chattering"] = (
+                me["chattering_N"] / max(by[best]["chattering_N"], 1e-12))
     by1 = _by(rows, "experiment1")
-    if "aftsmco" in by1 and not math.isnan(by1["aftsmco"]["max_pos_error_after_1s_mm"]):
-        res["experiment1: aftsmco max position error after 1 s <= 0.3 mm"] = (
-            by1["aftsmco"]["max_pos_error_after_1s_mm"] <= 0.3)
+    if subject in by1 and not math.isnan(by1[subject]["max_pos_error_after_1s_mm"]):
+        res[f"experiment1: {subject} max position error after 1 s <= 0.3 mm"] = (
+            not by1[subject].get("stopped")
+            and by1[subject]["max_pos_error_after_1s_mm"] <= 0.3)
     return res
 
 
@@ -231,3 +265,95 @@ def sweep_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 if best is not None:
                     out[f"{case} {exp}: best of pid/smc/aftsmco ({label})"] = best
     return out
+
+
+TUNED_PRESETS = (("pid", "pid"), ("smc", "smc_robust"), ("smc_bl", "smc_bl"),
+                 ("aftsmco", "aftsmco"), ("aftsmco_no_ks", "aftsmco_no_ks"))
+"""Rows of the tuned table and the preset each is tuned from: SMC with sign (centred on
+smc_robust, the sign variant that survives the payload) and with a boundary layer; AFTSMCO
+as implemented and without its linear reaching term ks s (MECHANISM.md's form)."""
+
+TUNED_FAMILIES = {"pid": ("pid",), "smc": ("smc", "smc_bl"),
+                  "aftsmco": ("aftsmco", "aftsmco_no_ks")}
+
+
+def tuned_ablations(aftsmco: Gains, smc_k: Sequence[float]) -> list[Variant]:
+    """TSM and TSMO with the tuned AFTSMCO's surface (and observer) and a fixed switching
+    gain sized like the tuned sign SMC (its K / M^)."""
+    from ..control import TSMGains, TSMOGains
+    from ..control._presets import sized_switching
+    surf = {k: getattr(aftsmco, k) for k in ("k1", "g1", "k2", "g2", "ks")}
+    ks = sized_switching(tuple(smc_k))
+    return [Variant("tsm", "tsm", TSMGains(**surf, k_switch=ks)),
+            Variant("tsmo", "tsmo", TSMOGains(**surf, k_switch=ks,
+                                              lambda_o=aftsmco.lambda_o))]
+
+
+def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, *,
+                    seed: int = 0, duration_scale: float = 1.0, sweeps: bool = True,
+                    figures: bool = True, executor=None, threads: int = 1,  # noqa: ANN001
+                    progress: Callable[[str], None] | None = None,
+                    tune_progress=None) -> dict[str, Any]:  # noqa: ANN001
+    """The default table (``reproduce``) and the fair one: every family of TUNED_PRESETS
+    tuned at the same ``budget`` (studies in out/tune/<row>/, continued when rerun), then
+    run in the paper setting: table4_tuned.csv/.md, tuning.md, summary.json with the claims
+    judged on both tables."""
+    from ..studies import tune
+    out = Path(out)
+    cfg = config or Config()
+    say = progress or (lambda msg: None)
+    summary = reproduce(out, cfg, duration_scale, sweeps, figures, progress)
+    tuned: dict[str, Any] = {}
+    for row, preset in TUNED_PRESETS:
+        say(f"tuning {row} (from preset {preset}), budget {budget}")
+        d = out / "tune" / row
+        d.mkdir(parents=True, exist_ok=True)
+        res = tune(preset, budget, f"sqlite:///{d / 'study.db'}", seed=seed,
+                   mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=duration_scale,
+                   executor=executor, threads=threads,
+                   progress=None if tune_progress is None else tune_progress(row))
+        res.write(d)
+        tuned[row] = res
+    variants = [Variant(row, tuned[row].controller, tuned[row].best_gains)
+                for row, _ in TUNED_PRESETS]
+    variants += tuned_ablations(tuned["aftsmco"].best_gains, tuned["smc"].best_gains.k)
+    rows = []
+    for exp in ("experiment1", "experiment2"):
+        T = make_trajectory(exp).duration * duration_scale
+        for v in variants:
+            say(f"tuned table: {exp} {v.name}")
+            r = run_variant(v, exp, cfg.plant, cfg.disturbance, cfg.mechanism, cfg.sim, T)
+            row = {**_row(exp, v.name, result_metrics(r)), "budget": budget,
+                   "stopped": r.stops[0].message if r.stops[0] else ""}
+            if v.name in tuned and tuned[v.name].best is None:
+                row["infeasible"] = (f"no feasible trial in {len(tuned[v.name].trials)}: "
+                                     "these are the untuned preset's gains")
+            rows.append(row)
+    write_table(rows, out / "table4_tuned.csv", out / "table4_tuned.md",
+                TABLE_COLUMNS + ("budget",))
+    lines = ["| row | tuned from | objective | feasible | Jc after 1 s (mean) | chattering | "
+             "best trial | trials |", "|---|---|---|---|---|---|---|---|"]
+    tuning = {}
+    for row, preset in TUNED_PRESETS:
+        r = tuned[row]
+        b = r.best
+        tuning[row] = {"preset": preset, "budget": budget, "best": b,
+                       "centre": r.trials[0] if r.trials else None,
+                       "space": r.space.describe()}
+        if b is None:
+            lines.append(f"| {row} | {preset} | none feasible | | | | | {len(r.trials)} |")
+        else:
+            lines.append(f"| {row} | {preset} | {b['value'] * 1e3:.4g} | yes | "
+                         f"{b['cost_after_1s'] * 1e3:.4g} | {b['chattering']:.3g} | "
+                         f"{b['number']} | {len(r.trials)} |")
+    (out / "tuning.md").write_text(
+        "Objective (1e-3 SI): mean whole-run Jc over exp1, exp2 x payload 0, 1, 2 kg, "
+        "paper F_d, small noise; infeasible if a run stops or chattering > 1 N/step.\n\n"
+        + "\n".join(lines) + "\n")
+    summary["tuned_rows"] = rows
+    summary["tuned_claims"] = check_claims(rows, TUNED_FAMILIES, "aftsmco")
+    summary["tuned_claims_no_ks"] = check_claims(rows, TUNED_FAMILIES, "aftsmco_no_ks")
+    summary["tuning"] = tuning
+    summary["budget"] = budget
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    return summary

@@ -1,0 +1,34 @@
+"""Studies: equal-budget tuning, sensitivity sweeps and robustness maps, batched.
+
+Every function runs many closed-loop runs as lockstep batches and keeps their metrics, not
+their histories; each takes an optional ``executor`` (in-process by default, or a
+``DaskExecutor``), a ``progress`` callback and a ``cancel`` flag (a callable polled between
+pieces of simulated time), so that a GUI can run them from a background thread.
+"""
+
+from ._batch import Cancelled as Cancelled
+from ._batch import Chunk as Chunk
+from ._batch import InProcess as InProcess
+from ._batch import Job as Job
+from ._batch import Outcome as Outcome
+from ._batch import Scenario as Scenario
+from ._batch import evaluate as evaluate
+from ._batch import make_chunks as make_chunks
+from ._batch import run_chunk as run_chunk
+from ._dask import DaskError as DaskError
+from ._dask import DaskExecutor as DaskExecutor
+from ._dask import make_executor as make_executor
+from ._objective import Evaluation as Evaluation
+from ._objective import evaluate_candidates as evaluate_candidates
+from ._objective import objective_scenarios as objective_scenarios
+from ._objective import score as score
+from ._space import SearchSpace as SearchSpace
+from ._space import search_space as search_space
+from ._sweep import MapResult as MapResult
+from ._sweep import SweepResult as SweepResult
+from ._sweep import parse_grid as parse_grid
+from ._sweep import robustness_map as robustness_map
+from ._sweep import sweep as sweep
+from ._tune import StudyError as StudyError
+from ._tune import TuneResult as TuneResult
+from ._tune import tune as tune

@@ -1,0 +1,243 @@
+"""Sensitivity sweeps (cost against one gain) and robustness maps (payload x disturbance)."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import Gains, get_preset
+from ..model import MechanismParams
+from ..sim import DisturbanceConfig, PlantConfig, SimConfig, paper_disturbance
+from ._batch import Job, Outcome, ProgressFn, Scenario, evaluate
+from ._objective import Evaluation, evaluate_candidates, objective_scenarios
+from ._space import G1_GAP_RANGE, G2_RANGE, search_space
+
+
+def parse_grid(text: str, name: str) -> np.ndarray:
+    """'start:stop:count' -> count points from start to stop inclusive; ValueError naming
+    ``name`` for anything else (count a whole number >= 1, finite bounds)."""
+    parts = str(text).split(":")
+    if len(parts) != 3:
+        raise ValueError(f"{name}: expected START:STOP:COUNT (e.g. 0:3:16), got {text!r}")
+    try:
+        a, b = float(parts[0]), float(parts[1])
+        n = int(parts[2])
+    except ValueError:
+        raise ValueError(f"{name}: expected numbers in START:STOP:COUNT, got {text!r}") from None
+    if not (np.isfinite(a) and np.isfinite(b)):
+        raise ValueError(f"{name}: START and STOP must be finite, got {text!r}")
+    if n < 1 or str(n) != parts[2].strip() or (n > 1 and a == b):
+        raise ValueError(f"{name}: COUNT must be a whole number >= 1 (and START != STOP "
+                         f"for more than one point), got {text!r}")
+    if n > 1000:
+        raise ValueError(f"{name}: at most 1000 points, got {n}")
+    return np.linspace(a, b, n)
+
+
+@dataclass
+class SweepResult:
+    """Cost against one gain. values: (n,) the swept value (the x-axis component for a
+    per-axis gain); factors: (n,) value / preset value (1 for exponents' centre);
+    evaluations: (n,) Evaluation over ``labels`` (the objective's scenarios)."""
+
+    preset: str
+    controller: str
+    field: str
+    values: np.ndarray
+    factors: np.ndarray
+    log: bool
+    centre_value: float
+    evaluations: list[Evaluation]
+    labels: list[str]
+    gains: list[Gains]
+
+    @property
+    def axis_note(self) -> str:
+        return "x axis; other axes scaled alike" if self.log else "all axes"
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return np.array([e.feasible for e in self.evaluations])
+
+    def curves(self, key: str) -> dict[str, list[float]]:
+        """Per experiment (mean over payloads) and 'mean': key is cost, cost_after_1s or
+        chattering."""
+        attr = {"cost": "cost", "cost_after_1s": "cost_after_1s", "chattering": "chattering_N"}
+        out: dict[str, list[float]] = {}
+        for exp in sorted({lab.split()[0] for lab in self.labels}):
+            idx = [i for i, lab in enumerate(self.labels) if lab.split()[0] == exp]
+            out[exp] = [float(np.mean([getattr(e.outcomes[i].metrics, attr[key]) for i in idx]))
+                        for e in self.evaluations]
+        out["mean"] = [getattr(e, key) for e in self.evaluations]
+        return out
+
+    def write(self, out: str | Path) -> None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        cols = ["field", "value", "factor", "objective", "feasible", "cost", "cost_after_1s",
+                "chattering_N", "reason"]
+        cols += [f"cost[{lab}]" for lab in self.labels]
+        cols += [f"cost_after_1s[{lab}]" for lab in self.labels]
+        with open(out / "sweep.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            for v, fac, e in zip(self.values, self.factors, self.evaluations, strict=True):
+                w.writerow([self.field, f"{v:.9g}", f"{fac:.6g}", f"{e.value:.9g}", e.feasible,
+                            f"{e.cost:.9g}", f"{e.cost_after_1s:.9g}", f"{e.chattering:.6g}",
+                            e.reason] + [f"{o.metrics.cost:.9g}" for o in e.outcomes]
+                           + [f"{o.metrics.cost_after_1s:.9g}" for o in e.outcomes])
+        from ._plots import plot_sweep
+        plot_sweep(self, out / "sweep.png")
+
+
+def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = None,
+          mechanism: MechanismParams | None = None, sim: SimConfig | None = None,
+          scenarios: Sequence[Scenario] | None = None, duration_scale: float = 1.0,
+          executor=None, chunk_size: int = 64, threads: int = 1,  # noqa: ANN001
+          progress: ProgressFn | None = None,
+          cancel: Callable[[], bool] | None = None) -> SweepResult:
+    """The objective's scenarios at ``points`` values of one gain field, the others fixed.
+
+    A gain with a non-zero default is swept over its tuning range (default x 10^-2 ...
+    10^2, log grid); the exponents g2 and g1 over their valid ranges (linear).
+    Raises ValueError for a field that cannot be swept (the message lists those that can).
+    """
+    space = search_space(preset, gains)
+    by_field = {p.field: p for p in space.params}
+    if field not in by_field:
+        raise ValueError(f"--gain {field!r}: not a sweepable gain of {space.preset} "
+                         f"({space.controller}); known: {', '.join(by_field)}")
+    if not 2 <= points <= 200:
+        raise ValueError(f"points: must be in [2, 200], got {points}")
+    p = by_field[field]
+    c = space.centre
+    x0 = space.x0()
+    if p.kind == "scale":
+        us = np.linspace(p.low, p.high, points)
+        xs = [{**x0, p.name: u} for u in us]
+        factors = 10.0 ** us
+        base = np.atleast_1d(np.asarray(getattr(c, field), dtype=float))[0]
+        values, log, centre_value = base * factors, True, float(base)
+    else:
+        lo, hi = G2_RANGE if field == "g2" else (
+            (c.g2[0] + G1_GAP_RANGE[0], c.g2[0] + G1_GAP_RANGE[1]) if field == "g1"
+            else (p.low, p.high))
+        values = np.linspace(lo, hi, points)
+        if field == "g1":
+            xs = [{**x0, p.name: v - c.g2[0]} for v in values]
+        else:
+            xs = [{**x0, p.name: v} for v in values]
+        centre_value = float(np.atleast_1d(getattr(c, field))[0])
+        factors, log = values / centre_value, field == "theta_max"
+    cands = [space.gains(x) for x in xs]
+    scen = list(scenarios or objective_scenarios(duration_scale))
+    evs = evaluate_candidates(space.controller, cands, scen, mechanism, sim, executor,
+                              chunk_size, threads, progress, cancel)
+    return SweepResult(space.preset, space.controller, field, np.asarray(values),
+                       np.asarray(factors), log, centre_value, evs, [s.label for s in scen],
+                       cands)
+
+
+@dataclass
+class MapResult:
+    """Robustness map: per controller c, payload i, amplitude j (arrays (C, P, A)).
+
+    Attributes:
+        names: controller / preset names. payloads (kg), amplitudes (x the base F_d).
+        cost, cost_after_1s, max_pos_error_after_1s_mm, chattering: metrics (up to the
+            stop for a stopped cell). stop_kinds, stop_messages: '' for a complete run.
+    """
+
+    names: list[str]
+    experiment: str
+    payloads: np.ndarray
+    amplitudes: np.ndarray
+    cost: np.ndarray
+    cost_after_1s: np.ndarray
+    max_pos_error_after_1s_mm: np.ndarray
+    chattering: np.ndarray
+    stop_kinds: list[list[list[str]]]
+    stop_times: np.ndarray
+    stop_messages: list[list[list[str]]]
+
+    def stopped_mask(self) -> np.ndarray:
+        return np.array([[[bool(k) for k in r] for r in c] for c in self.stop_kinds])
+
+    def write(self, out: str | Path) -> None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / "map.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["controller", "experiment", "payload_kg", "amplitude", "cost",
+                        "cost_after_1s", "max_pos_error_after_1s_mm", "chattering_N",
+                        "stopped", "stop_time", "message"])
+            for c, name in enumerate(self.names):
+                for i, pl in enumerate(self.payloads):
+                    for j, am in enumerate(self.amplitudes):
+                        st = self.stop_times[c, i, j]
+                        w.writerow([name, self.experiment, f"{pl:.6g}", f"{am:.6g}",
+                                    f"{self.cost[c, i, j]:.9g}",
+                                    f"{self.cost_after_1s[c, i, j]:.9g}",
+                                    f"{self.max_pos_error_after_1s_mm[c, i, j]:.6g}",
+                                    f"{self.chattering[c, i, j]:.6g}", self.stop_kinds[c][i][j],
+                                    "" if np.isnan(st) else f"{st:.3f}",
+                                    self.stop_messages[c][i][j]])
+        from ._plots import plot_map
+        plot_map(self, out / "map.png")
+
+
+def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Sequence[float],
+                   amplitudes: Sequence[float], *, experiment: str = "experiment1",
+                   plant: PlantConfig | None = None,
+                   disturbance: DisturbanceConfig | None = None,
+                   duration: float | None = None, mechanism: MechanismParams | None = None,
+                   sim: SimConfig | None = None, executor=None,  # noqa: ANN001
+                   chunk_size: int = 64, threads: int = 1, progress: ProgressFn | None = None,
+                   cancel: Callable[[], bool] | None = None) -> MapResult:
+    """Cost of each controller over a payload x disturbance-amplitude grid.
+
+    Args:
+        controllers: (preset or controller name, gains or None for the preset's) pairs.
+        payloads: kg (>= 0). amplitudes: factors (>= 0) on ``disturbance`` (default the
+            paper's F_d). plant: the rest of the true plant (default: exact, no noise).
+    """
+    base_plant = plant or PlantConfig()
+    base_dist = disturbance or paper_disturbance()
+    P, A = np.asarray(payloads, dtype=float), np.asarray(amplitudes, dtype=float)
+    if P.ndim != 1 or A.ndim != 1 or not len(P) or not len(A):
+        raise ValueError("payloads and amplitudes: non-empty 1-D grids")
+    if (P < 0).any() or (A < 0).any():
+        raise ValueError("payloads and amplitudes must be >= 0")
+    entries = []
+    for name, g in controllers:
+        pr = get_preset(name)
+        entries.append((name, pr.controller, g if g is not None else pr.gains))
+    plants = [dataclasses.replace(base_plant, payload=float(p)) for p in P]
+    dists = [base_dist.scaled(float(a)) for a in A]
+    jobs = [Job(fam, g, Scenario(experiment, plants[i], dists[j], duration))
+            for _, fam, g in entries for i in range(len(P)) for j in range(len(A))]
+    outs = evaluate(jobs, mechanism, sim, executor, chunk_size, threads, progress, cancel)
+    shape = (len(entries), len(P), len(A))
+
+    def arr(f: Callable[[Outcome], float]) -> np.ndarray:
+        return np.array([f(o) for o in outs]).reshape(shape)
+
+    def nested(f: Callable[[Outcome], str]) -> list[Any]:
+        flat = [f(o) for o in outs]
+        n = len(P) * len(A)
+        return [[flat[c * n + i * len(A):c * n + (i + 1) * len(A)] for i in range(len(P))]
+                for c in range(len(entries))]
+
+    return MapResult(
+        [e[0] for e in entries], experiment, P, A, arr(lambda o: o.metrics.cost),
+        arr(lambda o: o.metrics.cost_after_1s),
+        arr(lambda o: o.metrics.max_pos_error_after_1s_mm),
+        arr(lambda o: o.metrics.chattering_N), nested(lambda o: o.stop.kind if o.stop else ""),
+        arr(lambda o: o.stop.time if o.stop else np.nan),
+        nested(lambda o: o.stop.message if o.stop else ""))

@@ -1,0 +1,258 @@
+"""Equal-budget tuning of one preset with Optuna's CMA-ES, a population per lockstep batch.
+
+The study lives in Optuna storage (SQLite in the output folder by default): running the same
+command again continues it, a Ctrl-C keeps every finished trial. Trial 0 is the preset's
+own gains (the centre of the space); then each CMA-ES generation is asked whole, evaluated
+as one batch (``evaluate_candidates``) and told. ``budget`` counts finished evaluations.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..control import Gains
+from ..model import MechanismParams
+from ..sim import SimConfig
+from ._batch import Cancelled, Scenario
+from ._objective import Evaluation, evaluate_candidates, objective_scenarios
+from ._space import SearchSpace, search_space
+
+STUDY_NAME = "puu2r-tune"
+OBJECTIVE_ID = "mean whole-run Jc, exp1+exp2, payload 0/1/2 kg, paper F_d, small noise"
+
+
+class StudyError(ValueError):
+    """A study that cannot start: bad storage, a study of another controller, ..."""
+
+
+TuneProgress = Callable[[float, int, float], None]
+"""progress(trials done (fractional), budget, best feasible value so far or nan)."""
+
+
+@dataclass
+class TuneResult:
+    """A finished (or interrupted) tuning.
+
+    Attributes:
+        preset: what was tuned. controller: its family id. space: the search space.
+        budget: evaluations asked for. trials: one dict per finished trial (number,
+            value, feasible, cost, cost_after_1s, chattering, reason, per-scenario costs,
+            gains). best: the best feasible trial's dict (None if none feasible).
+        best_gains: its gains (the centre if none feasible). storage: the storage URL.
+    """
+
+    preset: str
+    controller: str
+    space: SearchSpace
+    budget: int
+    trials: list[dict[str, Any]]
+    best: dict[str, Any] | None
+    best_gains: Gains
+    storage: str
+    seed: int
+    labels: list[str] = field(default_factory=list)
+
+    def best_config(self):  # noqa: ANN201
+        """A puu2r_viz.config.Config with the best gains (what best.toml holds)."""
+        from ..config import Config
+        return dataclasses.replace(Config().with_gains(self.controller, self.best_gains),
+                                   controller=self.controller)
+
+    def write(self, out: str | Path) -> None:
+        """best.toml, trials.csv, convergence.png into ``out``."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        head = (f"# tuned by: python -m puu2r_viz tune --controller {self.preset} --budget "
+                f"{self.budget} (seed {self.seed})\n# objective: {OBJECTIVE_ID}\n")
+        if self.best is not None:
+            b = self.best
+            head += (f"# best trial {b['number']} of {len(self.trials)}: objective "
+                     f"{b['value']:.6g}, Jc after 1 s {b['cost_after_1s']:.6g}, chattering "
+                     f"{b['chattering']:.4g} N/step\n")
+        else:
+            head += "# no feasible trial: these are the preset's own gains\n"
+        _atomic_write(out / "best.toml", head + self.best_config().to_toml())
+        _write_trials(out / "trials.csv", self.trials, self.labels)
+        from ._plots import plot_convergence
+        plot_convergence(self, out / "convergence.png")
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _flat_gains(g: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for k, v in g.items():
+        if isinstance(v, list):
+            out.update({f"{k}_{a}": x for a, x in zip("xyza", v, strict=True)})
+        else:
+            out[k] = v
+    return out
+
+
+def _write_trials(path: Path, trials: Sequence[dict[str, Any]], labels: Sequence[str]) -> None:
+    cols = ["number", "value", "feasible", "cost", "cost_after_1s", "chattering_N", "reason"]
+    cols += [f"cost[{lab}]" for lab in labels] + [f"cost_after_1s[{lab}]" for lab in labels]
+    gcols = list(_flat_gains(trials[0]["gains"])) if trials else []
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols + gcols)
+        for t in trials:
+            g = _flat_gains(t["gains"])
+            w.writerow([t["number"], f"{t['value']:.9g}", t["feasible"], f"{t['cost']:.9g}",
+                        f"{t['cost_after_1s']:.9g}", f"{t['chattering']:.6g}", t["reason"]]
+                       + [f"{c:.9g}" for c in t["costs"]]
+                       + [f"{c:.9g}" for c in t["costs_after_1s"]]
+                       + [g[c] for c in gcols])
+    tmp.replace(path)
+
+
+def open_storage(url: str):  # noqa: ANN201
+    """An Optuna RDB storage, failing fast with a StudyError on a bad or unreachable URL."""
+    import optuna
+    kwargs: dict[str, Any] = {}
+    if url.startswith(("postgresql", "mysql")):
+        kwargs = {"engine_kwargs": {"connect_args": {"connect_timeout": 5}}}
+    try:
+        return optuna.storages.RDBStorage(url, **kwargs)
+    except Exception as exc:  # noqa: BLE001  sqlalchemy's errors are many
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise StudyError(f"--storage {url}: cannot open ({msg})") from None
+
+
+def _record(trial_number: int, ev: Evaluation, gains: Gains) -> dict[str, Any]:
+    return {"number": trial_number, "value": ev.value, "feasible": ev.feasible,
+            "cost": ev.cost, "cost_after_1s": ev.cost_after_1s, "chattering": ev.chattering,
+            "reason": ev.reason, "costs": [o.metrics.cost for o in ev.outcomes],
+            "costs_after_1s": [o.metrics.cost_after_1s for o in ev.outcomes],
+            "gains": gains.to_dict()}
+
+
+def _signature(space: SearchSpace, seed: int, duration_scale: float, popsize: int) -> dict:
+    return {"preset": space.preset, "controller": space.controller, "seed": seed,
+            "objective": OBJECTIVE_ID, "duration_scale": duration_scale, "popsize": popsize,
+            "space": space.describe(), "centre": json.dumps(space.centre.to_dict())}
+
+
+def default_popsize(space: SearchSpace) -> int:
+    """CMA-ES's default population 4 + floor(3 ln n) for n dimensions."""
+    return 4 + int(math.floor(3 * math.log(len(space.params))))
+
+
+def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
+         centre: Gains | None = None, mechanism: MechanismParams | None = None,
+         sim: SimConfig | None = None, scenarios: Sequence[Scenario] | None = None,
+         duration_scale: float = 1.0, popsize: int | None = None, executor=None,  # noqa: ANN001
+         chunk_size: int = 64, threads: int = 1, progress: TuneProgress | None = None,
+         cancel: Callable[[], bool] | None = None) -> TuneResult:
+    """Tune ``preset``'s gains until ``budget`` evaluations are finished in ``storage``.
+
+    Args:
+        preset: a preset or controller id (the centre of the space and the family).
+        budget: total number of finished evaluations wanted (>= 1); a study that has them
+            already only returns its result.
+        storage: Optuna storage URL (e.g. sqlite:///DIR/study.db); continued if it exists.
+        seed: CMA-ES seed; the same seed on a fresh storage gives the same trials.
+        centre: gains of the family to centre the space on (default: the preset's).
+        scenarios: the objective's scenarios (default ``objective_scenarios(duration_scale)``).
+        popsize: CMA-ES population (default 4 + 3 ln n), evaluated as one batch.
+        executor: InProcess (default) or DaskExecutor; progress, cancel: see TuneProgress
+            and ``evaluate`` (from a background thread: cancel() is polled every 0.5 s of
+            simulated time; finished trials are kept).
+    Raises:
+        StudyError: the storage holds a study of another preset / seed / objective.
+        Cancelled, KeyboardInterrupt: after marking the unfinished trials failed.
+    """
+    import optuna
+    from optuna.trial import TrialState
+
+    if not isinstance(budget, int) or budget < 1:
+        raise ValueError(f"budget: must be a whole number >= 1, got {budget!r}")
+    space = search_space(preset, centre)
+    pop = popsize or default_popsize(space)
+    if not isinstance(pop, int) or pop < 4:
+        raise ValueError(f"population: must be a whole number >= 4, got {pop!r}")
+    scen = list(scenarios or objective_scenarios(duration_scale))
+    labels = [s.label for s in scen]
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    store = open_storage(storage) if isinstance(storage, str) else storage
+    sig = _signature(space, seed, duration_scale, pop)
+    names = optuna.study.get_all_study_names(store)
+    if STUDY_NAME in names:
+        attrs = optuna.load_study(study_name=STUDY_NAME, storage=store).user_attrs
+        diff = [k for k in sig if attrs.get(k) != sig[k]]
+        if diff:
+            was = attrs.get("preset", "?")
+            raise StudyError(
+                f"the storage holds a study of {was!r} (seed {attrs.get('seed')}) that "
+                f"differs in {', '.join(diff)}: refused, not mixed; use another --out or "
+                "--storage")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        warnings.simplefilter("ignore", FutureWarning)  # x0: deprecated in 4.9, kept to 6.0
+        sampler = optuna.samplers.CmaEsSampler(x0=space.x0(), seed=seed, popsize=pop,
+                                               warn_independent_sampling=False)
+    study = optuna.create_study(study_name=STUDY_NAME, storage=store, sampler=sampler,
+                                direction="minimize", load_if_exists=True)
+    for k, v in sig.items():
+        if study.user_attrs.get(k) != v:
+            study.set_user_attr(k, v)
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)):
+        study.tell(t.number, state=TrialState.FAIL)  # left by an interrupted run
+    dists = space.distributions()
+
+    def finished() -> list[Any]:
+        return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+
+    def records() -> list[dict[str, Any]]:
+        return [t.user_attrs["record"] for t in finished()]
+
+    def best_value() -> float:
+        vals = [r["value"] for r in records() if r["feasible"]]
+        return min(vals) if vals else math.nan
+
+    n_done = len(finished())
+    if n_done == 0 and not study.trials:
+        study.enqueue_trial(space.x0())
+    best = best_value()
+    while n_done < budget:
+        n_ask = 1 if n_done == 0 else min(pop, budget - n_done)
+        asked = [study.ask(dists) for _ in range(n_ask)]
+        cands = [space.gains(t.params) for t in asked]
+
+        def tick(frac: float, base: int = n_done, k: int = n_ask, b: float = best) -> None:
+            if progress is not None:
+                progress(base + frac * k, budget, b)
+        try:
+            evs = evaluate_candidates(space.controller, cands, scen, mechanism, sim,
+                                      executor, chunk_size, threads, tick, cancel)
+        except (Cancelled, KeyboardInterrupt):
+            for t in asked:
+                study.tell(t, state=TrialState.FAIL)
+            raise
+        for t, ev, g in zip(asked, evs, cands, strict=True):
+            t.set_user_attr("record", _record(t.number, ev, g))
+            study.tell(t, ev.value)
+        n_done += n_ask
+        best = best_value()
+        if progress is not None:
+            progress(n_done, budget, best)
+    recs = records()
+    feas = [r for r in recs if r["feasible"]]
+    best_rec = min(feas, key=lambda r: (r["value"], r["number"])) if feas else None
+    best_gains = (type(space.centre).from_dict(best_rec["gains"]) if best_rec
+                  else space.centre)
+    return TuneResult(space.preset, space.controller, space, budget, recs, best_rec,
+                      best_gains, storage if isinstance(storage, str) else "", seed, labels)
