@@ -234,7 +234,7 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
 
         def tick(frac: float, base: int = n_done, k: int = n_ask, b: float = best) -> None:
             if progress is not None:
-                progress(base + frac * k, budget, b)
+                progress(base + min(frac, 0.999) * k, budget, b)  # whole: after tell
         try:
             evs = evaluate_candidates(space.controller, cands, scen, mechanism, sim,
                                       executor, chunk_size, threads, tick, cancel)
