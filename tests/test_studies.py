@@ -291,3 +291,46 @@ def test_grid_parser():
     for bad in ("0:3", "0:3:x", "0:3:0", "0:3:1.5", "0:inf:3", "1:1:3", ""):
         with pytest.raises(ValueError):
             parse_grid(bad, "g")
+
+
+def test_ctrl_c_keeps_finished_trials_and_the_same_command_continues(tmp_path):
+    """A real SIGINT to `tune` once a trial is finished: exit 130, the finished trials stay
+    in study.db, nothing left RUNNING, and the same command completes the budget."""
+    import os
+    import signal
+    import sqlite3
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "st"
+    cmd = [sys.executable, "-m", "puu2r_viz", "tune", "--controller", "pid", "--budget", "40",
+           "--population", "4", "--duration-scale", "0.05", "--quiet", "--out", str(out)]
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+    def complete() -> int:
+        try:
+            with sqlite3.connect(out / "study.db") as db:
+                return db.execute("select count(*) from trials where state = 'COMPLETE'"
+                                  ).fetchone()[0]
+        except sqlite3.Error:
+            return 0
+    deadline = time.monotonic() + 120
+    while complete() < 1 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "continues" in err
+    kept = complete()
+    assert 1 <= kept < 40
+    with sqlite3.connect(out / "study.db") as db:
+        assert db.execute("select count(*) from trials where state = 'RUNNING'").fetchone()[0] == 0
+    cmd[cmd.index("40")] = str(kept + 4)
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert complete() == kept + 4
+    with open(out / "trials.csv") as f:
+        assert len(list(csv.DictReader(f))) == kept + 4

@@ -67,7 +67,8 @@ def plot_sweep(result: Any, path: str | Path) -> None:
                     label=name, color="k" if name == "mean" else None)
         bad = ~np.asarray(result.feasible)
         if bad.any():
-            ax.plot(x[bad], np.full(bad.sum(), np.nan), "x")
+            mean = np.asarray(result.curves(key)["mean"]) * (1.0 if key == "chattering" else 1e3)
+            ax.plot(x[bad], mean[bad], "X", color="tab:red", ms=9, label="infeasible")
             for xv in x[bad]:
                 ax.axvspan(xv / 1.08 if log else xv - 1e-3, xv * 1.08 if log else xv + 1e-3,
                            color="tab:red", alpha=0.15, lw=0)

@@ -21,7 +21,7 @@ from typing import Any
 from ..control import Gains
 from ..model import MechanismParams
 from ..sim import SimConfig
-from ._batch import Cancelled, Scenario
+from ._batch import Scenario
 from ._objective import Evaluation, evaluate_candidates, objective_scenarios
 from ._space import SearchSpace, search_space
 
@@ -146,6 +146,13 @@ def _signature(space: SearchSpace, seed: int, duration_scale: float, popsize: in
             "space": space.describe(), "centre": json.dumps(space.centre.to_dict())}
 
 
+def _fail_unfinished(study) -> None:  # noqa: ANN001
+    """Mark RUNNING trials failed (one process tunes a study at a time)."""
+    from optuna.trial import TrialState
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        study.tell(t.number, state=TrialState.FAIL, skip_if_finished=True)
+
+
 def default_popsize(space: SearchSpace) -> int:
     """CMA-ES's default population 4 + floor(3 ln n) for n dimensions."""
     return 4 + int(math.floor(3 * math.log(len(space.params))))
@@ -209,8 +216,7 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
     for k, v in sig.items():
         if study.user_attrs.get(k) != v:
             study.set_user_attr(k, v)
-    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)):
-        study.tell(t.number, state=TrialState.FAIL)  # left by an interrupted run
+    _fail_unfinished(study)  # left by a run that was killed
     dists = space.distributions()
 
     def finished() -> list[Any]:
@@ -224,27 +230,28 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
         return min(vals) if vals else math.nan
 
     n_done = len(finished())
-    if n_done == 0 and not study.trials:
-        study.enqueue_trial(space.x0())
+    if n_done == 0 and not study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
+        study.enqueue_trial(space.x0())  # trial 0: the centre (again, if it was interrupted)
     best = best_value()
     while n_done < budget:
         n_ask = 1 if n_done == 0 else min(pop, budget - n_done)
-        asked = [study.ask(dists) for _ in range(n_ask)]
-        cands = [space.gains(t.params) for t in asked]
-
-        def tick(frac: float, base: int = n_done, k: int = n_ask, b: float = best) -> None:
-            if progress is not None:
-                progress(base + min(frac, 0.999) * k, budget, b)  # whole: after tell
+        asked: list[Any] = []
         try:
+            for _ in range(n_ask):
+                asked.append(study.ask(dists))
+            cands = [space.gains(t.params) for t in asked]
+
+            def tick(frac: float, base: int = n_done, k: int = n_ask, b: float = best) -> None:
+                if progress is not None:
+                    progress(base + min(frac, 0.999) * k, budget, b)  # whole: after tell
             evs = evaluate_candidates(space.controller, cands, scen, mechanism, sim,
                                       executor, chunk_size, threads, tick, cancel)
-        except (Cancelled, KeyboardInterrupt):
-            for t in asked:
-                study.tell(t, state=TrialState.FAIL)
+            for t, ev, g in zip(asked, evs, cands, strict=True):
+                t.set_user_attr("record", _record(t.number, ev, g))
+                study.tell(t, ev.value)
+        except BaseException:  # Ctrl-C or cancel anywhere in a generation: no RUNNING left
+            _fail_unfinished(study)  # (also one created by an ask the signal interrupted)
             raise
-        for t, ev, g in zip(asked, evs, cands, strict=True):
-            t.set_user_attr("record", _record(t.number, ev, g))
-            study.tell(t, ev.value)
         n_done += n_ask
         best = best_value()
         if progress is not None:

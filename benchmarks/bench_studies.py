@@ -1,0 +1,83 @@
+"""Studies: the 16 x 16 robustness map's time and memory, and what a chunk costs to ship.
+
+    python benchmarks/bench_studies.py [--map] [--dask]
+
+Prints figures (not a test); say the machine's load (uptime) when quoting them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pickle
+import resource
+import time
+
+import numpy as np
+
+from puu2r_viz.control import PRESETS
+from puu2r_viz.model import MechanismParams
+from puu2r_viz.sim import SimConfig
+from puu2r_viz.studies import InProcess, Job, make_chunks, objective_scenarios, robustness_map
+
+
+def bench_map(controller: str) -> None:
+    t0 = time.perf_counter()
+    m = robustness_map([(controller, None)], np.linspace(0, 3, 16), np.linspace(0, 20, 16))
+    dt = time.perf_counter() - t0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    steps = 256 * 10_000
+    print(f"map 16 x 16 {controller} experiment1 in-process: {dt:.1f} s "
+          f"({steps / dt:,.0f} scenario-steps/s), peak RSS {rss:.0f} MB, "
+          f"{int(m.stopped_mask().sum())} stopped cells; load {os.getloadavg()[0]:.1f}")
+
+
+def bench_ship() -> None:
+    from puu2r_viz.studies import DaskExecutor
+    scen = objective_scenarios()
+    jobs = [Job("aftsmco", PRESETS["aftsmco"].gains, s) for s in scen] * 11
+    chunks, _ = make_chunks(jobs, MechanismParams(), SimConfig(), 64)
+    c = chunks[0]
+    size = len(pickle.dumps(c))
+    tiny = [type(c)(**{**c.__dict__, "duration": 0.001})]
+    res = InProcess().run(tiny)
+    print(f"chunk of {c.size} scenarios: {size / 1024:.1f} kB pickled; its result "
+          f"{len(pickle.dumps(res)) / 1024:.1f} kB")
+    ex = DaskExecutor("local", workers=1)
+    try:
+        cl = ex.client
+        ex.run(tiny)  # warm the worker (imports, compiled kernels)
+        n = 50
+
+        def timed(fn, *args) -> float:
+            t0 = time.perf_counter()
+            for _ in range(n):
+                cl.submit(fn, *args, pure=False).result()
+            return (time.perf_counter() - t0) / n
+        bare = timed(_size, None)
+        full = timed(_size, c)
+        t0 = time.perf_counter()
+        InProcess().run(tiny)
+        setup = time.perf_counter() - t0
+        print(f"task round trip on a LocalCluster: {bare * 1e3:.1f} ms empty, {full * 1e3:.1f} ms "
+              f"carrying the chunk: shipping costs {(full - bare) * 1e3:.1f} ms; building its "
+              f"simulator takes {setup * 1e3:.0f} ms, simulating it ~{c.size * c.steps():,} "
+              f"scenario-steps (seconds); load {os.getloadavg()[0]:.1f}")
+    finally:
+        ex.close()
+
+
+def _size(chunk) -> int:  # noqa: ANN001
+    return 0 if chunk is None else chunk.size
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser()
+    p.add_argument("--map", action="store_true")
+    p.add_argument("--dask", action="store_true")
+    p.add_argument("--controller", default="aftsmco")
+    a = p.parse_args()
+    if a.map or not a.dask:
+        bench_map(a.controller)
+    if a.dask or not a.map:
+        bench_ship()
