@@ -89,14 +89,16 @@ def _tune_bar(args: argparse.Namespace, label: str):  # noqa: ANN202
         return None
     if sys.stderr.isatty():
         from tqdm import tqdm
-        bar = tqdm(total=1, desc=label, unit="trial", file=sys.stderr, leave=True,
+        bar = tqdm(total=1, desc=label, unit="trial", file=sys.stderr, leave=True, ncols=100,
                    bar_format="{desc} {percentage:3.0f}%|{bar}| {n:.1f}/{total} trials "
                               "[{elapsed}<{remaining}] {postfix}")
 
         def show(done: float, budget: int, best: float) -> None:
             bar.total = budget
             bar.n = done
-            bar.set_postfix_str(f"best {best * 1e3:.4g}e-3" if best == best else "no feasible")
+            bar.set_postfix_str(f"best {best * 1e3:.4g}e-3" if best == best else "no feasible",
+                                refresh=False)
+            bar.refresh()
             if done >= budget:
                 bar.close()
         return show

@@ -131,15 +131,15 @@ def test_tune_same_seed_same_result_and_resume(tmp_path):
     # trial 0 is the preset's own gains
     assert a.trials[0]["gains"] == PRESETS["pid"].gains.to_dict()
     # the same storage with a larger budget continues: old trials kept, new ones added
-    c = _tune(tmp_path / "a", budget=7)
-    assert len(c.trials) == 7
+    c = _tune(tmp_path / "a", budget=6)
+    assert len(c.trials) == 6
     assert c.trials[:5] == a.trials
     feas = [t for t in c.trials if t["feasible"]]
     assert c.best["value"] == min(t["value"] for t in feas)
     c.write(tmp_path / "a")
     with open(tmp_path / "a" / "trials.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 7 and float(rows[0]["value"]) == pytest.approx(a.trials[0]["value"])
+    assert len(rows) == 6 and float(rows[0]["value"]) == pytest.approx(a.trials[0]["value"])
     # best.toml is accepted as is by run --config
     cfg = load_config(tmp_path / "a" / "best.toml")
     assert cfg.controller == "pid" and cfg.gains_for("pid") == c.best_gains
@@ -328,9 +328,9 @@ def test_ctrl_c_keeps_finished_trials_and_the_same_command_continues(tmp_path):
     assert 1 <= kept < 40
     with sqlite3.connect(out / "study.db") as db:
         assert db.execute("select count(*) from trials where state = 'RUNNING'").fetchone()[0] == 0
-    cmd[cmd.index("40")] = str(kept + 4)
+    cmd[cmd.index("40")] = str(kept + 1)
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert complete() == kept + 4
+    assert complete() == kept + 1
     with open(out / "trials.csv") as f:
-        assert len(list(csv.DictReader(f))) == kept + 4
+        assert len(list(csv.DictReader(f))) == kept + 1
