@@ -253,17 +253,19 @@ def check_claims(rows: Sequence[dict[str, Any]],
 
 
 def sweep_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Per sweep case and experiment: the best of pid, smc, aftsmco (stopped runs rank last)."""
+    """Per sweep case and experiment: the best variant of the families pid, smc (all three
+    variants), aftsmco (stopped runs rank last)."""
     out: dict[str, Any] = {}
     for case in sorted({r["case"] for r in rows}):
         for exp in ("experiment1", "experiment2"):
             by = {r["controller"]: r for r in rows if r["case"] == case and r["experiment"] == exp}
+            names = [n for fam in FAMILIES.values() for n in fam if n in by]
             if not all(k in by for k in MAIN):
                 continue
             for col, label in (("cost_after_1s", "cost after 1 s"), ("cost", "whole-run cost")):
-                best = _best(by, MAIN, col)
+                best = _best(by, names, col)
                 if best is not None:
-                    out[f"{case} {exp}: best of pid/smc/aftsmco ({label})"] = best
+                    out[f"{case} {exp}: best of pid/smc variants/aftsmco ({label})"] = best
     return out
 
 
