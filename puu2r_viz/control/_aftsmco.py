@@ -45,7 +45,7 @@ from ..model import MechanismParams
 from . import _defaults as D
 from . import _fuzzy
 from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, Reference
+from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
 from ._common import as_inputs, nominal_terms, raise_if_outside
 from ._observer import DisturbanceObserver
 
@@ -197,6 +197,21 @@ class _TerminalSliding(Controller):
     def applied(self, F: Array) -> None:
         if self.observer is not None:
             self.observer.update(np.asarray(F, dtype=float))
+
+    def loop_spec(self) -> LoopSpec | None:
+        obs = self.observer
+        if obs is not None and obs.pending:  # applied() was not called: F was applied as is
+            obs.update(self._F_last)
+        state = {"Xd_last": self._Xdot_last}
+        if obs is not None:
+            state.update(z=obs.z, c=obs.c, M_p=obs.M_pending, r_p=obs.r_pending)
+        if self.theta is not None:
+            state["theta"] = self.theta
+        return self._loop_arrays(K.FAM_TERMINAL, _TerminalSliding, self.use_observer,
+                                 self.use_fuzzy, **state)
+
+    def loop_done(self) -> None:
+        self._diag = {}
 
     def diagnostics(self) -> dict[str, Array]:
         """'e', 's' (m, rad), 'u_f' the switching term per axis in the s dynamics (m/s^2,

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _defaults as D
 from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, Reference
+from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
 from ._common import as_inputs, raise_if_outside
 
 
@@ -51,3 +51,6 @@ class CTC(Controller):
 
     def diagnostics(self) -> dict[str, Array]:
         return dict(self._diag)
+
+    def loop_spec(self) -> LoopSpec | None:
+        return self._loop_arrays(K.FAM_CTC, CTC)

@@ -28,8 +28,31 @@ N_SETS = 7
 UNIT = np.linspace(-1.0, 1.0, N_SETS)
 """Fuzzy set centres for a unit range: a_j = range * UNIT[j]."""
 
+FAM_PID, FAM_CTC, FAM_SMC, FAM_TERMINAL = 0, 1, 2, 3
+"""Control-law families of the compiled loop (``sim._loop``): which ``*_law`` a step calls."""
+
 
 # ---------------------------------------------------------------- shared helpers
+
+@njit(cache=True)
+def model_scratch():
+    """Work arrays of ``nominal_one``: J, H, q, B, A, R points, rows A, Ad, w."""
+    return (np.empty((4, 4)), np.empty((4, 4, 4)), np.empty(4), np.empty((4, 3)),
+            np.empty((4, 3)), np.empty((2, 3)), np.empty((N_ROWS, 4)), np.empty((N_ROWS, 4)),
+            np.empty(N_ROWS))
+
+
+@njit(cache=True)
+def nominal_one(P, X, Xd, M, C, G, ws):
+    """Nominal M^ (4, 4), C^ (4, 4), G^ (4,) at one measured X, Xd (4,); (status, detail)."""
+    J, H, q, Bp, Ap, Rp, A, Ad, w = ws
+    st, de = kin_one(P, X, q, J, H, Bp, Ap, Rp)
+    if st != 0:
+        return st, de
+    rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
+    mcg_one(P, A, Ad, w, M, C, G)
+    return 0, 0.0
+
 
 @njit(cache=True)
 def _nominal(P, X, Xd, M, C, G):
@@ -37,21 +60,11 @@ def _nominal(P, X, Xd, M, C, G):
 
     Returns (bad, status, detail) as described in the module docstring.
     """
-    J = np.empty((4, 4))
-    H = np.empty((4, 4, 4))
-    q = np.empty(4)
-    Bp = np.empty((4, 3))
-    Ap = np.empty((4, 3))
-    Rp = np.empty((2, 3))
-    A = np.empty((N_ROWS, 4))
-    Ad = np.empty((N_ROWS, 4))
-    w = np.empty(N_ROWS)
+    ws = model_scratch()
     for b in range(X.shape[0]):
-        st, de = kin_one(P, X[b], q, J, H, Bp, Ap, Rp)
+        st, de = nominal_one(P, X[b], Xd[b], M[b], C[b], G[b], ws)
         if st != 0:
             return b, st, de
-        rows_one(P, X[b], Xd[b], J, H, Bp, Ap, A, Ad, w)
-        mcg_one(P, A, Ad, w, M[b], C[b], G[b])
     return -1, 0, 0.0
 
 
@@ -72,6 +85,19 @@ def _force(M, a, v, C, G, F):
 
 
 # ---------------------------------------------------------------- PID, CTC, SMC
+# Each law exists once, for one scenario b (``*_law``); the batch kernels loop over it and
+# the simulator's compiled loop (``sim._loop``) calls it inside its step.
+
+@njit(cache=True)
+def pid_law(gk, b, X, Xd, rX, rXd, dt, integral, F, E, integral_out):
+    """PID for scenario b: gk (3, B, 4) kp, ki, kd; rows (4,); integral_out may be integral."""
+    for i in range(4):
+        e = rX[i] - X[i]
+        integ = integral[i] + gk[1, b, i] * e * dt
+        F[i] = gk[0, b, i] * e + integ + gk[2, b, i] * (rXd[i] - Xd[i])
+        E[i] = e
+        integral_out[i] = integ
+
 
 @njit(cache=True)
 def pid_step(gk, X, Xd, rX, rXd, dt, integral, out):
@@ -80,12 +106,18 @@ def pid_step(gk, X, Xd, rX, rXd, dt, integral, out):
     out (3, B, 4): F, e, the integral after the step (F uses the latter: forward Euler).
     """
     for b in range(X.shape[0]):
-        for i in range(4):
-            e = rX[b, i] - X[b, i]
-            integ = integral[b, i] + gk[1, b, i] * e * dt
-            out[0, b, i] = gk[0, b, i] * e + integ + gk[2, b, i] * (rXd[b, i] - Xd[b, i])
-            out[1, b, i] = e
-            out[2, b, i] = integ
+        pid_law(gk, b, X[b], Xd[b], rX[b], rXd[b], dt, integral[b], out[0, b], out[1, b],
+                out[2, b])
+
+
+@njit(cache=True)
+def ctc_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, a, F, E):
+    """Computed torque for scenario b on its nominal M, C, G; a (4,) work."""
+    for i in range(4):
+        e = rX[i] - X[i]
+        a[i] = rXdd[i] + gk[1, b, i] * (rXd[i] - Xd[i]) + gk[0, b, i] * e
+        E[i] = e
+    _force(M, a, Xd, C, G, F)
 
 
 @njit(cache=True)
@@ -98,12 +130,28 @@ def ctc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
         return res
     a = np.empty(4)
     for b in range(B):
-        for i in range(4):
-            e = rX[b, i] - X[b, i]
-            a[i] = rXdd[b, i] + gk[1, b, i] * (rXd[b, i] - Xd[b, i]) + gk[0, b, i] * e
-            out[1, b, i] = e
-        _force(M[b], a, Xd[b], C[b], G[b], out[0, b])
+        ctc_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a, out[0, b],
+                out[1, b])
     return res
+
+
+@njit(cache=True)
+def smc_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, a, v, F, E, S, SW):
+    """Classical SMC for scenario b on its nominal M, C, G; a, v (4,) work."""
+    for i in range(4):
+        lam, k, width = gk[0, b, i], gk[1, b, i], gk[2, b, i]
+        e = rX[i] - X[i]
+        ed = rXd[i] - Xd[i]
+        s = ed + lam * e
+        sw = min(max(s / width, -1.0), 1.0) if width > 0.0 else np.sign(s)
+        a[i] = rXdd[i] + lam * ed
+        v[i] = rXd[i] + lam * e
+        E[i] = e
+        S[i] = s
+        SW[i] = k * sw
+    _force(M, a, v, C, G, F)
+    for i in range(4):
+        F[i] += SW[i]
 
 
 @njit(cache=True)
@@ -117,20 +165,8 @@ def smc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
     a = np.empty(4)
     v = np.empty(4)
     for b in range(B):
-        for i in range(4):
-            lam, k, width = gk[0, b, i], gk[1, b, i], gk[2, b, i]
-            e = rX[b, i] - X[b, i]
-            ed = rXd[b, i] - Xd[b, i]
-            s = ed + lam * e
-            sw = min(max(s / width, -1.0), 1.0) if width > 0.0 else np.sign(s)
-            a[i] = rXdd[b, i] + lam * ed
-            v[i] = rXd[b, i] + lam * e
-            out[1, b, i] = e
-            out[2, b, i] = s
-            out[3, b, i] = k * sw
-        _force(M[b], a, v, C[b], G[b], out[0, b])
-        for i in range(4):
-            out[0, b, i] += out[3, b, i]
+        smc_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a, v,
+                out[0, b], out[1, b], out[2, b], out[3, b])
     return res
 
 
@@ -182,14 +218,20 @@ def fuzzy_output(theta, xi, u):
 # ---------------------------------------------------------------- disturbance observer
 
 @njit(cache=True)
+def observer_estimate_one(z, c, Xd, dhat):
+    """dhat = z + c Xdot for one scenario: z (4,), c (4, 4), Xd (4,) -> dhat (4,)."""
+    for i in range(4):
+        acc = z[i]
+        for j in range(4):
+            acc += c[i, j] * Xd[j]
+        dhat[i] = acc
+
+
+@njit(cache=True)
 def observer_estimate(z, c, Xd, dhat):
     """dhat = z + c Xdot: z (B, 4), c (B, 4, 4), Xd (B, 4) -> dhat (B, 4) (N, N m)."""
     for b in range(z.shape[0]):
-        for i in range(4):
-            acc = z[b, i]
-            for j in range(4):
-                acc += c[b, i, j] * Xd[b, j]
-            dhat[b, i] = acc
+        observer_estimate_one(z[b], c[b], Xd[b], dhat[b])
 
 
 @njit(cache=True)
@@ -209,6 +251,20 @@ def observer_prepare(M, CXd_G, dhat, M_p, r_p):
 
 
 @njit(cache=True)
+def observer_update_one(z, c, M_p, r_p, F, dt, v, y):
+    """``observer_update`` for one scenario: z (4,) in place; v, y (4,) work."""
+    for i in range(4):
+        v[i] = r_p[i] - F[i]
+    if not solve4(M_p, v, y):
+        y[:] = np.nan
+    for i in range(4):
+        acc = 0.0
+        for j in range(4):
+            acc += c[i, j] * y[j]
+        z[i] += dt * acc
+
+
+@njit(cache=True)
 def observer_update(z, c, M_p, r_p, F, dt):
     """z += dt L (r - F) with L = c M^-1, i.e. dt c y where M y = r - F; z (B, 4) in place.
 
@@ -218,18 +274,59 @@ def observer_update(z, c, M_p, r_p, F, dt):
     v = np.empty(4)
     y = np.empty(4)
     for b in range(z.shape[0]):
-        for i in range(4):
-            v[i] = r_p[b, i] - F[b, i]
-        if not solve4(M_p[b], v, y):
-            y[:] = np.nan
-        for i in range(4):
-            acc = 0.0
-            for j in range(4):
-                acc += c[b, i, j] * y[j]
-            z[b, i] += dt * acc
+        observer_update_one(z[b], c[b], M_p[b], r_p[b], F[b], dt, v, y)
 
 
 # ---------------------------------------------------------------- terminal sliding family
+
+@njit(cache=True)
+def terminal_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
+                 z, c, M_p, r_p, Xd_last, xi, a, CXd_G, F, E, S, F_sw, U, D):
+    """TSM, TSMO, AFTSMCO for scenario b on its nominal M, C, G (see ``terminal_step``).
+
+    Rows (4,) and this scenario's state: theta (4, N_SETS), z (4,), c, M_p (4, 4), r_p,
+    Xd_last (4,); xi (N_SETS,), a, CXd_G (4,) work.
+    """
+    if use_observer:
+        observer_estimate_one(z, c, Xd, D)
+    else:
+        D[:] = 0.0
+    for i in range(4):
+        k1, g1, k2, g2, ks = gk[0, b, i], gk[1, b, i], gk[2, b, i], gk[3, b, i], gk[4, b, i]
+        e = rX[i] - X[i]
+        ed = rXd[i] - Xd[i]
+        s = e + k1 * _sig(e, g1) + k2 * _sig(ed, g2)
+        if use_fuzzy:
+            _firing_one(s, gk[7, b, i], xi)
+            u = _output_one(theta[i], xi)
+            step = gk[9, b, i] * s * dt  # thetadot = gamma s xi, projected on |theta| <= max
+            bound = gk[8, b, i]
+            for j in range(N_SETS):
+                theta[i, j] = min(max(theta[i, j] + step * xi[j], -bound), bound)
+        else:
+            phi = gk[6, b, i]
+            u = gk[5, b, i] * (np.tanh(s / phi) if phi > 0.0 else np.sign(s))
+        # equivalent control, nonsingular form: every exponent here is positive
+        gain_e = 1.0 + k1 * g1 * abs(e) ** (g1 - 1.0)
+        a[i] = rXdd[i] + gain_e * _sig(ed, 2.0 - g2) / (k2 * g2) + ks * s
+        E[i] = e
+        S[i] = s
+        U[i] = u
+        Xd_last[i] = Xd[i]
+    for i in range(4):
+        sw = 0.0
+        acc = 0.0
+        cxg = G[i]
+        for j in range(4):
+            sw += M[i, j] * U[j]
+            acc += M[i, j] * a[j]
+            cxg += C[i, j] * Xd[j]
+        CXd_G[i] = cxg
+        F_sw[i] = sw
+        F[i] = acc + sw + cxg - D[i]
+    if use_observer:
+        _observer_prepare_one(M, CXd_G, D, M_p, r_p)
+
 
 @njit(cache=True)
 def terminal_step(P, gk, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
@@ -251,45 +348,19 @@ def terminal_step(P, gk, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, thet
     xi = np.empty(N_SETS)
     a = np.empty(4)
     CXd_G = np.empty(4)
-    F, E, S, F_sw, U, D = out[0], out[1], out[2], out[3], out[4], out[5]
-    if use_observer:
-        observer_estimate(z, c, Xd, D)
-    else:
-        D[:] = 0.0
+    no_theta = np.zeros((4, N_SETS))
+    no_vec = np.zeros(4)
+    no_mat = np.zeros((4, 4))
     for b in range(B):
-        for i in range(4):
-            k1, g1, k2, g2, ks = gk[0, b, i], gk[1, b, i], gk[2, b, i], gk[3, b, i], gk[4, b, i]
-            e = rX[b, i] - X[b, i]
-            ed = rXd[b, i] - Xd[b, i]
-            s = e + k1 * _sig(e, g1) + k2 * _sig(ed, g2)
-            if use_fuzzy:
-                _firing_one(s, gk[7, b, i], xi)
-                u = _output_one(theta[b, i], xi)
-                step = gk[9, b, i] * s * dt  # thetadot = gamma s xi, projected on |theta| <= max
-                bound = gk[8, b, i]
-                for j in range(N_SETS):
-                    theta[b, i, j] = min(max(theta[b, i, j] + step * xi[j], -bound), bound)
-            else:
-                phi = gk[6, b, i]
-                u = gk[5, b, i] * (np.tanh(s / phi) if phi > 0.0 else np.sign(s))
-            # equivalent control, nonsingular form: every exponent here is positive
-            gain_e = 1.0 + k1 * g1 * abs(e) ** (g1 - 1.0)
-            a[i] = rXdd[b, i] + gain_e * _sig(ed, 2.0 - g2) / (k2 * g2) + ks * s
-            E[b, i] = e
-            S[b, i] = s
-            U[b, i] = u
-            Xd_last[b, i] = Xd[b, i]
-        for i in range(4):
-            sw = 0.0
-            acc = 0.0
-            cxg = G[b, i]
-            for j in range(4):
-                sw += M[b, i, j] * U[b, j]
-                acc += M[b, i, j] * a[j]
-                cxg += C[b, i, j] * Xd[b, j]
-            CXd_G[i] = cxg
-            F_sw[b, i] = sw
-            F[b, i] = acc + sw + cxg - D[b, i]
+        th = theta[b] if use_fuzzy else no_theta
         if use_observer:
-            _observer_prepare_one(M[b], CXd_G, D[b], M_p[b], r_p[b])
+            terminal_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
+                         use_observer, use_fuzzy, th, z[b], c[b], M_p[b], r_p[b],
+                         Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
+                         out[4, b], out[5, b])
+        else:
+            terminal_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
+                         use_observer, use_fuzzy, th, no_vec, no_mat, no_mat, no_vec,
+                         Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
+                         out[4, b], out[5, b])
     return res

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _defaults as D
 from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, Reference
+from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
 from ._common import as_inputs, nominal_terms
 
 
@@ -61,3 +61,7 @@ class PID(Controller):
 
     def diagnostics(self) -> dict[str, Array]:
         return dict(self._diag)
+
+    def loop_spec(self) -> LoopSpec | None:
+        self.integral = np.ascontiguousarray(self.integral, dtype=float)
+        return self._loop_arrays(K.FAM_PID, PID, integral=self.integral)

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _defaults as D
 from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, Reference
+from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
 from ._common import as_inputs, raise_if_outside
 
 
@@ -57,3 +57,6 @@ class SMC(Controller):
     def diagnostics(self) -> dict[str, Array]:
         """'e', 's' (m/s, rad/s) and 'switching' = K sign(s) (N, N m)."""
         return dict(self._diag)
+
+    def loop_spec(self) -> LoopSpec | None:
+        return self._loop_arrays(K.FAM_SMC, SMC)

@@ -38,3 +38,12 @@ from ._kinematics import (
 )
 from ._kinematics import workspace_margins as workspace_margins
 from ._params import MechanismParams as MechanismParams
+from ._status import ST_CONTROLLER as ST_CONTROLLER
+from ._status import ST_DISCRIMINANT as ST_DISCRIMINANT
+from ._status import ST_DIVERGED as ST_DIVERGED
+from ._status import ST_MEASURED_OUTSIDE as ST_MEASURED_OUTSIDE
+from ._status import ST_NONFINITE_FORCE as ST_NONFINITE_FORCE
+from ._status import ST_OK as ST_OK
+from ._status import ST_SINGULAR as ST_SINGULAR
+from ._status import ST_STROKE as ST_STROKE
+from ._status import ST_STROKE_LAST as ST_STROKE_LAST

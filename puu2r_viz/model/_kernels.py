@@ -7,8 +7,9 @@ numpy's per-call overhead on 4x4 arrays would cap a single run near real time.
 
 Conventions (shared/MECHANISM.md): chains i = 0..3 are the paper's 1..4; bar of chain
 i is 0 for chains 0, 1 and 1 for chains 2, 3; R1 = p + Rz(alpha)(0, e, 0), R2 = p - ....
-Status codes per state: 0 ok; 1 + i negative discriminant on chain i; 5 + i slider i
-beyond its stroke. ``detail`` carries the amount (sqrt(-D) or the overshoot, in m).
+Status codes per state (``_status``): ST_OK; ST_DISCRIMINANT + i negative discriminant on
+chain i; ST_STROKE + i slider i beyond its stroke; ST_SINGULAR a singular mass matrix.
+``detail`` carries the amount (sqrt(-D) or the overshoot, in m).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from ._params import P_E, P_G, P_IZZ, P_L, P_M1, P_M2, P_M3, P_M4, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ._status import ST_DISCRIMINANT, ST_OK, ST_SINGULAR, ST_STROKE
 
 N_ROWS = 38
 """Rows of the stacked body Jacobian (see ``body_rows``)."""
@@ -28,6 +30,18 @@ FIRST_U_AXIS = np.array([0, 1, 1, 0])  # U-joint first axis: X, Y, Y, X
 OFF_SIGN = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])  # (x: r, y: s)
 RAIL_ZERO = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [-1.0, 0.0, 0.0]])  # * W
 STROKE_NEG = np.array([True, False, False, True])
+
+
+@njit(cache=True)
+def broken(st):
+    """True for a status that leaves no valid state (a broken chain or a singular M)."""
+    return (st >= ST_DISCRIMINANT and st < ST_STROKE) or st == ST_SINGULAR
+
+
+@njit(cache=True)
+def broken_chain(st):
+    """True for a negative discriminant on some chain."""
+    return st >= ST_DISCRIMINANT and st < ST_STROKE
 
 
 @njit(cache=True)
@@ -81,8 +95,8 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
         dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         D = g * g - dd + L * L
         if not D > 0.0:  # also NaN, from overflow at absurd poses
-            if status == 0 or status >= 5:  # a broken chain outranks a stroke overshoot
-                status = 1 + i
+            if status == ST_OK or status >= ST_STROKE:  # a broken chain outranks a stroke
+                status = ST_DISCRIMINANT + i
                 detail = np.sqrt(-D) if D <= 0.0 else np.inf
             q[i] = np.nan
             continue
@@ -129,10 +143,10 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
                 lo = P[P_QMIN]
                 hi = P[P_QMAX]
             if qi < lo:
-                status = 5 + i
+                status = ST_STROKE + i
                 detail = lo - qi
             elif qi > hi:
-                status = 5 + i
+                status = ST_STROKE + i
                 detail = qi - hi
     return status, detail
 
@@ -293,7 +307,7 @@ def dyn_batch(P, X, Xd, J, M, C, G, A, Ad, w, status, detail):
         st, de = kin_one(P, X[n], q, J[n], H, Bp, Ap, Rp)
         status[n] = st
         detail[n] = de
-        if st >= 1 and st <= 4:
+        if broken_chain(st):
             continue
         rows_one(P, X[n], Xd[n], J[n], H, Bp, Ap, A[n], Ad[n], w)
         mcg_one(P, A[n], Ad[n], w, M[n], C[n], G[n])
@@ -317,7 +331,7 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
     """
     J, H, q, Bp, Ap, Rp, A, Ad, w, M, C, G, rhs = ws
     st, de = kin_one(P, X, q, J, H, Bp, Ap, Rp)
-    if st >= 1 and st <= 4:
+    if broken_chain(st):
         return st
     rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
     mcg_one(P, A, Ad, w, M, C, G)
@@ -336,7 +350,7 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
         for j in range(4):
             rhs[j] += J[i, j] * ti
     if not solve4(M, rhs, out):
-        return 99
+        return ST_SINGULAR
     return st
 
 
@@ -347,7 +361,7 @@ def forward_dynamics_batch(P, X, Xd, tau, Fd, visc, coul, Xdd, status):
     for n in range(X.shape[0]):
         st = xdd_one(P, X[n], Xd[n], tau[n], Fd[n], visc, coul, Xdd[n], ws)
         status[n] = st
-        if st != 0 and st <= 4 or st == 99:
+        if broken(st):
             for k in range(4):
                 Xdd[n, k] = np.nan
 
@@ -364,33 +378,33 @@ def rk4_one(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks):
     """One classical RK4 step of length h (s) for one scenario, zero-order-hold tau (4,).
 
     Fd (3, 4) holds the disturbance at t, t + h/2 and t + h. Returns the first non-zero
-    kinematic status met in the four stages (a stroke overshoot, 5-8, does not stop the
-    integration; a negative discriminant, 1-4, or a singular M, 99, does and leaves X_out
-    unset). ws, ks: the work arrays of ``rk4_scratch()``.
+    kinematic status met in the four stages (a stroke overshoot does not stop the
+    integration; a ``broken`` status does and leaves X_out unset). ws, ks: the work
+    arrays of ``rk4_scratch()``.
     """
     k1, k2, k3, k4, Xs, Vs = ks
     worst = xdd_one(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
-    if worst != 0 and (worst <= 4 or worst == 99):
+    if broken(worst):
         return worst
     for k in range(4):
         Xs[k] = X[k] + 0.5 * h * Xd[k]
         Vs[k] = Xd[k] + 0.5 * h * k1[k]
     st = xdd_one(P, Xs, Vs, tau, Fd[1], visc, coul, k2, ws)
-    if st != 0 and (st <= 4 or st == 99):
+    if broken(st):
         return st
     worst = worst if worst != 0 else st
     for k in range(4):
         Xs[k] = X[k] + 0.5 * h * (Xd[k] + 0.5 * h * k1[k])
         Vs[k] = Xd[k] + 0.5 * h * k2[k]
     st = xdd_one(P, Xs, Vs, tau, Fd[1], visc, coul, k3, ws)
-    if st != 0 and (st <= 4 or st == 99):
+    if broken(st):
         return st
     worst = worst if worst != 0 else st
     for k in range(4):
         Xs[k] = X[k] + h * (Xd[k] + 0.5 * h * k2[k])
         Vs[k] = Xd[k] + h * k3[k]
     st = xdd_one(P, Xs, Vs, tau, Fd[2], visc, coul, k4, ws)
-    if st != 0 and (st <= 4 or st == 99):
+    if broken(st):
         return st
     worst = worst if worst != 0 else st
     # second-order system: x' = v, v' = a(x, v)

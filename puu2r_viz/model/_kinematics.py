@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _kernels as K
 from ._params import MechanismParams
+from ._status import ST_DISCRIMINANT, ST_OK, ST_STROKE, ST_STROKE_LAST
 
 Array = NDArray[np.float64]
 
@@ -80,12 +81,12 @@ def _kin(params: MechanismParams, X: Array) -> _Kin:
 
 def describe_status(params: MechanismParams, status: int, detail: float) -> tuple[int, str, str]:
     """(1-based chain, kind, human message) for a kernel status code != 0."""
-    if 1 <= status <= 4:
-        return status, "discriminant", (
+    if ST_DISCRIMINANT <= status < ST_STROKE:
+        return status - ST_DISCRIMINANT + 1, "discriminant", (
             f"arm {status} cannot reach its rail (negative discriminant: it is "
             f"{detail * 1e3:.1f} mm short)")
-    if 5 <= status <= 8:
-        chain = status - 4
+    if ST_STROKE <= status <= ST_STROKE_LAST:
+        chain = status - ST_STROKE + 1
         lo, hi = params.stroke_limits()[chain - 1]
         return chain, "stroke", (
             f"slider {chain} would be {detail * 1e3:.1f} mm beyond its stroke "
@@ -194,7 +195,7 @@ def forward_kinematics(params: MechanismParams, q: ArrayLike, guess: ArrayLike |
     done = np.zeros(len(X), dtype=bool)
     for _ in range(max_iter):
         kin = _kin(params, X)
-        ok = (kin.status == 0) | (kin.status >= 5) & (kin.status <= 8)
+        ok = (kin.status == ST_OK) | (kin.status >= ST_STROKE) & (kin.status <= ST_STROKE_LAST)
         if not np.all(ok):
             break
         res = kin.q - flat_q
@@ -207,7 +208,7 @@ def forward_kinematics(params: MechanismParams, q: ArrayLike, guess: ArrayLike |
         for _halve in range(30):
             trial = X - lam[:, None] * step
             kt = _kin(params, trial)
-            fine = (kt.status == 0) | (kt.status >= 5) & (kt.status <= 8)
+            fine = (kt.status == ST_OK) | (kt.status >= ST_STROKE) & (kt.status <= ST_STROKE_LAST)
             better = fine & (np.max(np.abs(kt.q - flat_q), axis=-1)
                              <= np.max(np.abs(res), axis=-1) * (1 - 1e-4 * lam) + tol)
             if np.all(better | done):
@@ -480,7 +481,7 @@ def workspace_margins(params: MechanismParams, X: ArrayLike) -> WorkspaceMargins
     Xa = as_poses(X)
     shp = Xa.shape[:-1]
     kin = _kin(params, Xa)
-    closes = ~((kin.status >= 1) & (kin.status <= 4))
+    closes = ~((kin.status >= ST_DISCRIMINANT) & (kin.status < ST_STROKE))
     lim = params.stroke_limits()
     q = np.where(np.isfinite(kin.q), kin.q, 0.0)
     stroke = np.minimum(q - lim[:, 0], lim[:, 1] - q)

@@ -7,6 +7,7 @@ filter, queued impulses, a seeded generator) evaluates it over a batch of scenar
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -59,20 +60,29 @@ def paper_disturbance() -> DisturbanceConfig:
 class Disturbance:
     """Evaluates a DisturbanceConfig for B scenarios; seeded, reproducible.
 
-    Noise is held constant over a control period (call ``advance`` once per period).
+    Noise is held constant over a control period (call ``advance`` once per period). Each
+    scenario draws its noise from its own generator, so a scenario's noise does not depend
+    on its neighbours in a batch: ``seeds`` gives one seed (an int or a
+    ``numpy.random.SeedSequence``) per scenario; without it scenario b uses
+    ``SeedSequence([seed, b])``.
     """
 
     def __init__(self, config: DisturbanceConfig | None = None, batch: int = 1, seed: int = 0,
-                 dt: float = 1e-3):
+                 dt: float = 1e-3, seeds: Sequence[int | np.random.SeedSequence] | None = None):
         self.batch = batch
         self.dt = dt
         self.seed = seed
+        if seeds is not None and len(seeds) != batch:
+            raise ValueError(f"seeds: expected {batch}, got {len(seeds)}")
+        self.seeds = list(seeds) if seeds is not None else None
         self.config = config or DisturbanceConfig()
         self.reset()
 
     def reset(self) -> None:
-        """Back to t = 0: noise state zero, impulses cleared, generator reseeded."""
-        self._rng = np.random.default_rng(self.seed)
+        """Back to t = 0: noise state zero, impulses cleared, generators reseeded."""
+        seeds = self.seeds or [np.random.SeedSequence([int(self.seed), b])
+                               for b in range(self.batch)]
+        self._rngs = [np.random.default_rng(s) for s in seeds]
         self._noise = np.zeros((self.batch, 4))
         self._impulses: list[tuple[float, float, Array]] = []
         self._set_arrays()
@@ -107,12 +117,35 @@ class Disturbance:
                              "(with a finite force impulse / width)")
         self._impulses.append((float(t0), float(t0) + width, imp / width))
 
+    def draws(self, steps: int) -> Array:
+        """The standard normal draws (B, steps, 4) of the noise filter's next ``steps``
+        periods, each scenario from its own generator (the same stream however a run is
+        cut into chunks)."""
+        out = np.empty((self.batch, steps, 4))
+        for b, g in enumerate(self._rngs):
+            out[b] = g.standard_normal((steps, 4))
+        return out
+
+    @property
+    def pole(self) -> float:
+        """The noise filter's pole a = exp(-2 pi f_c dt) per control period."""
+        return self._a
+
+    @property
+    def noise_std(self) -> Array:
+        """The noise std (4,) (N, N m)."""
+        return self._nstd
+
+    @property
+    def noise_state(self) -> Array:
+        """The unit-variance filter state (B, 4); the compiled loop advances it in place."""
+        return self._noise
+
     def advance(self) -> None:
         """Step the noise filter one control period."""
         if self._noisy:
             a = self._a
-            self._noise = a * self._noise + math.sqrt(1 - a * a) * self._rng.standard_normal(
-                (self.batch, 4))
+            self._noise = a * self._noise + math.sqrt(1 - a * a) * self.draws(1)[:, 0]
 
     def value(self, t: float) -> Array:
         """F_d (B, 4) at time t (s)."""
@@ -121,6 +154,14 @@ class Disturbance:
     def values(self, times: Array) -> Array:
         """F_d at several times (s) within the current control period: (len(times), B, 4),
         or (len(times), 1, 4) when every scenario feels the same force (no noise)."""
+        f = self.deterministic(times)
+        if self._noisy:
+            return f[:, None, :] + self._noise * self._nstd
+        return f[:, None, :]
+
+    def deterministic(self, times: Array) -> Array:
+        """The noise-free part of F_d (len(times), 4) at times (s): sinusoids, step,
+        impulses (the same for every scenario)."""
         tt = np.asarray(times, dtype=float)[:, None]
         f = self._amp * np.sin(self._w * tt + self._ph)
         if self._step.any():
@@ -130,6 +171,4 @@ class Disturbance:
                 f = f + level * ((tt >= t0) & (tt < t1))
             if tt[0, 0] > self._impulses[0][1] + 1.0:
                 self._impulses = [i for i in self._impulses if i[1] > tt[0, 0]]
-        if self._noisy:
-            return f[:, None, :] + self._noise * self._nstd
-        return f[:, None, :]
+        return f

@@ -10,93 +10,102 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..model._kernels import kin_one, rk4_one, rk4_scratch, solve4
+from ..model._kernels import broken, broken_chain, kin_one, rk4_one, rk4_scratch, solve4
+from ..model._status import ST_DIVERGED, ST_NONFINITE_FORCE, ST_OK
 
-# Plant status codes beyond the kinematic ones (1-4 discriminant, 5-8 stroke, 99 singular).
-ST_NONFINITE_FORCE = 100
-ST_DIVERGED = 101
+
+@njit(cache=True)
+def plant_scratch():
+    """Work arrays of ``plant_one``: kinematics (J, H, q, points), J^T, tau command, RK4
+    state (Xa, Xda, Xo, Xdo) and RK4's own (``rk4_scratch``)."""
+    return ((np.empty((4, 4)), np.empty((4, 4, 4)), np.empty(4), np.empty((4, 3)),
+             np.empty((4, 3)), np.empty((2, 3)), np.empty((4, 4)), np.empty(4)),
+            (np.empty(4), np.empty(4), np.empty(4), np.empty(4)), rk4_scratch())
+
+
+@njit(cache=True)
+def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
+              X_out, Xd_out, err, sat, status, detail, n, ps):
+    """One control period of scenario n (``plant_step``'s body); rows (4,) except Fd
+    (S, 3, 4) and status, detail (B,) (entry n read and written); ps from ``plant_scratch``.
+
+    tau, F_app, sat must be zero on entry (they stay so for a scenario that does not act).
+    """
+    (J, H, qq, Bp, Ap, Rp, JT, t_cmd), (Xa, Xda, Xo, Xdo), (ws, ks) = ps
+    X_out[:] = X
+    Xd_out[:] = Xd
+    pos_err = 0.0
+    for k in range(4):
+        err[k] = Xr[k] - X[k]
+        if k < 3:
+            pos_err = max(pos_err, abs(err[k]))
+    if status[n] == ST_OK and (pos_err > max_pos or abs(err[3]) > max_ang):
+        status[n] = ST_DIVERGED
+        detail[n] = pos_err
+    if status[n] == ST_OK:
+        st, de = kin_one(P, Xm, qq, J, H, Bp, Ap, Rp)
+        if broken_chain(st):
+            status[n] = st
+            detail[n] = de
+        else:
+            for i in range(4):
+                for j in range(4):
+                    JT[i, j] = J[j, i]
+            ok = True
+            for k in range(4):
+                if not np.isfinite(F[k]):
+                    ok = False
+            if ok:
+                ok = solve4(JT, F, t_cmd)  # tau = J^-T F
+            if ok:
+                for i in range(4):
+                    if not np.isfinite(t_cmd[i]):
+                        ok = False
+            if not ok:
+                status[n] = ST_NONFINITE_FORCE
+            else:
+                for i in range(4):
+                    tau[i] = min(max(t_cmd[i], -limit), limit)
+                    sat[i] = abs(t_cmd[i]) >= limit
+                for j in range(4):
+                    acc = 0.0
+                    for i in range(4):
+                        acc += J[i, j] * tau[i]
+                    F_app[j] = acc
+    if status[n] == ST_OK:
+        Xa[:] = X
+        Xda[:] = Xd
+        for s in range(Fd.shape[0]):
+            st = rk4_one(P, Xa, Xda, tau, Fd[s], visc, coul, h, Xo, Xdo, ws, ks)
+            if broken(st):
+                status[n] = st
+                break
+            Xa[:] = Xo
+            Xda[:] = Xdo
+        if status[n] == ST_OK:
+            st, de = kin_one(P, Xa, qq, J, H, Bp, Ap, Rp)
+            if st != ST_OK:
+                status[n] = st
+                detail[n] = de
+            else:
+                X_out[:] = Xa
+                Xd_out[:] = Xda
+    # q of the state kept (the new one, or the last valid one for a stopped scenario)
+    kin_one(P, X_out, qq, J, H, Bp, Ap, Rp)
+    q[:] = qq
 
 
 @njit(cache=True)
 def _plant_range(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
                  X_out, Xd_out, err, sat, status, detail, n0, n1):
     """``plant_step`` for scenarios n0 <= n < n1, with one set of work arrays."""
-    J = np.empty((4, 4))
-    H = np.empty((4, 4, 4))
-    qq = np.empty(4)
-    Bp = np.empty((4, 3))
-    Ap = np.empty((4, 3))
-    Rp = np.empty((2, 3))
-    JT = np.empty((4, 4))
-    t_cmd = np.empty(4)
-    Xa = np.empty(4)
-    Xda = np.empty(4)
-    Xo = np.empty(4)
-    Xdo = np.empty(4)
-    ws, ks = rk4_scratch()
+    ps = plant_scratch()
+    Fn = np.empty((Fd.shape[0], 3, 4))
     for n in range(n0, n1):
-        X_out[n] = X[n]
-        Xd_out[n] = Xd[n]
-        pos_err = 0.0
-        for k in range(4):
-            err[n, k] = Xr[n, k] - X[n, k]
-            if k < 3:
-                pos_err = max(pos_err, abs(err[n, k]))
-        if status[n] == 0 and (pos_err > max_pos or abs(err[n, 3]) > max_ang):
-            status[n] = ST_DIVERGED
-            detail[n] = pos_err
-        if status[n] == 0:
-            st, de = kin_one(P[n], Xm[n], qq, J, H, Bp, Ap, Rp)
-            if st >= 1 and st <= 4:
-                status[n] = st
-                detail[n] = de
-            else:
-                for i in range(4):
-                    for j in range(4):
-                        JT[i, j] = J[j, i]
-                ok = True
-                for k in range(4):
-                    if not np.isfinite(F[n, k]):
-                        ok = False
-                if ok:
-                    ok = solve4(JT, F[n], t_cmd)  # tau = J^-T F
-                if ok:
-                    for i in range(4):
-                        if not np.isfinite(t_cmd[i]):
-                            ok = False
-                if not ok:
-                    status[n] = ST_NONFINITE_FORCE
-                else:
-                    for i in range(4):
-                        tau[n, i] = min(max(t_cmd[i], -limit[n]), limit[n])
-                        sat[n, i] = abs(t_cmd[i]) >= limit[n]
-                    for j in range(4):
-                        acc = 0.0
-                        for i in range(4):
-                            acc += J[i, j] * tau[n, i]
-                        F_app[n, j] = acc
-        if status[n] == 0:
-            Xa[:] = X[n]
-            Xda[:] = Xd[n]
-            for s in range(Fd.shape[0]):
-                st = rk4_one(P[n], Xa, Xda, tau[n], Fd[s, :, n], visc[n], coul[n], h, Xo, Xdo,
-                             ws, ks)
-                if st != 0 and (st <= 4 or st == 99):
-                    status[n] = st
-                    break
-                Xa[:] = Xo
-                Xda[:] = Xdo
-            if status[n] == 0:
-                st, de = kin_one(P[n], Xa, qq, J, H, Bp, Ap, Rp)
-                if st != 0:
-                    status[n] = st
-                    detail[n] = de
-                else:
-                    X_out[n] = Xa
-                    Xd_out[n] = Xda
-        # q of the state kept (the new one, or the last valid one for a stopped scenario)
-        kin_one(P[n], X_out[n], qq, J, H, Bp, Ap, Rp)
-        q[n] = qq
+        Fn[:] = Fd[:, :, n]
+        plant_one(P[n], Xm[n], F[n], X[n], Xd[n], Fn, visc[n], coul[n], h, limit[n], Xr[n],
+                  max_pos, max_ang, tau[n], F_app[n], q[n], X_out[n], Xd_out[n], err[n], sat[n],
+                  status, detail, n, ps)
 
 
 @njit(cache=True)

@@ -18,11 +18,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control._base import Axis, Controller, Gains, Reference
+from ..control._base import Axis, Controller, Gains, LoopSpec, Reference
 from ..model import MechanismParams, inverse_kinematics
 from ..model._kinematics import describe_status
+from ..model._status import (
+    ST_CONTROLLER,
+    ST_DIVERGED,
+    ST_MEASURED_OUTSIDE,
+    ST_NONFINITE_FORCE,
+    ST_OK,
+    ST_SINGULAR,
+)
 from ._disturbance import Disturbance, DisturbanceConfig
-from ._plant import ST_DIVERGED, ST_NONFINITE_FORCE, plant_step
+from ._loop import PARALLEL_FROM, run_chunk
+from ._plant import plant_step
 from ._trajectory import Trajectory, check_trajectory
 
 Array = NDArray[np.float64]
@@ -38,6 +47,10 @@ class PlantConfig(Gains):
         viscous: rail viscous friction (N s/m). coulomb: rail Coulomb friction (N).
         noise_pos: std of the pose measurement noise (m, m, m, rad).
         noise_vel: std of the velocity measurement noise (m/s, ..., rad/s).
+        seed: this scenario's seed: its measurement and disturbance noise come from
+            ``SeedSequence([SimConfig.seed, seed])`` alone, so the scenario gives the same
+            run alone or anywhere in a batch (give scenarios that should see different
+            noise different seeds). Read at ``Simulator.reset``.
     """
 
     payload: float = 0.0
@@ -46,11 +59,14 @@ class PlantConfig(Gains):
     coulomb: float = 0.0
     noise_pos: Axis = (0.0, 0.0, 0.0, 0.0)
     noise_vel: Axis = (0.0, 0.0, 0.0, 0.0)
+    seed: float = 0
 
     NONNEGATIVE = ("payload", "viscous", "coulomb", "noise_pos", "noise_vel")
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.seed != int(self.seed) or not 0 <= self.seed < 2**63:
+            raise ValueError(f"seed: must be a whole number >= 0, got {self.seed!r}")
         if not -0.9 <= self.mass_mismatch <= 10.0:
             raise ValueError(f"mass_mismatch: must be in [-0.9, 10], got {self.mass_mismatch!r}")
 
@@ -69,7 +85,8 @@ class SimConfig(Gains):
 
     Attributes:
         dt: control period (s). substeps: RK4 steps per control period.
-        seed: seed of every random source (noise, disturbance).
+        seed: seed of every random source (noise, disturbance), combined with each
+            scenario's ``PlantConfig.seed``.
         initial_offset: start at rest at X_d(0) + this (m, m, m, rad).
         max_position_error: a run whose position error exceeds this (m) has diverged.
         max_angle_error: likewise for alpha (rad).
@@ -105,6 +122,27 @@ class StopReason:
     message: str
 
 
+CHUNK = 500
+"""Most control periods per call of the compiled loop (Python samples the reference, the
+disturbance and the noise of a chunk at once)."""
+
+_NO_MEAS = np.zeros((0, 1, 2, 4))
+_NO_DIST = np.zeros((0, 1, 4))
+"""Placeholders for the noise draws of a chunk without noise."""
+
+
+def _source_of(controller: Controller) -> str:
+    """' (path/to/file.py)' for a controller class defined outside the package, else ''."""
+    import inspect
+    cls = type(controller)
+    if cls.__module__.startswith("puu2r_viz."):
+        return ""
+    try:
+        return f" ({inspect.getfile(cls)})"
+    except (TypeError, OSError):
+        return f" ({cls.__module__})"
+
+
 MAX_HISTORY_BYTES = 4 * 2**30
 """Largest history a simulator allocates (bytes); a longer run needs a ring buffer (capacity)."""
 
@@ -124,7 +162,9 @@ class History:
         self.capacity = int(capacity)
         self.batch = batch
         self.t = np.zeros(self.capacity)
-        self.data = {k: np.zeros((self.capacity, batch, 4)) for k in HISTORY_FIELDS}
+        self.block = np.zeros((len(HISTORY_FIELDS), self.capacity, batch, 4))
+        """Every signal in one array (field, step, scenario, axis), the compiled loop's view."""
+        self.data = {k: self.block[i] for i, k in enumerate(HISTORY_FIELDS)}
         self.saturated = np.zeros((self.capacity, batch, 4), dtype=bool)
         self.count = 0
 
@@ -231,7 +271,8 @@ class Simulator:
         self.batch = controller.batch
         self.config = config
         self._plants = _broadcast_configs(plant, self.batch, "plant")
-        self.disturbance = Disturbance(disturbance, self.batch, int(config.seed) + 1, config.dt)
+        self.disturbance = Disturbance(disturbance, self.batch, dt=config.dt,
+                                       seeds=self._disturbance_seeds())
         self._set_plant_arrays()
         check_trajectory(nominal, trajectory)
         self.trajectory = trajectory
@@ -286,8 +327,18 @@ class Simulator:
             self.step_count = 0
 
     # ------------------------------------------------------------------ running
+    def _scenario_seeds(self) -> list[np.random.SeedSequence]:
+        """Per scenario: its measurement-noise and disturbance-noise seeds (two children of
+        SeedSequence([SimConfig.seed, PlantConfig.seed]))."""
+        return [np.random.SeedSequence([int(self.config.seed), int(p.seed)]).spawn(2)
+                for p in self._plants]
+
+    def _disturbance_seeds(self) -> list[np.random.SeedSequence]:
+        return [pair[1] for pair in self._scenario_seeds()]
+
     def reset(self) -> None:
-        """Back to t = 0 at rest at X_d(0) + initial_offset; history cleared."""
+        """Back to t = 0 at rest at X_d(0) + initial_offset; history cleared; every
+        scenario's generators reseeded from its own seed."""
         self.t = 0.0
         self.step_count = 0
         X0 = self.trajectory.sample(0.0)[0] + np.asarray(self.config.initial_offset)
@@ -303,23 +354,98 @@ class Simulator:
         self._n_stopped = 0
         nsub = int(self.config.substeps)
         self._stage_offsets = (np.arange(nsub)[:, None] + np.array([0.0, 0.5, 1.0])).ravel()
-        self._rng = np.random.default_rng(int(self.config.seed))
+        seeds = self._scenario_seeds()
+        self._rngs = [np.random.default_rng(pair[0]) for pair in seeds]
+        self.disturbance.seeds = [pair[1] for pair in seeds]
         self.disturbance.reset()
         self.history.clear()
         self.controller.reset(self.X.copy(), self.Xdot.copy())
 
+    def _measurement_draws(self, steps: int) -> Array:
+        """Standard normal draws (B, steps, 2, 4) of the pose and velocity noise, each
+        scenario from its own generator."""
+        out = np.empty((self.batch, steps, 2, 4))
+        for b, g in enumerate(self._rngs):
+            out[b] = g.standard_normal((steps, 2, 4))
+        return out
+
     @property
     def alive(self) -> NDArray[np.bool_]:
         """(B,) scenarios still running."""
-        return self.status == 0
+        return self.status == ST_OK
 
     @property
     def done(self) -> bool:
         """True when every scenario stopped or the trajectory's duration is reached."""
         return (not self.alive.any()) or self.t >= self.trajectory.duration - 1e-9
 
+    @property
+    def compiled(self) -> bool:
+        """True when the controller's law runs inside the compiled loop (every built-in);
+        False for a user controller, stepped from Python each control period."""
+        return self.controller.loop_spec() is not None
+
     def step(self) -> None:
         """Advance every live scenario by one control period and record it."""
+        self.advance(1)
+
+    def advance(self, steps: int) -> int:
+        """Advance up to ``steps`` control periods (fewer if every scenario stops); returns
+        the periods taken. Settings changed between two calls (gains, plant, disturbance,
+        reference) apply from the next period on."""
+        done = 0
+        while done < steps and self._n_stopped < self.batch:
+            K = min(steps - done, CHUNK)
+            spec = self.controller.loop_spec()
+            if spec is None:
+                self._python_step()
+                done += 1
+            else:
+                done += self._compiled_chunk(K, spec)
+        return done
+
+    def _stage_times(self, times: Array) -> Array:
+        return (times[:, None] + self.config.dt / int(self.config.substeps)
+                * self._stage_offsets).ravel()
+
+    def _compiled_chunk(self, K: int, spec: LoopSpec) -> int:
+        """K periods in one call of the compiled loop (``_loop.run_chunk``)."""
+        cfg, B = self.config, self.batch
+        dt, nsub = cfg.dt, int(cfg.substeps)
+        times = (self.step_count + np.arange(K)) * dt
+        rX, rXd, rXdd = (np.ascontiguousarray(a, dtype=float)
+                         for a in self.trajectory.sample_many(times))
+        dist = self.disturbance
+        Fd_det = np.ascontiguousarray(dist.deterministic(self._stage_times(times))
+                                      .reshape(K, nsub, 3, 4))
+        meas_rn = self._measurement_draws(K) if self._noisy else _NO_MEAS
+        dist_rn = dist.draws(K) if dist.noisy else _NO_DIST
+        h = self.history
+        pos0 = h.count % h.capacity
+        steps = np.zeros(B, dtype=np.int64)
+        n = run_chunk(K, B >= PARALLEL_FROM, spec.family, spec.use_observer, spec.use_fuzzy,
+                      self.nominal.vector, self._P, self._visc, self._coul, self._limit,
+                      cfg.max_position_error, cfg.max_angle_error, dt, dt / nsub, spec.gk,
+                      spec.integral, spec.theta, spec.z, spec.c, spec.M_p, spec.r_p,
+                      spec.Xd_last, rX, rXd, rXdd, Fd_det, self._noise_pos, self._noise_vel,
+                      meas_rn, dist.noise_state, dist.noise_std, dist.pole, dist_rn, self.X,
+                      self.Xdot, self.q, self.tau, self.F, self.saturated, self.status,
+                      self._detail, h.block, h.saturated, pos0, h.capacity, steps)
+        self.controller.loop_done()
+        h.t[(pos0 + np.arange(n)) % h.capacity] = times[:n]
+        h.count += n
+        self.step_count += n
+        self.t = self.step_count * dt
+        if self._n_stopped != np.count_nonzero(self.status):
+            for b in np.flatnonzero(self.status):
+                if self.stops[b] is None:
+                    row = (pos0 + steps[b] - 1) % h.capacity
+                    self._record_stop(b, float(times[steps[b] - 1]), h.data["error"][row, b])
+            self._n_stopped = int(np.count_nonzero(self.status))
+        return n
+
+    def _python_step(self) -> None:
+        """One period with the controller stepped from Python (user controllers)."""
         nsub = int(self.config.substeps)
         Fd = self.disturbance.values(self.t + self.config.dt / nsub * self._stage_offsets)
         self._advance(self.trajectory.sample(self.t), Fd.reshape(nsub, 3, Fd.shape[1], 4))
@@ -334,12 +460,18 @@ class Simulator:
                           for a in (Xr, Xrd, Xrdd)))
         Xm, Xdm = self.X, self.Xdot
         if self._noisy:
-            Xm = Xm + self._noise_pos * self._rng.standard_normal((B, 4))
-            Xdm = Xdm + self._noise_vel * self._rng.standard_normal((B, 4))
+            rn = self._measurement_draws(1)[:, 0]
+            Xm = Xm + self._noise_pos * rn[:, 0]
+            Xdm = Xdm + self._noise_vel * rn[:, 1]
+        name = getattr(self.controller, "name", type(self.controller).__name__)
         try:
-            F = np.asarray(self.controller.step(t, Xm, Xdm, ref, dt), dtype=float)
+            F = np.asarray(self.controller.step(t, Xm.copy(), Xdm.copy(), ref, dt), dtype=float)
+            if F.shape != (B, 4):
+                raise ValueError(f"step returned shape {F.shape}, expected ({B}, 4)")
         except Exception as exc:  # noqa: BLE001  a controller failure stops the run, not the thread
-            self._stop_all(f"controller {self.controller.name} failed: {exc}", "controller")
+            where = _source_of(self.controller)
+            self._stop_all(f"controller {name}{where} failed at t = {t:.3f} s: "
+                           f"{type(exc).__name__}: {exc}", "controller")
             return
         h = dt / int(cfg.substeps)
         tau, F_app, q = np.zeros((B, 4)), np.zeros((B, 4)), np.empty((B, 4))
@@ -349,9 +481,14 @@ class Simulator:
                    Fd, self._visc, self._coul, h, self._limit, np.ascontiguousarray(ref.X),
                    cfg.max_position_error, cfg.max_angle_error, tau, F_app, q, X_new, Xd_new,
                    err, sat, self.status, self._detail)
-        self.controller.applied(F_app)
+        try:
+            self.controller.applied(F_app)
+            diag = self.controller.diagnostics()
+        except Exception as exc:  # noqa: BLE001
+            self._stop_all(f"controller {name}{_source_of(self.controller)} failed at "
+                           f"t = {t:.3f} s: {type(exc).__name__}: {exc}", "controller")
+            return
         self.disturbance.advance()
-        diag = self.controller.diagnostics()
         dhat, switching = diag.get("dhat", 0.0), diag.get("switching", 0.0)
         stopped_now = self._n_stopped != np.count_nonzero(self.status)
         if stopped_now:  # a controller that blew up (e.g. on absurd noise) may report NaN:
@@ -363,41 +500,46 @@ class Simulator:
         self.X, self.Xdot, self.q = X_new, Xd_new, q
         self.tau, self.F, self.saturated = tau, F_app, sat
         self.step_count += 1
-        self.t = self.step_count * dt  # a product, not a running sum: run() precomputes times
+        self.t = self.step_count * dt  # a product, not a running sum: chunks precompute times
         if stopped_now:
-            self._record_stops(t, err)
+            for b in np.flatnonzero(self.status):
+                if self.stops[b] is None:
+                    self._record_stop(b, t, err[b])
+            self._n_stopped = int(np.count_nonzero(self.status))
 
     def _stop_all(self, message: str, kind: str) -> None:
-        for b in np.flatnonzero(self.status == 0):
-            self.status[b] = -1
+        for b in np.flatnonzero(self.status == ST_OK):
+            self.status[b] = ST_CONTROLLER
             self.stops[b] = StopReason(kind, self.t, message)
         self._n_stopped = int(np.count_nonzero(self.status))
 
-    def _record_stops(self, t: float, err: Array) -> None:
-        """Reasons for the scenarios that stopped in the step taken at time t."""
+    def _record_stop(self, b: int, t: float, err: Array) -> None:
+        """The reason of scenario b, stopped in the step taken at time t with error err (4,)."""
         cfg = self.config
-        for b in np.flatnonzero(self.status):
-            if self.stops[b] is not None:
-                continue
-            st = int(self.status[b])
-            if st == ST_DIVERGED:
-                kind, msg = "diverged", (
-                    f"diverged at t = {t:.3f} s: tracking error "
-                    f"{np.abs(err[b, :3]).max() * 1e3:.1f} mm, {abs(err[b, 3]) * 1e3:.0f} mrad "
-                    f"(limits {cfg.max_position_error * 1e3:.0f} mm, "
-                    f"{cfg.max_angle_error * 1e3:.0f} mrad)")
-            elif st == ST_NONFINITE_FORCE:
-                kind, msg = "nonfinite", (f"stopped at t = {t:.3f} s: controller "
-                                          f"{self.controller.name} gave a non-finite force")
-            elif st == 99:
-                kind, msg = "singular", (f"stopped at t = {t:.3f} s: singular pose (mass matrix "
-                                         "or Jacobian not invertible)")
-            else:
-                _, k, why = describe_status(self.nominal, st, float(self._detail[b]))
-                kind, msg = ("workspace" if k == "discriminant" else k), (
-                    f"stopped at t = {t:.3f} s: {why}")
-            self.stops[b] = StopReason(kind, t, msg)
-        self._n_stopped = int(np.count_nonzero(self.status))
+        st = int(self.status[b])
+        name = getattr(self.controller, "name", type(self.controller).__name__)
+        if st == ST_DIVERGED:
+            kind, msg = "diverged", (
+                f"diverged at t = {t:.3f} s: tracking error "
+                f"{np.abs(err[:3]).max() * 1e3:.1f} mm, {abs(err[3]) * 1e3:.0f} mrad "
+                f"(limits {cfg.max_position_error * 1e3:.0f} mm, "
+                f"{cfg.max_angle_error * 1e3:.0f} mrad)")
+        elif st == ST_NONFINITE_FORCE:
+            kind, msg = "nonfinite", (f"stopped at t = {t:.3f} s: controller "
+                                      f"{name}{_source_of(self.controller)} gave a non-finite "
+                                      "force")
+        elif st == ST_SINGULAR:
+            kind, msg = "singular", (f"stopped at t = {t:.3f} s: singular pose (mass matrix "
+                                     "or Jacobian not invertible)")
+        elif st == ST_MEASURED_OUTSIDE:
+            kind, msg = "controller", (f"stopped at t = {t:.3f} s: the measured pose is outside "
+                                       f"the workspace, controller {name} cannot evaluate its "
+                                       "model there")
+        else:
+            _, k, why = describe_status(self.nominal, st, float(self._detail[b]))
+            kind, msg = ("workspace" if k == "discriminant" else k), (
+                f"stopped at t = {t:.3f} s: {why}")
+        self.stops[b] = StopReason(kind, t, msg)
 
     def run(self, duration: float | None = None,
             progress: Callable[[float, float], None] | None = None) -> RunResult:
@@ -405,30 +547,16 @@ class Simulator:
         T = self.trajectory.duration if duration is None else self.t + duration
         if not math.isfinite(T):
             raise ValueError("an endless trajectory needs a duration")
-        dt, nsub = self.config.dt, int(self.config.substeps)
-        n = int(round((T - self.t) / dt))
-        every = max(1, n // 50)
+        n = int(round((T - self.t) / self.config.dt))
+        every = CHUNK if progress is None else max(1, min(CHUNK, n // 50))
         k = 0
         while k < n and self._n_stopped < self.batch:
-            # Sample the reference and (noise-free) disturbance for a chunk of steps at once.
-            K = min(n - k, 500)
-            times = (self.step_count + np.arange(K)) * dt
-            refs = self.trajectory.sample_many(times)
-            Fd_all = None
-            if not self.disturbance.noisy:
-                Fd_all = self.disturbance.values(
-                    (times[:, None] + dt / nsub * self._stage_offsets).ravel())
-                Fd_all = Fd_all.reshape(K, nsub, 3, Fd_all.shape[1], 4)
-            for j in range(K):
-                if self._n_stopped == self.batch:
-                    break
-                if Fd_all is None:
-                    self.step()
-                else:
-                    self._advance((refs[0][j], refs[1][j], refs[2][j]), Fd_all[j])
-                if progress is not None and (k % every == 0 or k == n - 1):
-                    progress(self.t, T)
-                k += 1
+            taken = self.advance(min(n - k, every))
+            k += taken
+            if progress is not None:
+                progress(self.t, T)
+            if taken == 0:
+                break
         return self.result()
 
     def result(self) -> RunResult:
