@@ -47,8 +47,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .experiments import result_metrics
-    from .experiments._figures import write_figures
+    from .experiments._metrics import result_metrics
     from .sim import Simulator
 
     cfg = load_config(args.config) if args.config else Config()
@@ -63,6 +62,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if duration == float("inf"):
         raise ConfigError(f"[run] duration: the {cfg.experiment} reference is endless; "
                           "give --duration or [run] duration")
+    name = cfg.controller_id
     ctrl = make_controller(cfg.controller, cfg.mechanism, cfg.gains_for(cfg.controller))
     sim = Simulator(cfg.mechanism, ctrl, traj, cfg.plant, cfg.disturbance, cfg.sim)
     show = _progress(not args.quiet)
@@ -71,7 +71,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def progress(t: float, T: float) -> None:
         if t - last[0] >= 1.0 or t >= T - 1e-9:
             last[0] = t
-            show(f"{cfg.controller} on {cfg.experiment}: t = {t:.1f} / {T:.1f} s")
+            show(f"{name} on {cfg.experiment}: t = {t:.1f} / {T:.1f} s")
 
     res = sim.run(duration, progress)
     out = Path(args.out)
@@ -84,8 +84,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     (out / "settings.json").write_text(json.dumps({"config": cfg.to_dict(),
                                                    "run": res.settings}, indent=2))
     (out / "config.toml").write_text(cfg.to_toml())
-    if not args.no_figures:
-        write_figures(out, {(cfg.experiment, "paper", cfg.controller): res}, [cfg.controller])
+    if not args.no_figures:  # matplotlib only when figures are drawn (start-up time)
+        from .experiments._figures import write_figures
+        write_figures(out, {(cfg.experiment, "paper", name): res}, [name])
     print(json.dumps(m.as_dict(), indent=2))
     if stop is not None:
         print(f"run stopped: {stop.message}", file=sys.stderr)
@@ -110,7 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_cmd_reproduce)
     s = sub.add_parser("run", help="one closed-loop run: history.csv, metrics.json, figures")
     s.add_argument("--experiment", choices=EXPERIMENTS)
-    s.add_argument("--controller", choices=sorted(CONTROLLERS))
+    s.add_argument("--controller", metavar="NAME", help=(
+        f"one of {', '.join(sorted(CONTROLLERS))}, or a controller of your own: "
+        "path/to/file.py:ClassName or module.name:ClassName (see README)"))
     s.add_argument("--config", help="TOML file (see README)")
     s.add_argument("--duration", type=float, help="seconds (default: the experiment's)")
     s.add_argument("--out", required=True, help="output folder")

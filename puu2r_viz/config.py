@@ -18,7 +18,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .control import CONTROLLERS, Gains
+from .control import CONTROLLERS, Gains, is_spec, resolve_controller
 from .model import MechanismParams
 from .sim import (
     TRAJECTORY_NAMES,
@@ -72,15 +72,27 @@ class Config:
         if self.experiment not in EXPERIMENTS:
             raise ConfigError(f"[run] experiment: unknown {self.experiment!r}; "
                               f"known: {', '.join(EXPERIMENTS)}")
-        if self.controller not in CONTROLLERS:
+        if is_spec(self.controller):
+            try:
+                resolve_controller(self.controller)
+            except ValueError as exc:
+                raise ConfigError(f"[run] controller: {exc}") from None
+        elif self.controller not in CONTROLLERS:
             raise ConfigError(f"[run] controller: unknown {self.controller!r}; "
-                              f"known: {', '.join(CONTROLLERS)}")
+                              f"known: {', '.join(CONTROLLERS)} (or path/to/file.py:ClassName)")
         if self.duration is not None and not (0 < self.duration <= 3600):
             raise ConfigError(f"[run] duration: must be in (0, 3600] s, got {self.duration!r}")
 
+    @property
+    def controller_id(self) -> str:
+        """The controller's id in ``CONTROLLERS`` (a user controller's ``name``)."""
+        return resolve_controller(self.controller).name
+
     def gains_for(self, name: str) -> Gains:
-        """The gains of controller ``name``: the configured ones, else its defaults."""
-        return dict(self.gains).get(name) or CONTROLLERS[name].gains_type()
+        """The gains of controller ``name`` (an id or a user spec): the configured ones, else
+        its defaults."""
+        cls = resolve_controller(name)
+        return dict(self.gains).get(cls.name) or cls.gains_type()
 
     def with_gains(self, name: str, gains: Gains) -> Config:
         """A copy with controller ``name``'s gains replaced."""
@@ -141,6 +153,12 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
     plant = _build("plant", PlantConfig.from_dict, _section(data, "plant"), base.plant)
     dist = _build("disturbance", DisturbanceConfig.from_dict, _section(data, "disturbance"),
                   base.disturbance)
+    run = dict(_section(data, "run"))
+    if isinstance(run.get("controller"), str) and is_spec(run["controller"]):
+        try:  # registers a user controller, so that its [gains.<name>] is known below
+            resolve_controller(run["controller"])
+        except ValueError as exc:
+            raise ConfigError(f"[run] controller: {exc}") from None
     gains = dict(base.gains)
     for name, table in _section(data, "gains").items():
         if name not in CONTROLLERS:
@@ -150,7 +168,6 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
             raise ConfigError(f"[gains.{name}]: expected a table")
         gtype = CONTROLLERS[name].gains_type
         gains[name] = _build(f"gains.{name}", gtype.from_dict, table, gains.get(name) or gtype())
-    run = dict(_section(data, "run"))
     unknown = sorted(set(run) - _RUN_KEYS)
     if unknown:
         raise ConfigError(f"[run] unknown key(s): {', '.join(unknown)}; known: "
@@ -183,6 +200,14 @@ def load_config(path: str | Path, base: Config | None = None) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    run = data.get("run")
+    ctrl = run.get("controller") if isinstance(run, dict) else None
+    if isinstance(ctrl, str) and is_spec(ctrl):  # a user file relative to the config's folder
+        target, _, cls = ctrl.rpartition(":")
+        near = p.parent / target
+        if target.endswith(".py") and not Path(target).is_absolute() \
+                and not Path(target).exists() and near.exists():
+            run["controller"] = f"{near}:{cls}"
     try:
         return config_from_dict(data, base)
     except ConfigError as exc:

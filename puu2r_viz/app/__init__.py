@@ -76,7 +76,7 @@ def runner_kwargs_from_config(path: str | Path) -> dict[str, Any]:
 
     cfg = load_config(path)
     return dict(params=cfg.mechanism, plant=cfg.plant, disturbance=cfg.disturbance,
-                gains=dict(cfg.gains), controller=cfg.controller,
+                gains=dict(cfg.gains), controller=cfg.controller_id,
                 trajectory=cfg.experiment, sim_config=cfg.sim)
 
 
@@ -133,6 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--config", metavar="FILE.toml",
                     help="run configuration: [mechanism], [plant], [disturbance], "
                          "[gains.<controller>], [run]")
+    ap.add_argument("--controller", metavar="NAME",
+                    help="start with this controller: a built-in id, or one of your own, "
+                         "path/to/file.py:ClassName or module.name:ClassName (it joins the "
+                         "controller menu, with sliders for its gains)")
     ap.add_argument("--open", action="store_true", help="open the app in a web browser")
     ap.add_argument("--export-dir", default="exports", metavar="DIR",
                     help="where export bundles are written (default ./exports)")
@@ -164,8 +168,18 @@ def main(argv: list[str] | None = None) -> int:
         except (ValueError, TypeError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
+    extra: dict[str, Any] = {}
+    if args.controller is not None:
+        from ..control import resolve_controller
+
+        try:  # registers a user controller before the runner builds its gain table
+            extra["controller"] = resolve_controller(args.controller).name
+        except ValueError as exc:
+            print(f"error: --controller: {exc}", file=sys.stderr)
+            return 2
     try:
-        app = start_app(args.host, args.port, config=args.config, export_dir=args.export_dir)
+        app = start_app(args.host, args.port, config=args.config, export_dir=args.export_dir,
+                        **extra)
     except OSError as exc:
         print(f"error: cannot serve on {args.host}:{args.port}: {exc}", file=sys.stderr)
         return 1

@@ -14,6 +14,7 @@ from ._aftsmco import TSMOGains as TSMOGains
 from ._base import Axis as Axis
 from ._base import Controller as Controller
 from ._base import Gains as Gains
+from ._base import LoopSpec as LoopSpec
 from ._base import Reference as Reference
 from ._base import per_axis as per_axis
 from ._base import stack_gains as stack_gains
@@ -27,3 +28,7 @@ from ._registry import CONTROLLERS as CONTROLLERS
 from ._registry import make_controller as make_controller
 from ._smc import SMC as SMC
 from ._smc import SMCGains as SMCGains
+from ._user import UserControllerError as UserControllerError
+from ._user import is_spec as is_spec
+from ._user import load_controller as load_controller
+from ._user import resolve_controller as resolve_controller

@@ -20,14 +20,23 @@ def make_controller(name: str, nominal: MechanismParams,
     """The controller called ``name`` (case-insensitive) on the nominal model.
 
     Args:
-        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco).
+        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco), or a user
+            controller ``path/to/file.py:ClassName`` / ``module.name:ClassName``.
         nominal: the model the controller believes in.
         gains: one gain set, B of them, or None for the defaults.
         batch: number B of scenarios stepped together.
     Raises:
         ValueError: unknown name (the message lists the known ones).
     """
-    key = name.strip().lower()
-    if key not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
-    return CONTROLLERS[key](nominal, gains, batch)
+    if ":" in name:  # a user controller (loaded and registered once)
+        from ._user import load_controller
+        cls = load_controller(name)
+    else:
+        key = name.strip().lower()
+        if key not in CONTROLLERS:
+            raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+        cls = CONTROLLERS[key]
+    if cls.__module__.startswith("puu2r_viz."):
+        return cls(nominal, gains, batch)
+    from ._user import construct
+    return construct(cls, nominal, gains, batch)

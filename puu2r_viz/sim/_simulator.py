@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control._base import Axis, Controller, Gains, LoopSpec, Reference
+from ..control._user import source_of
 from ..model import MechanismParams, inverse_kinematics
 from ..model._kinematics import describe_status
 from ..model._status import (
@@ -133,14 +134,8 @@ _NO_DIST = np.zeros((0, 1, 4))
 
 def _source_of(controller: Controller) -> str:
     """' (path/to/file.py)' for a controller class defined outside the package, else ''."""
-    import inspect
     cls = type(controller)
-    if cls.__module__.startswith("puu2r_viz."):
-        return ""
-    try:
-        return f" ({inspect.getfile(cls)})"
-    except (TypeError, OSError):
-        return f" ({cls.__module__})"
+    return "" if cls.__module__.startswith("puu2r_viz.") else f" ({source_of(cls)})"
 
 
 MAX_HISTORY_BYTES = 4 * 2**30
