@@ -62,7 +62,8 @@ def test_compiled_equals_python_path_with_noise_and_gain_change(name: str) -> No
         sim.advance(40)
         g = ctrl.gains_type()
         first = dataclasses.fields(g)[0].name
-        ctrl.set_gains(dataclasses.replace(g, **{first: tuple(1.2 * np.asarray(getattr(g, first)))}))
+        bigger = tuple(1.2 * np.asarray(getattr(g, first)))
+        ctrl.set_gains(dataclasses.replace(g, **{first: bigger}))
         sim.run(0.3)
         runs.append(sim.result())
     a, b = runs
@@ -168,7 +169,8 @@ def test_user_file_errors_name_the_file(tmp_path: Path) -> None:
                                                   r"RuntimeError: boom"):
         load_controller(f"{raising}:U")
     with pytest.raises(UserControllerError, match="taken by"):
-        load_controller(f"{_write(tmp_path, _GOOD.format(cls='V', name='pid', body='pass'), 'v.py')}:V")
+        taken = _write(tmp_path, _GOOD.format(cls="V", name="pid", body="pass"), "v.py")
+        load_controller(f"{taken}:V")
 
 
 @pytest.mark.parametrize(("body", "kind", "text", "rows"), [
