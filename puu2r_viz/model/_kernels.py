@@ -329,10 +329,20 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
     each actuator force (the true plant's option; 0 for the paper's frictionless model).
     ws is the tuple of work arrays from ``scratch()``.
     """
-    J, H, q, Bp, Ap, Rp, A, Ad, w, M, C, G, rhs = ws
+    J, H, q, Bp, Ap, Rp = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     st, de = kin_one(P, X, q, J, H, Bp, Ap, Rp)
     if broken_chain(st):
         return st
+    if xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws) == ST_SINGULAR:
+        return ST_SINGULAR
+    return st
+
+
+@njit(cache=True)
+def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws):
+    """``xdd_one`` when ws already holds the kinematics (J, H, points) of X: the compiled
+    loop reuses those of the end of the previous step. Returns ST_OK or ST_SINGULAR."""
+    J, H, q, Bp, Ap, Rp, A, Ad, w, M, C, G, rhs = ws
     rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
     mcg_one(P, A, Ad, w, M, C, G)
     for j in range(4):
@@ -351,7 +361,7 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
             rhs[j] += J[i, j] * ti
     if not solve4(M, rhs, out):
         return ST_SINGULAR
-    return st
+    return ST_OK
 
 
 @njit(cache=True)
@@ -382,8 +392,20 @@ def rk4_one(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks):
     integration; a ``broken`` status does and leaves X_out unset). ws, ks: the work
     arrays of ``rk4_scratch()``.
     """
+    return rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, -1)
+
+
+@njit(cache=True)
+def rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, known):
+    """``rk4_one``; known >= 0 says ws already holds the kinematics of X, of that status
+    (the first stage then skips them), -1 that it does not."""
     k1, k2, k3, k4, Xs, Vs = ks
-    worst = xdd_one(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
+    if known >= 0:
+        worst = xdd_known(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
+        if worst == ST_OK:
+            worst = known
+    else:
+        worst = xdd_one(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
     if broken(worst):
         return worst
     for k in range(4):

@@ -36,6 +36,7 @@ from ..control._kernels import (
     smc_law,
     terminal_law,
 )
+from ..model._kernels import kin_one, mcg_one, rows_one
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
 from ._plant import plant_one, plant_scratch
 
@@ -44,12 +45,14 @@ H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
 
 
 @njit(cache=True)
-def _scenario(b, K, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
-              gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
+def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
+              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
               noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn,
               X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap):
     """Steps 0..K-1 of scenario b while it runs; returns the steps taken (the stopping one
-    included)."""
+    included). share: the measured pose is the true one and the nominal model has the
+    plant's geometry, so the kinematics of X (computed once at the end of each step) serve
+    the controller, J^-T F and the first RK4 stage alike."""
     S = Fd_det.shape[1]
     meas_noisy = meas_rn.shape[0] > 0
     dist_noisy = dist_rn.shape[0] > 0
@@ -64,9 +67,13 @@ def _scenario(b, K, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, 
     Fdb = np.empty((S, 3, 4))
     Xo, Xdo, qn, err = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     sq = math.sqrt(1.0 - da * da)
+    kin = ps[2][0]  # the plant's model scratch: after each step, the kinematics of X
+    known = -1
     for j in range(K):
         if status[b] != ST_OK:
             return j
+        if known < 0:
+            known, _ = kin_one(P[b], X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
         for k in range(4):
             if meas_noisy:
                 Xm[k] = X[b, k] + noise_pos[b, k] * meas_rn[b, j, 0, k]
@@ -87,7 +94,13 @@ def _scenario(b, K, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, 
         if fam == FAM_PID:
             pid_law(gk, b, Xm, Xdm, rX[j], rXd[j], dt, integral[b], Fc, E, integral[b])
         else:
-            st, de = nominal_one(Pn, Xm, Xdm, M, C, G, ws)
+            if share:
+                st, de = known, 0.0
+                if st == ST_OK:
+                    rows_one(Pn, Xm, Xdm, kin[0], kin[1], kin[3], kin[4], ws[6], ws[7], ws[8])
+                    mcg_one(Pn, ws[6], ws[7], ws[8], M, C, G)
+            else:
+                st, de = nominal_one(Pn, Xm, Xdm, M, C, G, ws)
             if st != ST_OK:
                 status[b] = ST_MEASURED_OUTSIDE
                 detail[b] = de
@@ -105,7 +118,8 @@ def _scenario(b, K, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, 
         sat[b, :] = False
         plant_one(P[b], Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
                   max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
-                  b, ps)
+                  b, ps, known, not meas_noisy)
+        known = ST_OK
         if ok and use_obs:
             observer_update_one(z[b], c[b], M_p[b], r_p[b], Fapp[b], dt, v, y)
         row = (pos0 + j) % cap
@@ -158,8 +172,8 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, his
 
 
 @njit(cache=True, parallel=True)
-def run_chunk(K, parallel, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang,
-              dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
+def run_chunk(K, parallel, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
+              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
               noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn,
               X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
@@ -167,6 +181,8 @@ def run_chunk(K, parallel, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
 
     Args:
         K: steps in this chunk. parallel: spread the scenarios over numba's threads.
+        share: no measurement noise and the nominal geometry is the plants' (the
+            kinematics of each state are then computed once per step, see ``_scenario``).
         fam, use_obs, use_fuzzy: the controller family (``control._kernels.FAM_*``) and,
             for the terminal family, its observer and fuzzy flags.
         Pn: (13,) nominal parameter vector; P (B, 13) the true plants'.
@@ -187,8 +203,8 @@ def run_chunk(K, parallel, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
             step included).
     """
     B = X.shape[0]
-    args = (K, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk,
-            integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, noise_pos,
+    args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
+            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, noise_pos,
             noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status,
             detail, hist, hsat, pos0, cap)
     if parallel:

@@ -10,7 +10,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..model._kernels import broken, broken_chain, kin_one, rk4_one, rk4_scratch, solve4
+from ..model._kernels import broken, broken_chain, kin_one, rk4_from, rk4_scratch, solve4
 from ..model._status import ST_DIVERGED, ST_NONFINITE_FORCE, ST_OK
 
 
@@ -25,13 +25,19 @@ def plant_scratch():
 
 @njit(cache=True)
 def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
-              X_out, Xd_out, err, sat, status, detail, n, ps):
+              X_out, Xd_out, err, sat, status, detail, n, ps, known, measured_is_true):
     """One control period of scenario n (``plant_step``'s body); rows (4,) except Fd
     (S, 3, 4) and status, detail (B,) (entry n read and written); ps from ``plant_scratch``.
 
     tau, F_app, sat must be zero on entry (they stay so for a scenario that does not act).
+    known >= 0: the model scratch of ps (``ps[2][0]``) holds the kinematics of X, of that
+    status (the end of the previous step left them there); -1: it does not. With
+    measured_is_true (Xm is X, no noise) they also give J at Xm. On return the scratch
+    holds the kinematics of X_out, of status 0 unless the scenario stopped.
     """
     (J, H, qq, Bp, Ap, Rp, JT, t_cmd), (Xa, Xda, Xo, Xdo), (ws, ks) = ps
+    if known >= 0 and measured_is_true:
+        J = ws[0]
     X_out[:] = X
     Xd_out[:] = Xd
     pos_err = 0.0
@@ -43,7 +49,10 @@ def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, t
         status[n] = ST_DIVERGED
         detail[n] = pos_err
     if status[n] == ST_OK:
-        st, de = kin_one(P, Xm, qq, J, H, Bp, Ap, Rp)
+        if known >= 0 and measured_is_true:
+            st, de = known, 0.0
+        else:
+            st, de = kin_one(P, Xm, qq, J, H, Bp, Ap, Rp)
         if broken_chain(st):
             status[n] = st
             detail[n] = de
@@ -76,23 +85,26 @@ def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, t
         Xa[:] = X
         Xda[:] = Xd
         for s in range(Fd.shape[0]):
-            st = rk4_one(P, Xa, Xda, tau, Fd[s], visc, coul, h, Xo, Xdo, ws, ks)
+            st = rk4_from(P, Xa, Xda, tau, Fd[s], visc, coul, h, Xo, Xdo, ws, ks,
+                          known if s == 0 else -1)
             if broken(st):
                 status[n] = st
                 break
             Xa[:] = Xo
             Xda[:] = Xdo
         if status[n] == ST_OK:
-            st, de = kin_one(P, Xa, qq, J, H, Bp, Ap, Rp)
+            st, de = kin_one(P, Xa, ws[2], ws[0], ws[1], ws[3], ws[4], ws[5])
             if st != ST_OK:
                 status[n] = st
                 detail[n] = de
             else:
                 X_out[:] = Xa
                 Xd_out[:] = Xda
-    # q of the state kept (the new one, or the last valid one for a stopped scenario)
-    kin_one(P, X_out, qq, J, H, Bp, Ap, Rp)
-    q[:] = qq
+                q[:] = ws[2]
+                return
+    # q of the state kept (the last valid one for a stopped scenario)
+    kin_one(P, X_out, ws[2], ws[0], ws[1], ws[3], ws[4], ws[5])
+    q[:] = ws[2]
 
 
 @njit(cache=True)
@@ -105,7 +117,7 @@ def _plant_range(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang
         Fn[:] = Fd[:, :, n]
         plant_one(P[n], Xm[n], F[n], X[n], Xd[n], Fn, visc[n], coul[n], h, limit[n], Xr[n],
                   max_pos, max_ang, tau[n], F_app[n], q[n], X_out[n], Xd_out[n], err[n], sat[n],
-                  status, detail, n, ps)
+                  status, detail, n, ps, -1, False)
 
 
 @njit(cache=True)

@@ -22,6 +22,7 @@ from ..control._base import Axis, Controller, Gains, LoopSpec, Reference
 from ..control._user import source_of
 from ..model import MechanismParams, inverse_kinematics
 from ..model._kinematics import describe_status
+from ..model._params import P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W
 from ..model._status import (
     ST_CONTROLLER,
     ST_DIVERGED,
@@ -122,6 +123,9 @@ class StopReason:
     time: float
     message: str
 
+
+GEOMETRY = (P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W)
+"""Entries of the parameter vector the kinematics read (``model._kernels.kin_one``)."""
 
 CHUNK = 500
 """Most control periods per call of the compiled loop (Python samples the reference, the
@@ -292,6 +296,8 @@ class Simulator:
         self._noise_pos = np.array([p.noise_pos for p in self._plants])
         self._noise_vel = np.array([p.noise_vel for p in self._plants])
         self._noisy = bool(self._noise_pos.any() or self._noise_vel.any())
+        geo = list(GEOMETRY)
+        self._same_geometry = bool(np.all(self._P[:, geo] == self.nominal.vector[geo]))
 
     @property
     def plants(self) -> list[PlantConfig]:
@@ -418,7 +424,8 @@ class Simulator:
         h = self.history
         pos0 = h.count % h.capacity
         steps = np.zeros(B, dtype=np.int64)
-        n = run_chunk(K, B >= PARALLEL_FROM, spec.family, spec.use_observer, spec.use_fuzzy,
+        share = not self._noisy and self._same_geometry
+        n = run_chunk(K, B >= PARALLEL_FROM, share, spec.family, spec.use_observer, spec.use_fuzzy,
                       self.nominal.vector, self._P, self._visc, self._coul, self._limit,
                       cfg.max_position_error, cfg.max_angle_error, dt, dt / nsub, spec.gk,
                       spec.integral, spec.theta, spec.z, spec.c, spec.M_p, spec.r_p,
