@@ -13,9 +13,10 @@ import sys
 import time
 from pathlib import Path
 
-from .config import EXPERIMENTS, Config, ConfigError, load_config
+from .config import Config, ConfigError, load_config
 from .control import CONTROLLERS, make_controller
 from .model import WorkspaceError
+from .sim import TRAJECTORIES
 
 
 class _Parser(argparse.ArgumentParser):
@@ -110,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.set_defaults(func=_cmd_reproduce)
     s = sub.add_parser("run", help="one closed-loop run: history.csv, metrics.json, figures")
-    s.add_argument("--experiment", choices=EXPERIMENTS)
+    s.add_argument("--experiment", choices=list(TRAJECTORIES))
     s.add_argument("--controller", metavar="NAME", help=(
         f"one of {', '.join(sorted(CONTROLLERS))}, or a controller of your own: "
         "path/to/file.py:ClassName or module.name:ClassName (see README)"))

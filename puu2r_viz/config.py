@@ -21,6 +21,7 @@ except ModuleNotFoundError:  # Python 3.10
 from .control import CONTROLLERS, Gains, is_spec, resolve_controller
 from .model import MechanismParams
 from .sim import (
+    TRAJECTORIES,
     TRAJECTORY_NAMES,
     DisturbanceConfig,
     PlantConfig,
@@ -31,7 +32,8 @@ from .sim import (
 )
 
 EXPERIMENTS = TRAJECTORY_NAMES
-"""Reference trajectories a run can name."""
+"""Reference trajectories a run can name (the built-in ones; ``sim.TRAJECTORIES`` is the
+registry, which may hold more)."""
 
 
 class ConfigError(ValueError):
@@ -69,9 +71,9 @@ class Config:
     duration: float | None = None
 
     def __post_init__(self) -> None:
-        if self.experiment not in EXPERIMENTS:
+        if self.experiment not in TRAJECTORIES:
             raise ConfigError(f"[run] experiment: unknown {self.experiment!r}; "
-                              f"known: {', '.join(EXPERIMENTS)}")
+                              f"known: {', '.join(TRAJECTORIES)}")
         if is_spec(self.controller):
             try:
                 resolve_controller(self.controller)

@@ -245,3 +245,33 @@ def test_pid_gains_type_still_checked() -> None:
     with pytest.raises(TypeError):
         make_controller("pid", P, gains=DisturbanceConfig())
     assert isinstance(make_controller("pid", P).gains, PIDGains)
+
+
+def test_trajectory_registry_and_active_span() -> None:
+    from puu2r_viz.sim import (
+        TRAJECTORIES,
+        Hold,
+        named_trajectory,
+        pick_and_place,
+        point_to_point,
+        register_trajectory,
+    )
+
+    assert set(TRAJECTORIES) >= {"experiment1", "experiment2", "pick_and_place", "hold"}
+    assert TRAJECTORIES["experiment1"].label.startswith("Experiment 1")
+    assert experiment1().active_span() == (0.0, 10.0)
+    assert pick_and_place().active_span() == (0.0, pytest.approx(3.4))
+    move = point_to_point(np.array([0, 0, -0.3, 0]), np.array([0.02, 0, -0.3, 0]), 2.0,
+                          hold=True)
+    assert move.active_span() == (2.0, pytest.approx(2.0 + move.durations[0]))
+    assert Hold().active_span() == (0.0, 0.0)
+    register_trajectory("slow_circle", "Slow circle", lambda p: dataclasses.replace(
+        experiment1(), omega=1.0, name="slow_circle"))
+    try:
+        assert named_trajectory("slow_circle").omega == 1.0
+        from puu2r_viz.config import Config
+        assert Config(experiment="slow_circle").trajectory().name == "slow_circle"
+    finally:
+        del TRAJECTORIES["slow_circle"]
+    with pytest.raises(ValueError, match="known: experiment1"):
+        named_trajectory("nope")

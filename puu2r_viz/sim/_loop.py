@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numba import njit, prange
 
@@ -38,6 +37,7 @@ from ..control._kernels import (
 )
 from ..model._kernels import kin_one, mcg_one, rows_one
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
+from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
 
 H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
@@ -171,16 +171,16 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, his
                 dnoise[b, k] = da * dnoise[b, k] + sq * dist_rn[b, j, k]
 
 
-@njit(cache=True, parallel=True)
-def run_chunk(K, parallel, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
-              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
-              noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn,
-              X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
+@njit(cache=True)
+def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
+              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
+              Fd_det, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
+              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
     scenario stopped). Arrays are the simulator's and the controller's state, in place.
 
     Args:
-        K: steps in this chunk. parallel: spread the scenarios over numba's threads.
+        K: steps in this chunk (``run_chunk_parallel``: the same over numba's threads).
         share: no measurement noise and the nominal geometry is the plants' (the
             kinematics of each state are then computed once per step, see ``_scenario``).
         fam, use_obs, use_fuzzy: the controller family (``control._kernels.FAM_*``) and,
@@ -202,33 +202,45 @@ def run_chunk(K, parallel, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, li
         steps: (B,) int64 output, the steps each scenario took while running (its stopping
             step included).
     """
-    B = X.shape[0]
     args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
             h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, noise_pos,
             noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status,
             detail, hist, hsat, pos0, cap)
-    if parallel:
-        for b in prange(B):
-            steps[b] = _scenario(b, *args)
-    else:
-        for b in range(B):
-            steps[b] = _scenario(b, *args)
+    for b in range(X.shape[0]):
+        steps[b] = _scenario(b, *args)
+    return _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
+                   pos0, cap, steps)
+
+
+@njit(cache=True, parallel=True)
+def run_chunk_parallel(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
+              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
+              Fd_det, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
+              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
+    """``run_chunk`` with the scenarios spread over numba's threads (a separate entry point,
+    so that a single run never loads the threading layer)."""
+    args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
+            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, noise_pos,
+            noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status,
+            detail, hist, hsat, pos0, cap)
+    for b in prange(X.shape[0]):
+        steps[b] = _scenario(b, *args)
+    return _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
+                   pos0, cap, steps)
+
+
+@njit(cache=True)
+def _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat, pos0, cap,
+            steps):
+    """The steps of the chunk (K unless every scenario stopped); frozen rows of the
+    scenarios that stopped before it ends."""
     n = 0
-    for b in range(B):
+    for b in range(X.shape[0]):
         if status[b] == ST_OK:
             n = K
         n = max(n, steps[b])
-    for b in range(B):
+    for b in range(X.shape[0]):
         if steps[b] < n:
             _frozen_rows(b, steps[b], n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q,
                          hist, hsat, pos0, cap)
     return n
-
-
-PARALLEL_FROM = 16
-"""Batches at least this large run over every numba thread; smaller ones serially."""
-
-
-def threads() -> int:
-    """numba's thread count (the ``parallel`` chunks use them all)."""
-    return numba.get_num_threads()

@@ -32,7 +32,7 @@ from ..model._status import (
     ST_SINGULAR,
 )
 from ._disturbance import Disturbance, DisturbanceConfig
-from ._loop import PARALLEL_FROM, run_chunk
+from ._loop import PARALLEL_FROM, run_chunk, run_chunk_parallel
 from ._plant import plant_step
 from ._trajectory import Trajectory, check_trajectory
 
@@ -425,7 +425,8 @@ class Simulator:
         pos0 = h.count % h.capacity
         steps = np.zeros(B, dtype=np.int64)
         share = not self._noisy and self._same_geometry
-        n = run_chunk(K, B >= PARALLEL_FROM, share, spec.family, spec.use_observer, spec.use_fuzzy,
+        kernel = run_chunk_parallel if B >= PARALLEL_FROM else run_chunk
+        n = kernel(K, share, spec.family, spec.use_observer, spec.use_fuzzy,
                       self.nominal.vector, self._P, self._visc, self._coul, self._limit,
                       cfg.max_position_error, cfg.max_angle_error, dt, dt / nsub, spec.gk,
                       spec.integral, spec.theta, spec.z, spec.c, spec.M_p, spec.r_p,

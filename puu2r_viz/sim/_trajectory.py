@@ -8,6 +8,7 @@ chain where it would leave.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,6 +28,11 @@ class Trajectory:
 
     def sample(self, t: float) -> tuple[Array, Array, Array]:
         raise NotImplementedError
+
+    def active_span(self) -> tuple[float, float]:
+        """The times (s) between which the reference moves: (0, duration) for a finite one;
+        an endless one says where its motion is (default: none, (0, 0))."""
+        return (0.0, self.duration) if math.isfinite(self.duration) else (0.0, 0.0)
 
     def sample_many(self, t: Array) -> tuple[Array, Array, Array]:
         """Vectorised over a time vector: three (len(t), 4) arrays."""
@@ -123,6 +129,13 @@ class Waypoints(Trajectory):
         if not self.loop and not self.hold:
             object.__setattr__(self, "duration", self.start_time + sum(self.durations))
 
+    def active_span(self) -> tuple[float, float]:
+        """(0, duration) when finite; else the moves once: from start_time over the segments
+        (one loop of a looping one, the move to a held target)."""
+        if math.isfinite(self.duration):
+            return 0.0, self.duration
+        return self.start_time, self.start_time + sum(self.durations)
+
     def sample(self, t: float) -> tuple[Array, Array, Array]:
         P = np.asarray(self.poses, dtype=float)
         tl = t - self.start_time
@@ -186,8 +199,8 @@ def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3
         t = np.arange(0.0, traj.duration + 0.5 * dt, dt)
     else:  # an endless one from where it starts moving (a held move may start late), at
         # least over its whole move (a long move to a far target ends after 10 s)
-        t0 = float(getattr(traj, "start_time", 0.0))
-        moving = float(sum(getattr(traj, "durations", ())))
+        t0, t1 = traj.active_span()
+        moving = t1 - t0
         span = horizon or max(10.0, moving + dt)
         step = max(dt, span / MAX_CHECK_SAMPLES)  # a move of days: coarser, bounded memory
         t = t0 + np.arange(0.0, span + 0.5 * step, step)
@@ -209,18 +222,43 @@ def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3
                              X[k].copy())
 
 
-TRAJECTORY_NAMES = ("experiment1", "experiment2", "pick_and_place", "hold")
-"""The reference trajectories that configs, the CLI and the app can name."""
+@dataclass(frozen=True)
+class TrajectoryEntry:
+    """A named reference: its id, a label for people and how to build it.
+
+    Attributes:
+        name: id used by configs (``[run] experiment``), the CLI and the app.
+        label: for menus and tables. factory: the nominal parameters -> the Trajectory.
+    """
+
+    name: str
+    label: str
+    factory: Callable[[MechanismParams], Trajectory]
+
+
+TRAJECTORIES: dict[str, TrajectoryEntry] = {}
+"""The registry of named references (read by the config, the CLI and the app)."""
+
+
+def register_trajectory(name: str, label: str,
+                        factory: Callable[[MechanismParams], Trajectory]) -> TrajectoryEntry:
+    """Add (or replace) a named reference; returns its entry."""
+    entry = TRAJECTORIES[name] = TrajectoryEntry(name, label, factory)
+    return entry
+
+
+register_trajectory("experiment1", "Experiment 1 (circle, pi rad/s)", lambda p: experiment1())
+register_trajectory("experiment2", "Experiment 2 (circle, 4 pi rad/s)", lambda p: experiment2())
+register_trajectory("pick_and_place", "Pick and place (loop)", lambda p: pick_and_place())
+register_trajectory("hold", "Hold the current pose", lambda p: Hold(pose=p.home))
+
+TRAJECTORY_NAMES = tuple(TRAJECTORIES)
+"""The reference trajectories that configs, the CLI and the app can name (at import)."""
 
 
 def named_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
-    """The named reference (one of TRAJECTORY_NAMES); ``hold`` holds ``params``' home pose."""
-    if name == "experiment1":
-        return experiment1()
-    if name == "experiment2":
-        return experiment2()
-    if name == "pick_and_place":
-        return pick_and_place()
-    if name == "hold":
-        return Hold(pose=(params or MechanismParams()).home)
-    raise ValueError(f"unknown trajectory {name!r}; known: {', '.join(TRAJECTORY_NAMES)}")
+    """The named reference (one of ``TRAJECTORIES``); ``hold`` holds ``params``' home pose."""
+    entry = TRAJECTORIES.get(name)
+    if entry is None:
+        raise ValueError(f"unknown trajectory {name!r}; known: {', '.join(TRAJECTORIES)}")
+    return entry.factory(params or MechanismParams())
