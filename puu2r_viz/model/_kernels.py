@@ -45,21 +45,23 @@ def broken_chain(st):
 
 
 @njit(cache=True)
-def _bar_offset(P, alpha, bar, out_r, out_dr, out_ddr):
-    """R_bar - p and its first and second derivatives w.r.t. alpha (3-vectors)."""
+def _bar_offsets(P, alpha, R, dR, ddR):
+    """R_bar - p of both bars and its first and second derivatives w.r.t. alpha: rows of
+    R, dR, ddR (2, 3) (one sin and cos for all)."""
     e = P[P_E]
-    sgn = 1.0 if bar == 0 else -1.0
     sa = np.sin(alpha)
     ca = np.cos(alpha)
-    out_r[0] = -sgn * e * sa
-    out_r[1] = sgn * e * ca
-    out_r[2] = 0.0
-    out_dr[0] = -sgn * e * ca
-    out_dr[1] = -sgn * e * sa
-    out_dr[2] = 0.0
-    out_ddr[0] = sgn * e * sa
-    out_ddr[1] = -sgn * e * ca
-    out_ddr[2] = 0.0
+    for bar in range(2):
+        sgn = 1.0 if bar == 0 else -1.0
+        R[bar, 0] = -sgn * e * sa
+        R[bar, 1] = sgn * e * ca
+        R[bar, 2] = 0.0
+        dR[bar, 0] = -sgn * e * ca
+        dR[bar, 1] = -sgn * e * sa
+        dR[bar, 2] = 0.0
+        ddR[bar, 0] = sgn * e * sa
+        ddR[bar, 1] = -sgn * e * ca
+        ddR[bar, 2] = 0.0
 
 
 @njit(cache=True)
@@ -70,21 +72,22 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
     """
     W = P[P_W]
     L = P[P_L]
-    rr = np.empty(3)
-    dr = np.empty(3)
-    ddr = np.empty(3)
+    R = np.empty((2, 3))
+    dR = np.empty((2, 3))
+    ddR = np.empty((2, 3))
     d = np.empty(3)
     gX = np.empty(4)
     DX = np.empty(4)
+    _bar_offsets(P, X[3], R, dR, ddR)
     for bar in range(2):
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
         for k in range(3):
-            Rpts[bar, k] = X[k] + rr[k]
+            Rpts[bar, k] = X[k] + R[bar, k]
     status = 0
     detail = 0.0
     for i in range(4):
         bar = BAR_OF_CHAIN[i]
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
+        dr = dR[bar]
+        ddr = ddR[bar]
         Bpts[i, 0] = Rpts[bar, 0] + OFF_SIGN[i, 0] * P[P_R]
         Bpts[i, 1] = Rpts[bar, 1] + OFF_SIGN[i, 1] * P[P_S]
         Bpts[i, 2] = Rpts[bar, 2]
@@ -160,9 +163,10 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
     velocity (m3); 26-37 arm i angular velocity w = n x dn/dt (m3 L^2/12).
     """
     L = P[P_L]
-    rr = np.empty(3)
-    dr = np.empty(3)
-    ddr = np.empty(3)
+    R = np.empty((2, 3))
+    dR = np.empty((2, 3))
+    ddR = np.empty((2, 3))
+    _bar_offsets(P, X[3], R, dR, ddR)
     JB = np.empty((3, 4))
     JBd = np.empty((3, 4))
     Jd = np.empty(4)
@@ -180,7 +184,8 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
     A[3, 3] = 1.0
     w[3] = P[P_IZZ]
     for bar in range(2):
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
+        dr = dR[bar]
+        ddr = ddR[bar]
         base = 4 + 3 * bar
         for k in range(3):
             A[base + k, k] = 1.0
@@ -190,7 +195,8 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
     for i in range(4):
         bar = BAR_OF_CHAIN[i]
         ua = U_AXIS[i]
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
+        dr = dR[bar]
+        ddr = ddR[bar]
         for j in range(4):
             acc = 0.0
             for k in range(4):
