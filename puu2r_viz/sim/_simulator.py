@@ -3,8 +3,14 @@
 One control period dt (1 ms by default): measure (optional noise), sample the reference,
 the controller gives a task force F, the plant turns it into actuator forces
 tau = J^-T F, saturates them, and integrates with fixed-step RK4 (``substeps`` per period,
-zero-order hold). B scenarios step in lockstep; one that diverges, leaves the workspace
+zero-order hold). B scenarios step together; one that diverges, leaves the workspace
 or meets a singular pose is frozen with a reason and the time, the others go on.
+
+Two paths, equal where both apply (``tests/test_engine.py``): every built-in controller
+runs inside the compiled loop (``_loop.run_chunk``, up to ``CHUNK`` periods per call); a
+controller without a compiled law (a user's own, ``Controller.loop_spec() is None``) is
+stepped from Python each period. Each scenario's noise comes from its own seed
+(``PlantConfig.seed``), so a scenario does not depend on its neighbours.
 """
 
 from __future__ import annotations
