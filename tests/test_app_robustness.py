@@ -717,7 +717,7 @@ def test_absurd_velocity_noise_stops_with_a_finite_history() -> None:
     r = SimulationRunner(playing=False, controller="aftsmco", trajectory="pick_and_place",
                          disturbance=DisturbanceConfig(), history_seconds=2.0)
     r.set_plant(PlantConfig(noise_vel=(1.8124289100127386e100,) * 4))
-    r.step(50)
+    r.step(200)  # each scenario's own noise stream (issue 10): it stops at 71 ms now
     snap = r.snapshot()
     assert snap.state == "stopped" and snap.scenarios[0].stop is not None
     assert_history_finite(r)

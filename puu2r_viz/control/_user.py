@@ -37,18 +37,15 @@ def _import_file(path: Path, spec: str):  # type: ignore[no-untyped-def]
     if not path.is_file():
         raise UserControllerError(f"controller {spec!r}: no such file {path}")
     mod_name = "puu2r_user_" + re.sub(r"\W", "_", str(path.resolve()))
-    try:
-        source = path.read_text()
-        compile(source, str(path), "exec")
-    except SyntaxError as exc:
-        raise UserControllerError(f"{path}:{exc.lineno}: syntax error: {exc.msg}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UserControllerError(f"{path}: cannot read ({exc})") from None
     module_spec = importlib.util.spec_from_file_location(mod_name, path)
     module = importlib.util.module_from_spec(module_spec)  # type: ignore[arg-type]
     sys.modules[mod_name] = module  # dataclasses need their module registered
     try:
         module_spec.loader.exec_module(module)  # type: ignore[union-attr]
+    except SyntaxError as exc:
+        del sys.modules[mod_name]
+        raise UserControllerError(f"{exc.filename or path}:{exc.lineno}: syntax error: "
+                                  f"{exc.msg}") from None
     except Exception as exc:  # noqa: BLE001  any failure of the user's module is reported
         del sys.modules[mod_name]
         raise UserControllerError(f"{path}: importing it failed: {type(exc).__name__}: {exc}"

@@ -216,7 +216,7 @@ def forward_kinematics(params: MechanismParams, q: ArrayLike, guess: ArrayLike |
             lam = np.where(better | done, lam, lam * 0.5)
         X = trial
     kin = _kin(params, X)
-    good = ((kin.status == 0) & (np.max(np.abs(np.nan_to_num(kin.q, nan=np.inf) - flat_q),
+    good = ((kin.status == ST_OK) & (np.max(np.abs(np.nan_to_num(kin.q, nan=np.inf) - flat_q),
                                         axis=-1) < 1e3 * tol + 1e-9))
     if not np.all(good):
         k = int(np.flatnonzero(~good)[0])
@@ -505,6 +505,6 @@ def workspace_margins(params: MechanismParams, X: ArrayLike) -> WorkspaceMargins
         Cm[..., :3] = c
         Cm[:, 2:, 3] = c[:, 2:, 2]
         cons[ok] = np.linalg.svd(Cm, compute_uv=False)[..., -1]
-    reach = (kin.status == 0)
+    reach = (kin.status == ST_OK)
     return WorkspaceMargins(stroke.reshape(shp + (4,)), disc.reshape(shp + (4,)),
                             cond.reshape(shp), cons.reshape(shp), reach.reshape(shp))
