@@ -240,6 +240,23 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
 
 
 @njit(cache=True)
+def weights_one(P, w):
+    """The row weights w (38) of ``rows_one`` alone (they depend on the masses only)."""
+    L = P[P_L]
+    for k in range(3):
+        w[k] = P[P_M1]
+    w[3] = P[P_IZZ]
+    for bar in range(2):
+        for k in range(3):
+            w[4 + 3 * bar + k] = P[P_M2]
+    for i in range(4):
+        w[10 + i] = P[P_M4]
+        for k in range(3):
+            w[14 + 3 * i + k] = P[P_M3]
+            w[26 + 3 * i + k] = P[P_M3] * L * L / 12.0
+
+
+@njit(cache=True)
 def mcg_one(P, A, Ad, w, M, C, G):
     """M = A^T W A, C = A^T W Ad, G = g sum over vertical COM rows of w A (task space)."""
     for j in range(4):
@@ -339,17 +356,19 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
     st, de = kin_one(P, X, q, J, H, Bp, Ap, Rp)
     if broken_chain(st):
         return st
-    if xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws) == ST_SINGULAR:
+    if xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws, False) == ST_SINGULAR:
         return ST_SINGULAR
     return st
 
 
 @njit(cache=True)
-def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws):
+def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws, rows_known):
     """``xdd_one`` when ws already holds the kinematics (J, H, points) of X: the compiled
-    loop reuses those of the end of the previous step. Returns ST_OK or ST_SINGULAR."""
+    loop reuses those of the end of the previous step; with rows_known also the body rows
+    A, Ad of (X, Xd) and P's weights w. Returns ST_OK or ST_SINGULAR."""
     J, H, q, Bp, Ap, Rp, A, Ad, w, M, C, G, rhs = ws
-    rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
+    if not rows_known:
+        rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
     mcg_one(P, A, Ad, w, M, C, G)
     for j in range(4):
         acc = Fd[j] - G[j]
@@ -398,16 +417,17 @@ def rk4_one(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks):
     integration; a ``broken`` status does and leaves X_out unset). ws, ks: the work
     arrays of ``rk4_scratch()``.
     """
-    return rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, -1)
+    return rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, -1, False)
 
 
 @njit(cache=True)
-def rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, known):
+def rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, known, rows_known):
     """``rk4_one``; known >= 0 says ws already holds the kinematics of X, of that status
-    (the first stage then skips them), -1 that it does not."""
+    (the first stage then skips them; rows_known: the body rows too), -1 that it does
+    not."""
     k1, k2, k3, k4, Xs, Vs = ks
     if known >= 0:
-        worst = xdd_known(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
+        worst = xdd_known(P, X, Xd, tau, Fd[0], visc, coul, k1, ws, rows_known)
         if worst == ST_OK:
             worst = known
     else:

@@ -35,7 +35,7 @@ from ..control._kernels import (
     smc_law,
     terminal_law,
 )
-from ..model._kernels import kin_one, mcg_one, rows_one
+from ..model._kernels import kin_one, mcg_one, rows_one, weights_one
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
 from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
@@ -74,6 +74,8 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
             return j
         if known < 0:
             known, _ = kin_one(P[b], X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
+            weights_one(P[b], kin[8])  # the plant's row weights; rows_one keeps them there
+        rows_known = False
         for k in range(4):
             if meas_noisy:
                 Xm[k] = X[b, k] + noise_pos[b, k] * meas_rn[b, j, 0, k]
@@ -96,9 +98,10 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
         else:
             if share:
                 st, de = known, 0.0
-                if st == ST_OK:
-                    rows_one(Pn, Xm, Xdm, kin[0], kin[1], kin[3], kin[4], ws[6], ws[7], ws[8])
-                    mcg_one(Pn, ws[6], ws[7], ws[8], M, C, G)
+                if st == ST_OK:  # the rows of (X, Xd) go where the first RK4 stage finds them
+                    rows_one(Pn, Xm, Xdm, kin[0], kin[1], kin[3], kin[4], kin[6], kin[7], ws[8])
+                    mcg_one(Pn, kin[6], kin[7], ws[8], M, C, G)
+                    rows_known = True
             else:
                 st, de = nominal_one(Pn, Xm, Xdm, M, C, G, ws)
             if st != ST_OK:
@@ -118,7 +121,7 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
         sat[b, :] = False
         plant_one(P[b], Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
                   max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
-                  b, ps, known, not meas_noisy)
+                  b, ps, known, not meas_noisy, rows_known)
         known = ST_OK
         if ok and use_obs:
             observer_update_one(z[b], c[b], M_p[b], r_p[b], Fapp[b], dt, v, y)

@@ -25,15 +25,17 @@ def plant_scratch():
 
 @njit(cache=True)
 def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
-              X_out, Xd_out, err, sat, status, detail, n, ps, known, measured_is_true):
+              X_out, Xd_out, err, sat, status, detail, n, ps, known, measured_is_true,
+              rows_known):
     """One control period of scenario n (``plant_step``'s body); rows (4,) except Fd
     (S, 3, 4) and status, detail (B,) (entry n read and written); ps from ``plant_scratch``.
 
     tau, F_app, sat must be zero on entry (they stay so for a scenario that does not act).
     known >= 0: the model scratch of ps (``ps[2][0]``) holds the kinematics of X, of that
     status (the end of the previous step left them there); -1: it does not. With
-    measured_is_true (Xm is X, no noise) they also give J at Xm. On return the scratch
-    holds the kinematics of X_out, of status 0 unless the scenario stopped.
+    measured_is_true (Xm is X, no noise) they also give J at Xm; rows_known: the scratch
+    also holds the body rows of (X, Xd) and P's weights. On return the scratch holds the
+    kinematics of X_out, of status 0 unless the scenario stopped.
     """
     (J, H, qq, Bp, Ap, Rp, JT, t_cmd), (Xa, Xda, Xo, Xdo), (ws, ks) = ps
     if known >= 0 and measured_is_true:
@@ -86,7 +88,7 @@ def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, t
         Xda[:] = Xd
         for s in range(Fd.shape[0]):
             st = rk4_from(P, Xa, Xda, tau, Fd[s], visc, coul, h, Xo, Xdo, ws, ks,
-                          known if s == 0 else -1)
+                          known if s == 0 else -1, rows_known and s == 0)
             if broken(st):
                 status[n] = st
                 break
@@ -117,7 +119,7 @@ def _plant_range(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang
         Fn[:] = Fd[:, :, n]
         plant_one(P[n], Xm[n], F[n], X[n], Xd[n], Fn, visc[n], coul[n], h, limit[n], Xr[n],
                   max_pos, max_ang, tau[n], F_app[n], q[n], X_out[n], Xd_out[n], err[n], sat[n],
-                  status, detail, n, ps, -1, False)
+                  status, detail, n, ps, -1, False, False)
 
 
 @njit(cache=True)
