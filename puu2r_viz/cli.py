@@ -13,9 +13,10 @@ import sys
 import time
 from pathlib import Path
 
-from .config import EXPERIMENTS, Config, ConfigError, load_config
+from .config import Config, ConfigError, load_config
 from .control import PRESETS, make_controller
 from .model import WorkspaceError
+from .sim import TRAJECTORIES
 from .studies._dask import DaskError
 
 
@@ -221,8 +222,7 @@ def _study_flags(p: argparse.ArgumentParser, tune_like: bool = True) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .experiments import result_metrics
-    from .experiments._figures import write_figures
+    from .experiments._metrics import result_metrics
     from .sim import Simulator
 
     cfg = load_config(args.config) if args.config else Config()
@@ -237,6 +237,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if duration == float("inf"):
         raise ConfigError(f"[run] duration: the {cfg.experiment} reference is endless; "
                           "give --duration or [run] duration")
+    name = cfg.controller_id
     ctrl = make_controller(cfg.controller, cfg.mechanism, cfg.gains_for(cfg.controller))
     sim = Simulator(cfg.mechanism, ctrl, traj, cfg.plant, cfg.disturbance, cfg.sim)
     show = _progress(not args.quiet)
@@ -245,7 +246,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def progress(t: float, T: float) -> None:
         if t - last[0] >= 1.0 or t >= T - 1e-9:
             last[0] = t
-            show(f"{cfg.controller} on {cfg.experiment}: t = {t:.1f} / {T:.1f} s")
+            show(f"{name} on {cfg.experiment}: t = {t:.1f} / {T:.1f} s")
 
     res = sim.run(duration, progress)
     out = Path(args.out)
@@ -258,8 +259,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     (out / "settings.json").write_text(json.dumps({"config": cfg.to_dict(),
                                                    "run": res.settings}, indent=2))
     (out / "config.toml").write_text(cfg.to_toml())
-    if not args.no_figures:
-        write_figures(out, {(cfg.experiment, "paper", cfg.controller): res}, [cfg.controller])
+    if not args.no_figures:  # matplotlib only when figures are drawn (start-up time)
+        from .experiments._figures import write_figures
+        write_figures(out, {(cfg.experiment, "paper", name): res}, [name])
     print(json.dumps(m.as_dict(), indent=2))
     if stop is not None:
         print(f"run stopped: {stop.message}", file=sys.stderr)
@@ -314,14 +316,17 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--payload", default="0:3:16", help="START:STOP:COUNT in kg (0:3:16)")
     m.add_argument("--amplitude", default="0:20:16",
                    help="START:STOP:COUNT, factors on the paper's F_d (0:20:16)")
-    m.add_argument("--experiment", default="experiment1", choices=EXPERIMENTS)
+    m.add_argument("--experiment", default="experiment1", choices=list(TRAJECTORIES))
     m.add_argument("--out", required=True)
     _study_flags(m, tune_like=False)
     m.set_defaults(func=_cmd_map)
     s = sub.add_parser("run", help="one closed-loop run: history.csv, metrics.json, figures")
-    s.add_argument("--experiment", choices=EXPERIMENTS)
-    s.add_argument("--controller", choices=sorted(PRESETS),
-                   help="a controller id or a named gain preset (e.g. smc_robust)")
+    s.add_argument("--experiment", choices=list(TRAJECTORIES),
+                   help="the reference trajectory (default: the config's, else experiment1)")
+    s.add_argument("--controller", metavar="NAME", help=(
+        "a controller id or a named gain preset (" + ", ".join(sorted(PRESETS))
+        + "), or a controller of your own: path/to/file.py:ClassName or "
+        "module.name:ClassName (see README)"))
     s.add_argument("--config", help="TOML file (see README)")
     s.add_argument("--duration", type=float, help="seconds (default: the experiment's)")
     s.add_argument("--out", required=True, help="output folder")

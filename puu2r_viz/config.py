@@ -18,9 +18,10 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .control import CONTROLLERS, PRESETS, Gains, get_preset
+from .control import CONTROLLERS, PRESETS, Gains, get_preset, is_spec, resolve_controller
 from .model import MechanismParams
 from .sim import (
+    TRAJECTORIES,
     TRAJECTORY_NAMES,
     DisturbanceConfig,
     PlantConfig,
@@ -31,7 +32,8 @@ from .sim import (
 )
 
 EXPERIMENTS = TRAJECTORY_NAMES
-"""Reference trajectories a run can name."""
+"""Reference trajectories a run can name (the built-in ones; ``sim.TRAJECTORIES`` is the
+registry, which may hold more)."""
 
 
 class ConfigError(ValueError):
@@ -69,23 +71,41 @@ class Config:
     duration: float | None = None
 
     def __post_init__(self) -> None:
-        if self.experiment not in EXPERIMENTS:
+        if self.experiment not in TRAJECTORIES:
             raise ConfigError(f"[run] experiment: unknown {self.experiment!r}; "
-                              f"known: {', '.join(EXPERIMENTS)}")
-        if self.controller not in CONTROLLERS and self.controller not in PRESETS:
+                              f"known: {', '.join(TRAJECTORIES)}")
+        if is_spec(self.controller):
+            try:  # a user controller: loaded, registered (with its defaults as a preset)
+                resolve_controller(self.controller)
+            except ValueError as exc:
+                raise ConfigError(f"[run] controller: {exc}") from None
+        elif self.controller.strip().lower() not in PRESETS:
             raise ConfigError(f"[run] controller: unknown {self.controller!r}; "
-                              f"known: {', '.join(PRESETS)}")
+                              f"known: {', '.join(PRESETS)} (or path/to/file.py:ClassName)")
         if self.duration is not None and not (0 < self.duration <= 3600):
             raise ConfigError(f"[run] duration: must be in (0, 3600] s, got {self.duration!r}")
 
+    @property
+    def controller_id(self) -> str:
+        """The name of ``controller`` in ``PRESETS``: a family id, a preset, or a user
+        controller's ``name``."""
+        return self._key(self.controller)
+
     def gains_for(self, name: str) -> Gains:
-        """The gains of controller or preset ``name``: the configured ones ([gains.<name>]),
-        else the preset's (a controller id's preset is its defaults)."""
-        return dict(self.gains).get(name) or get_preset(name).gains
+        """The gains of controller or preset ``name`` (or a user spec): the configured ones
+        ([gains.<name>]), else the preset's (a controller id's preset is its defaults)."""
+        key = self._key(name)
+        return dict(self.gains).get(key) or get_preset(key).gains
+
+    @staticmethod
+    def _key(name: str) -> str:
+        """The preset name of a controller id, preset or user spec."""
+        return resolve_controller(name).name if is_spec(name) else name.strip().lower()
 
     def resolve_controller(self) -> tuple[str, Gains]:
-        """The family id and the gains of ``controller`` (a controller id or a preset)."""
-        return get_preset(self.controller).controller, self.gains_for(self.controller)
+        """The family id and the gains of ``controller`` (an id, a preset or a user spec)."""
+        key = self._key(self.controller)
+        return get_preset(key).controller, self.gains_for(key)
 
     def with_gains(self, name: str, gains: Gains) -> Config:
         """A copy with controller ``name``'s gains replaced."""
@@ -146,6 +166,12 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
     plant = _build("plant", PlantConfig.from_dict, _section(data, "plant"), base.plant)
     dist = _build("disturbance", DisturbanceConfig.from_dict, _section(data, "disturbance"),
                   base.disturbance)
+    run = dict(_section(data, "run"))
+    if isinstance(run.get("controller"), str) and is_spec(run["controller"]):
+        try:  # registers a user controller, so that its [gains.<name>] is known below
+            resolve_controller(run["controller"])
+        except ValueError as exc:
+            raise ConfigError(f"[run] controller: {exc}") from None
     gains = dict(base.gains)
     for name, table in _section(data, "gains").items():
         if name not in PRESETS:
@@ -156,7 +182,6 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
         gtype = CONTROLLERS[PRESETS[name].controller].gains_type
         gains[name] = _build(f"gains.{name}", gtype.from_dict, table,
                              gains.get(name) or PRESETS[name].gains)
-    run = dict(_section(data, "run"))
     unknown = sorted(set(run) - _RUN_KEYS)
     if unknown:
         raise ConfigError(f"[run] unknown key(s): {', '.join(unknown)}; known: "
@@ -189,6 +214,14 @@ def load_config(path: str | Path, base: Config | None = None) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    run = data.get("run")
+    ctrl = run.get("controller") if isinstance(run, dict) else None
+    if isinstance(ctrl, str) and is_spec(ctrl):  # a user file relative to the config's folder
+        target, _, cls = ctrl.rpartition(":")
+        near = p.parent / target
+        if target.endswith(".py") and not Path(target).is_absolute() \
+                and not Path(target).exists() and near.exists():
+            run["controller"] = f"{near}:{cls}"
     try:
         return config_from_dict(data, base)
     except ConfigError as exc:

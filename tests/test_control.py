@@ -32,8 +32,10 @@ def random_state(B: int, rng=RNG):
 # ---------------------------------------------------------------- registry, exports, gains
 
 def test_registry_names_and_unknown():
-    assert set(pc.CONTROLLERS) == set(NAMES)
-    for name, cls in pc.CONTROLLERS.items():
+    # the built-ins (user controllers that other tests loaded are registered beside them)
+    builtin = {n: c for n, c in pc.CONTROLLERS.items() if c.__module__.startswith("puu2r_viz.")}
+    assert set(builtin) == set(NAMES)
+    for name, cls in builtin.items():
         assert cls.name == name
         c = pc.make_controller(name.upper(), P, batch=2)
         assert isinstance(c, cls) and c.batch == 2

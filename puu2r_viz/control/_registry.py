@@ -20,20 +20,30 @@ def make_controller(name: str, nominal: MechanismParams,
     """The controller called ``name`` (case-insensitive) on the nominal model.
 
     Args:
-        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco) or a preset of
-            ``PRESETS`` (e.g. smc_robust: its family with its gains unless ``gains`` is given).
+        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco), a preset of
+            ``PRESETS`` (e.g. smc_robust: its family with its gains unless ``gains`` is given),
+            or a user controller ``path/to/file.py:ClassName`` / ``module.name:ClassName``.
         nominal: the model the controller believes in.
         gains: one gain set, B of them, or None for the defaults.
         batch: number B of scenarios stepped together.
     Raises:
         ValueError: unknown name (the message lists the known ones).
     """
-    key = name.strip().lower()
-    if key not in CONTROLLERS:
-        from ._presets import PRESETS
-        if key in PRESETS:  # a named gain preset: its family, its gains unless given
-            p = PRESETS[key]
-            return CONTROLLERS[p.controller](nominal, p.gains if gains is None else gains, batch)
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}; "
-                         f"presets: {', '.join(k for k in PRESETS if k not in CONTROLLERS)}")
-    return CONTROLLERS[key](nominal, gains, batch)
+    if ":" in name:  # a user controller (loaded and registered once)
+        from ._user import load_controller
+        cls = load_controller(name)
+    else:
+        key = name.strip().lower()
+        if key not in CONTROLLERS:
+            from ._presets import PRESETS
+            if key in PRESETS:  # a named gain preset: its family, its gains unless given
+                p = PRESETS[key]
+                return CONTROLLERS[p.controller](nominal, p.gains if gains is None else gains,
+                                                 batch)
+            raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}; "
+                             f"presets: {', '.join(k for k in PRESETS if k not in CONTROLLERS)}")
+        cls = CONTROLLERS[key]
+    if cls.__module__.startswith("puu2r_viz."):
+        return cls(nominal, gains, batch)
+    from ._user import construct
+    return construct(cls, nominal, gains, batch)

@@ -7,8 +7,9 @@ numpy's per-call overhead on 4x4 arrays would cap a single run near real time.
 
 Conventions (shared/MECHANISM.md): chains i = 0..3 are the paper's 1..4; bar of chain
 i is 0 for chains 0, 1 and 1 for chains 2, 3; R1 = p + Rz(alpha)(0, e, 0), R2 = p - ....
-Status codes per state: 0 ok; 1 + i negative discriminant on chain i; 5 + i slider i
-beyond its stroke. ``detail`` carries the amount (sqrt(-D) or the overshoot, in m).
+Status codes per state (``_status``): ST_OK; ST_DISCRIMINANT + i negative discriminant on
+chain i; ST_STROKE + i slider i beyond its stroke; ST_SINGULAR a singular mass matrix.
+``detail`` carries the amount (sqrt(-D) or the overshoot, in m).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from ._params import P_E, P_G, P_IZZ, P_L, P_M1, P_M2, P_M3, P_M4, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ._status import ST_DISCRIMINANT, ST_OK, ST_SINGULAR, ST_STROKE
 
 N_ROWS = 38
 """Rows of the stacked body Jacobian (see ``body_rows``)."""
@@ -31,21 +33,35 @@ STROKE_NEG = np.array([True, False, False, True])
 
 
 @njit(cache=True)
-def _bar_offset(P, alpha, bar, out_r, out_dr, out_ddr):
-    """R_bar - p and its first and second derivatives w.r.t. alpha (3-vectors)."""
+def broken(st):
+    """True for a status that leaves no valid state (a broken chain or a singular M)."""
+    return (st >= ST_DISCRIMINANT and st < ST_STROKE) or st == ST_SINGULAR
+
+
+@njit(cache=True)
+def broken_chain(st):
+    """True for a negative discriminant on some chain."""
+    return st >= ST_DISCRIMINANT and st < ST_STROKE
+
+
+@njit(cache=True)
+def _bar_offsets(P, alpha, R, dR, ddR):
+    """R_bar - p of both bars and its first and second derivatives w.r.t. alpha: rows of
+    R, dR, ddR (2, 3) (one sin and cos for all)."""
     e = P[P_E]
-    sgn = 1.0 if bar == 0 else -1.0
     sa = np.sin(alpha)
     ca = np.cos(alpha)
-    out_r[0] = -sgn * e * sa
-    out_r[1] = sgn * e * ca
-    out_r[2] = 0.0
-    out_dr[0] = -sgn * e * ca
-    out_dr[1] = -sgn * e * sa
-    out_dr[2] = 0.0
-    out_ddr[0] = sgn * e * sa
-    out_ddr[1] = -sgn * e * ca
-    out_ddr[2] = 0.0
+    for bar in range(2):
+        sgn = 1.0 if bar == 0 else -1.0
+        R[bar, 0] = -sgn * e * sa
+        R[bar, 1] = sgn * e * ca
+        R[bar, 2] = 0.0
+        dR[bar, 0] = -sgn * e * ca
+        dR[bar, 1] = -sgn * e * sa
+        dR[bar, 2] = 0.0
+        ddR[bar, 0] = sgn * e * sa
+        ddR[bar, 1] = -sgn * e * ca
+        ddR[bar, 2] = 0.0
 
 
 @njit(cache=True)
@@ -56,21 +72,22 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
     """
     W = P[P_W]
     L = P[P_L]
-    rr = np.empty(3)
-    dr = np.empty(3)
-    ddr = np.empty(3)
+    R = np.empty((2, 3))
+    dR = np.empty((2, 3))
+    ddR = np.empty((2, 3))
     d = np.empty(3)
     gX = np.empty(4)
     DX = np.empty(4)
+    _bar_offsets(P, X[3], R, dR, ddR)
     for bar in range(2):
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
         for k in range(3):
-            Rpts[bar, k] = X[k] + rr[k]
+            Rpts[bar, k] = X[k] + R[bar, k]
     status = 0
     detail = 0.0
     for i in range(4):
         bar = BAR_OF_CHAIN[i]
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
+        dr = dR[bar]
+        ddr = ddR[bar]
         Bpts[i, 0] = Rpts[bar, 0] + OFF_SIGN[i, 0] * P[P_R]
         Bpts[i, 1] = Rpts[bar, 1] + OFF_SIGN[i, 1] * P[P_S]
         Bpts[i, 2] = Rpts[bar, 2]
@@ -81,8 +98,8 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
         dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         D = g * g - dd + L * L
         if not D > 0.0:  # also NaN, from overflow at absurd poses
-            if status == 0 or status >= 5:  # a broken chain outranks a stroke overshoot
-                status = 1 + i
+            if status == ST_OK or status >= ST_STROKE:  # a broken chain outranks a stroke
+                status = ST_DISCRIMINANT + i
                 detail = np.sqrt(-D) if D <= 0.0 else np.inf
             q[i] = np.nan
             continue
@@ -129,10 +146,10 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
                 lo = P[P_QMIN]
                 hi = P[P_QMAX]
             if qi < lo:
-                status = 5 + i
+                status = ST_STROKE + i
                 detail = lo - qi
             elif qi > hi:
-                status = 5 + i
+                status = ST_STROKE + i
                 detail = qi - hi
     return status, detail
 
@@ -146,9 +163,10 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
     velocity (m3); 26-37 arm i angular velocity w = n x dn/dt (m3 L^2/12).
     """
     L = P[P_L]
-    rr = np.empty(3)
-    dr = np.empty(3)
-    ddr = np.empty(3)
+    R = np.empty((2, 3))
+    dR = np.empty((2, 3))
+    ddR = np.empty((2, 3))
+    _bar_offsets(P, X[3], R, dR, ddR)
     JB = np.empty((3, 4))
     JBd = np.empty((3, 4))
     Jd = np.empty(4)
@@ -166,7 +184,8 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
     A[3, 3] = 1.0
     w[3] = P[P_IZZ]
     for bar in range(2):
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
+        dr = dR[bar]
+        ddr = ddR[bar]
         base = 4 + 3 * bar
         for k in range(3):
             A[base + k, k] = 1.0
@@ -176,7 +195,8 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
     for i in range(4):
         bar = BAR_OF_CHAIN[i]
         ua = U_AXIS[i]
-        _bar_offset(P, X[3], bar, rr, dr, ddr)
+        dr = dR[bar]
+        ddr = ddR[bar]
         for j in range(4):
             acc = 0.0
             for k in range(4):
@@ -217,6 +237,23 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
             Ad[base + 0, c] = nd[1] * N[2, c] - nd[2] * N[1, c] + n[1] * Nd[2, c] - n[2] * Nd[1, c]
             Ad[base + 1, c] = nd[2] * N[0, c] - nd[0] * N[2, c] + n[2] * Nd[0, c] - n[0] * Nd[2, c]
             Ad[base + 2, c] = nd[0] * N[1, c] - nd[1] * N[0, c] + n[0] * Nd[1, c] - n[1] * Nd[0, c]
+
+
+@njit(cache=True)
+def weights_one(P, w):
+    """The row weights w (38) of ``rows_one`` alone (they depend on the masses only)."""
+    L = P[P_L]
+    for k in range(3):
+        w[k] = P[P_M1]
+    w[3] = P[P_IZZ]
+    for bar in range(2):
+        for k in range(3):
+            w[4 + 3 * bar + k] = P[P_M2]
+    for i in range(4):
+        w[10 + i] = P[P_M4]
+        for k in range(3):
+            w[14 + 3 * i + k] = P[P_M3]
+            w[26 + 3 * i + k] = P[P_M3] * L * L / 12.0
 
 
 @njit(cache=True)
@@ -293,7 +330,7 @@ def dyn_batch(P, X, Xd, J, M, C, G, A, Ad, w, status, detail):
         st, de = kin_one(P, X[n], q, J[n], H, Bp, Ap, Rp)
         status[n] = st
         detail[n] = de
-        if st >= 1 and st <= 4:
+        if broken_chain(st):
             continue
         rows_one(P, X[n], Xd[n], J[n], H, Bp, Ap, A[n], Ad[n], w)
         mcg_one(P, A[n], Ad[n], w, M[n], C[n], G[n])
@@ -315,11 +352,23 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
     each actuator force (the true plant's option; 0 for the paper's frictionless model).
     ws is the tuple of work arrays from ``scratch()``.
     """
-    J, H, q, Bp, Ap, Rp, A, Ad, w, M, C, G, rhs = ws
+    J, H, q, Bp, Ap, Rp = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     st, de = kin_one(P, X, q, J, H, Bp, Ap, Rp)
-    if st >= 1 and st <= 4:
+    if broken_chain(st):
         return st
-    rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
+    if xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws, False) == ST_SINGULAR:
+        return ST_SINGULAR
+    return st
+
+
+@njit(cache=True)
+def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws, rows_known):
+    """``xdd_one`` when ws already holds the kinematics (J, H, points) of X: the compiled
+    loop reuses those of the end of the previous step; with rows_known also the body rows
+    A, Ad of (X, Xd) and P's weights w. Returns ST_OK or ST_SINGULAR."""
+    J, H, q, Bp, Ap, Rp, A, Ad, w, M, C, G, rhs = ws
+    if not rows_known:
+        rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
     mcg_one(P, A, Ad, w, M, C, G)
     for j in range(4):
         acc = Fd[j] - G[j]
@@ -336,8 +385,8 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
         for j in range(4):
             rhs[j] += J[i, j] * ti
     if not solve4(M, rhs, out):
-        return 99
-    return st
+        return ST_SINGULAR
+    return ST_OK
 
 
 @njit(cache=True)
@@ -347,7 +396,7 @@ def forward_dynamics_batch(P, X, Xd, tau, Fd, visc, coul, Xdd, status):
     for n in range(X.shape[0]):
         st = xdd_one(P, X[n], Xd[n], tau[n], Fd[n], visc, coul, Xdd[n], ws)
         status[n] = st
-        if st != 0 and st <= 4 or st == 99:
+        if broken(st):
             for k in range(4):
                 Xdd[n, k] = np.nan
 
@@ -364,33 +413,46 @@ def rk4_one(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks):
     """One classical RK4 step of length h (s) for one scenario, zero-order-hold tau (4,).
 
     Fd (3, 4) holds the disturbance at t, t + h/2 and t + h. Returns the first non-zero
-    kinematic status met in the four stages (a stroke overshoot, 5-8, does not stop the
-    integration; a negative discriminant, 1-4, or a singular M, 99, does and leaves X_out
-    unset). ws, ks: the work arrays of ``rk4_scratch()``.
+    kinematic status met in the four stages (a stroke overshoot does not stop the
+    integration; a ``broken`` status does and leaves X_out unset). ws, ks: the work
+    arrays of ``rk4_scratch()``.
     """
+    return rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, -1, False)
+
+
+@njit(cache=True)
+def rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, known, rows_known):
+    """``rk4_one``; known >= 0 says ws already holds the kinematics of X, of that status
+    (the first stage then skips them; rows_known: the body rows too), -1 that it does
+    not."""
     k1, k2, k3, k4, Xs, Vs = ks
-    worst = xdd_one(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
-    if worst != 0 and (worst <= 4 or worst == 99):
+    if known >= 0:
+        worst = xdd_known(P, X, Xd, tau, Fd[0], visc, coul, k1, ws, rows_known)
+        if worst == ST_OK:
+            worst = known
+    else:
+        worst = xdd_one(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
+    if broken(worst):
         return worst
     for k in range(4):
         Xs[k] = X[k] + 0.5 * h * Xd[k]
         Vs[k] = Xd[k] + 0.5 * h * k1[k]
     st = xdd_one(P, Xs, Vs, tau, Fd[1], visc, coul, k2, ws)
-    if st != 0 and (st <= 4 or st == 99):
+    if broken(st):
         return st
     worst = worst if worst != 0 else st
     for k in range(4):
         Xs[k] = X[k] + 0.5 * h * (Xd[k] + 0.5 * h * k1[k])
         Vs[k] = Xd[k] + 0.5 * h * k2[k]
     st = xdd_one(P, Xs, Vs, tau, Fd[1], visc, coul, k3, ws)
-    if st != 0 and (st <= 4 or st == 99):
+    if broken(st):
         return st
     worst = worst if worst != 0 else st
     for k in range(4):
         Xs[k] = X[k] + h * (Xd[k] + 0.5 * h * k2[k])
         Vs[k] = Xd[k] + h * k3[k]
     st = xdd_one(P, Xs, Vs, tau, Fd[2], visc, coul, k4, ws)
-    if st != 0 and (st <= 4 or st == 99):
+    if broken(st):
         return st
     worst = worst if worst != 0 else st
     # second-order system: x' = v, v' = a(x, v)
