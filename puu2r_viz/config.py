@@ -13,11 +13,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
 from .control import CONTROLLERS, Gains
 from .model import MechanismParams
 from .sim import (
@@ -29,6 +24,7 @@ from .sim import (
     named_trajectory,
     paper_disturbance,
 )
+from .tomlio import dumps_toml, tomllib
 
 EXPERIMENTS = TRAJECTORY_NAMES
 """Reference trajectories a run can name."""
@@ -36,6 +32,11 @@ EXPERIMENTS = TRAJECTORY_NAMES
 
 class ConfigError(ValueError):
     """A malformed configuration: the message names the section and the key."""
+
+
+PAYLOAD_IN_PLANT = ("[mechanism] payload: the payload belongs in [plant] (payload = kg): it is "
+                    "the true plant's point mass, unknown to the controllers; a payload in "
+                    "[mechanism] would be known to them")
 
 
 def make_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
@@ -69,6 +70,8 @@ class Config:
     duration: float | None = None
 
     def __post_init__(self) -> None:
+        if self.mechanism.payload != 0.0:
+            raise ConfigError(PAYLOAD_IN_PLANT)
         if self.experiment not in EXPERIMENTS:
             raise ConfigError(f"[run] experiment: unknown {self.experiment!r}; "
                               f"known: {', '.join(EXPERIMENTS)}")
@@ -97,7 +100,8 @@ class Config:
                **self.sim.to_dict()}
         if self.duration is not None:
             run["duration"] = self.duration
-        return {"mechanism": self.mechanism.to_dict(), "plant": self.plant.to_dict(),
+        mech = {k: v for k, v in self.mechanism.to_dict().items() if k != "payload"}
+        return {"mechanism": mech, "plant": self.plant.to_dict(),
                 "disturbance": self.disturbance.to_dict(),
                 "gains": {k: g.to_dict() for k, g in self.gains}, "run": run}
 
@@ -136,6 +140,8 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
     if unknown:
         raise ConfigError(f"unknown section(s) {', '.join(f'[{u}]' for u in unknown)}; "
                           f"known: {', '.join(f'[{s}]' for s in _SECTIONS)}")
+    if "payload" in _section(data, "mechanism"):
+        raise ConfigError(PAYLOAD_IN_PLANT)
     mech = _build("mechanism", MechanismParams.from_dict, _section(data, "mechanism"),
                   base.mechanism)
     plant = _build("plant", PlantConfig.from_dict, _section(data, "plant"), base.plant)
@@ -187,31 +193,3 @@ def load_config(path: str | Path, base: Config | None = None) -> Config:
         return config_from_dict(data, base)
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from None
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(float(v)) if isinstance(v, float) else str(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def dumps_toml(data: dict[str, Any], prefix: str = "") -> str:
-    """A minimal TOML writer for nested dicts of numbers, strings, bools and lists."""
-    lines, tables = [], []
-    for k, v in data.items():
-        if isinstance(v, dict):
-            tables.append((k, v))
-        else:
-            lines.append(f"{k} = {_toml_value(v)}")
-    out = ""
-    if lines:
-        out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n\n"
-    for k, v in tables:
-        out += dumps_toml(v, f"{prefix}.{k}" if prefix else k)
-    return out

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from app_support import wait_for
 
-from puu2r_viz.app._state import Metrics, SimulationRunner, replace_gain
+from puu2r_viz.app._state import SimulationRunner, replace_gain
 from puu2r_viz.control import PIDGains
+from puu2r_viz.metrics import RunningMetrics as Metrics
 from puu2r_viz.model import WorkspaceError
 from puu2r_viz.sim import DisturbanceConfig, PlantConfig
 

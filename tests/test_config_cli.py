@@ -48,6 +48,8 @@ def test_example_config_round_trip(tmp_path):
     ("[plant]\npayload = 'heavy'", r"\[plant\] payload"),
     ("[plant]\npayload = -1.0", r"\[plant\] payload: must be >= 0"),
     ("[mechanism]\nm_arm = -0.1", r"\[mechanism\] m_arm"),
+    ("[mechanism]\npayload = 1.0", r"\[mechanism\] payload: the payload belongs in \[plant\]"),
+    ("[run]\nsubsteps = 2.5", r"\[run\] substeps: expected a whole number"),
     ("[mechanism]\nL = nan", r"\[mechanism\] L"),
     ("[gains.pidd]\nkp = 1.0", r"\[gains.pidd\]"),
     ("[gains.smc]\nk = [1.0, 2.0]", r"\[gains.smc\] k"),

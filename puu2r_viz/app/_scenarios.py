@@ -4,7 +4,6 @@ runner calls everything here under its lock."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import CONTROLLERS, Controller, Gains
+from ..metrics import RunningMetrics
 from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator, Trajectory
 from ._snapshot import ScenarioState
@@ -20,59 +20,12 @@ Array = NDArray[np.float64]
 
 
 @dataclass
-class Metrics:
-    """Running figures of one scenario since its reset (not limited by the ring buffer).
-
-    Jc = sqrt(mean(ex^2 + ey^2 + ez^2 + ealpha^2)) in SI units (MECHANISM.md), also after
-    the first second; max |e| per axis; chattering = mean |tau(k) - tau(k-1)| per step (N).
-    """
-
-    n: int = 0
-    sum_sq: float = 0.0
-    n_after: int = 0
-    sum_sq_after: float = 0.0
-    max_abs: Array = field(default_factory=lambda: np.zeros(4))
-    n_chatter: int = 0
-    chatter_sum: float = 0.0
-    last_tau: Array | None = None
-    settle_time: float = 1.0
-
-    def update(self, t: Array, error: Array, tau: Array) -> None:
-        """Add steps at times t (n,) with errors (n, 4) (m, rad) and forces tau (n, 4) (N)."""
-        if len(t) == 0:
-            return
-        sq = np.sum(error**2, axis=1)
-        self.n += len(t)
-        self.sum_sq += float(sq.sum())
-        late = t >= self.settle_time
-        self.n_after += int(late.sum())
-        self.sum_sq_after += float(sq[late].sum())
-        self.max_abs = np.maximum(self.max_abs, np.abs(error).max(axis=0))
-        taus = tau if self.last_tau is None else np.concatenate([self.last_tau[None], tau])
-        d = np.abs(np.diff(taus, axis=0))
-        self.n_chatter += len(d)
-        self.chatter_sum += float(d.mean(axis=1).sum()) if len(d) else 0.0
-        self.last_tau = tau[-1].copy()
-
-    def figures(self) -> dict[str, Any]:
-        """JSON-ready figures: jc, jc_after_1s (SI), max_error_mm (x, y, z mm; alpha mrad),
-        chattering (N per step)."""
-        return {
-            "jc": math.sqrt(self.sum_sq / self.n) if self.n else 0.0,
-            "jc_after_1s": math.sqrt(self.sum_sq_after / self.n_after) if self.n_after else None,
-            "max_error_mm": [float(v) * 1e3 for v in self.max_abs],
-            "chattering": self.chatter_sum / self.n_chatter if self.n_chatter else 0.0,
-            "steps": self.n,
-        }
-
-
-@dataclass
 class Scenario:
     """One simulator (controller ``name``) and its metrics; ``counted``: steps in them."""
 
     name: str
     sim: Simulator
-    metrics: Metrics = field(default_factory=Metrics)
+    metrics: RunningMetrics = field(default_factory=RunningMetrics)
     counted: int = 0
 
     def update_metrics(self) -> None:
@@ -86,7 +39,7 @@ class Scenario:
 
     def reset(self) -> None:
         self.sim.reset()
-        self.metrics = Metrics()
+        self.metrics = RunningMetrics()
         self.counted = 0
 
     def state(self, traj: Trajectory) -> ScenarioState:
@@ -223,4 +176,4 @@ class Scenarios:
         return out
 
 
-__all__ = ["Metrics", "Scenario", "Scenarios"]
+__all__ = ["Scenario", "Scenarios"]

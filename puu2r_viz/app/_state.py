@@ -35,7 +35,7 @@ from ..sim import (
 )
 from ._pacing import Pacer
 from ._reference import TRAJECTORIES, Reference
-from ._scenarios import Metrics, Scenario, Scenarios
+from ._scenarios import Scenario, Scenarios
 from ._snapshot import RunFlags, ScenarioState, Snapshot, make_snapshot
 
 Array = NDArray[np.float64]
@@ -523,5 +523,5 @@ def replace_gain(gains: Gains, field_name: str, axis: int | None, value: float) 
     return dataclasses.replace(gains, **{field_name: new})
 
 
-__all__ = ["COMPARE_CONTROLLERS", "TRAJECTORIES", "Metrics", "ScenarioState", "SimulationRunner",
+__all__ = ["COMPARE_CONTROLLERS", "TRAJECTORIES", "ScenarioState", "SimulationRunner",
            "Snapshot", "WorkspaceError", "replace_gain"]

@@ -11,12 +11,15 @@ import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..model import MechanismParams
+from ..validated import Axis as Axis  # re-exported: the controllers type their gains with it
+from ..validated import Validated
+from ..validated import per_axis as per_axis
 
 Array = NDArray[np.float64]
 
@@ -30,78 +33,13 @@ class Reference:
     Xddot: Array
 
 
-def per_axis(value: Any, name: str) -> tuple[float, float, float, float]:
-    """A per-axis gain (x, y, z, alpha) from a scalar or 4 numbers; finite, else ValueError."""
-    items = value if isinstance(value, (tuple, list, np.ndarray)) else [value]
-    flat = np.ravel(np.asarray(items, dtype=object))
-    if any(isinstance(v, (bool, np.bool_, str, bytes)) for v in flat):
-        raise ValueError(f"{name}: expected a number or 4 numbers (x, y, z, alpha), got {value!r}")
-    try:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (4,)) if np.ndim(value) == 0 \
-            else np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number or 4 numbers (x, y, z, alpha), "
-                         f"got {value!r}") from None
-    if arr.shape != (4,):
-        raise ValueError(f"{name}: expected a number or 4 numbers (x, y, z, alpha), got {value!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-    return tuple(float(v) for v in arr)  # type: ignore[return-value]
-
-
 @dataclass(frozen=True)
-class Gains:
-    """Base of every controller's gains: frozen, per-axis tuples, validated on construction.
+class Gains(Validated):
+    """Base of every controller's gains: frozen, per-axis tuples, validated on construction
+    (``validated.Validated``: ``Axis`` fields from a scalar or 4 numbers, ``NONNEGATIVE`` /
+    ``POSITIVE`` sign checks)."""
 
-    Subclasses declare fields; tuple-typed fields are normalised with ``per_axis``, and
-    ``NONNEGATIVE`` / ``POSITIVE`` list the fields checked for sign.
-    """
-
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
-    POSITIVE: ClassVar[tuple[str, ...]] = ()
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if f.type == "bool" or isinstance(v, bool):
-                if not (f.type == "bool" and isinstance(v, (bool, np.bool_))):
-                    want = "true/false" if f.type == "bool" else "a number"
-                    raise ValueError(f"{f.name}: expected {want}, got {type(v).__name__} {v!r}")
-                object.__setattr__(self, f.name, bool(v))
-                continue
-            if f.type in ("Axis", "tuple") or (
-                    isinstance(v, (tuple, list, np.ndarray)) and f.type not in ("float", "int")):
-                object.__setattr__(self, f.name, per_axis(v, f.name))
-            elif isinstance(v, (int, float, np.floating, np.integer)):
-                if not np.isfinite(v):
-                    raise ValueError(f"{f.name}: must be finite, got {v!r}")
-                object.__setattr__(self, f.name, float(v))
-            else:
-                raise ValueError(f"{f.name}: expected a number, got {type(v).__name__} {v!r}")
-        for name in self.NONNEGATIVE:
-            if np.any(np.asarray(getattr(self, name)) < 0):
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
-        for name in self.POSITIVE:
-            if np.any(np.asarray(getattr(self, name)) <= 0):
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain dict (tuples as lists), for TOML/JSON."""
-        return {k: list(v) if isinstance(v, tuple) else v
-                for k, v in dataclasses.asdict(self).items()}
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any], base: Gains | None = None) -> Gains:
-        """Gains from a dict; an unknown key is a ValueError naming it."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"unknown gain(s) for {cls.__name__}: {', '.join(unknown)}; "
-                             f"known: {', '.join(sorted(names))}")
-        return dataclasses.replace(base if base is not None else cls(), **data)
-
-
-Axis = tuple[float, float, float, float]
+    KIND: ClassVar[str] = "gain(s)"
 
 
 def stack_gains(gains: Gains | Sequence[Gains], batch: int) -> dict[str, Array]:

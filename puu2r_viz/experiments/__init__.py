@@ -1,8 +1,8 @@
-"""The paper's experiments, metrics and figures, headless."""
+"""The paper's experiments and figures, headless (the metrics live in ``puu2r_viz.metrics``)."""
 
-from ._metrics import Metrics as Metrics
-from ._metrics import metrics as metrics
-from ._metrics import result_metrics as result_metrics
+from ..metrics import Metrics as Metrics
+from ..metrics import metrics as metrics
+from ..metrics import result_metrics as result_metrics
 from ._reproduce import MAIN as MAIN
 from ._reproduce import TABLE_COLUMNS as TABLE_COLUMNS
 from ._reproduce import Variant as Variant

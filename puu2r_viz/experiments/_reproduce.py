@@ -23,9 +23,9 @@ from typing import Any
 
 from ..config import Config, make_trajectory
 from ..control import CONTROLLERS, Gains, SMCGains, make_controller
+from ..metrics import Metrics, result_metrics
 from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator
-from ._metrics import Metrics, result_metrics
 
 TABLE_COLUMNS = ("experiment", "controller", "cost", "cost_after_1s", "rms_x_mm", "rms_y_mm",
                  "rms_z_mm", "rms_alpha_mrad", "max_pos_error_mm", "max_pos_error_after_1s_mm",

@@ -13,13 +13,10 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
 import numpy as np
 from numpy.typing import NDArray
+
+from ..tomlio import dumps_toml, tomllib
 
 # Index of each quantity in the flat parameter vector handed to the numba kernels.
 P_W, P_L, P_E, P_R, P_S, P_QMIN, P_QMAX, P_M1, P_IZZ, P_M2, P_M3, P_M4, P_G = range(13)
@@ -151,11 +148,7 @@ class MechanismParams:
 
     def to_toml(self) -> str:
         """The parameters as a TOML ``[mechanism]`` table."""
-        lines = ["[mechanism]"]
-        for k, v in self.to_dict().items():
-            lines.append(f"{k} = {v!r}" if not isinstance(v, list)
-                         else f"{k} = [{', '.join(repr(x) for x in v)}]")
-        return "\n".join(lines) + "\n"
+        return dumps_toml({"mechanism": self.to_dict()})
 
     def save_toml(self, path: str | Path) -> None:
         """Write the parameters to a TOML file (a ``[mechanism]`` table)."""

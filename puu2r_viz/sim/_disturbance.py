@@ -12,13 +12,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control._base import Axis, Gains
+from ..validated import Axis, Validated
 
 Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
-class DisturbanceConfig(Gains):
+class DisturbanceConfig(Validated):
     """What disturbs the platform; per-axis values are (x, y, z, alpha).
 
     Attributes:

@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control._base import Axis, Controller, Gains, Reference
+from ..control import Controller, Gains, Reference
 from ..model import MechanismParams, WorkspaceError, inverse_kinematics
 from ..model._kinematics import describe_status
+from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
 from ._plant import ST_DIVERGED, ST_NONFINITE_FORCE, plant_step
 from ._trajectory import Trajectory, check_trajectory
@@ -29,7 +30,7 @@ Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
-class PlantConfig(Gains):
+class PlantConfig(Validated):
     """The TRUE plant, distinct from the controllers' nominal model.
 
     Attributes:
@@ -64,7 +65,7 @@ class PlantConfig(Gains):
 
 
 @dataclass(frozen=True)
-class SimConfig(Gains):
+class SimConfig(Validated):
     """Timing and run-stopping rules.
 
     Attributes:
@@ -76,8 +77,8 @@ class SimConfig(Gains):
     """
 
     dt: float = 1e-3
-    substeps: float = 1
-    seed: float = 0
+    substeps: int = 1
+    seed: int = 0
     initial_offset: Axis = (0.001, -0.001, 0.0, 0.01)
     max_position_error: float = 0.05
     max_angle_error: float = 0.5

@@ -24,14 +24,16 @@ def figures_md(snap: Snapshot) -> str:
     """The figures table of every scenario (markdown)."""
     rows = ["| | Jc | Jc t>1s | max e xyz mm | max e alpha mrad | chatter N |",
             "|---|---|---|---|---|---|"]
+    def num(v: float | None, scale: float, digits: int) -> str:
+        return "-" if v is None else f"{v * scale:.{digits}f}"
+
     for s in snap.scenarios:
         f = s.figures
-        after = f["jc_after_1s"]
         me = f["max_error_mm"]
         label = s.label + ("" if s.alive else " (stopped)")
-        rows.append(f"| {label} | {f['jc'] * 1e3:.3f} | "
-                    f"{'-' if after is None else f'{after * 1e3:.3f}'} | "
-                    f"{max(me[:3]):.2f} | {me[3]:.1f} | {f['chattering']:.3f} |")
+        xyz = None if me[0] is None else max(me[:3])
+        rows.append(f"| {label} | {num(f['jc'], 1e3, 3)} | {num(f['jc_after_1s'], 1e3, 3)} | "
+                    f"{num(xyz, 1, 2)} | {num(me[3], 1, 1)} | {f['chattering']:.3f} |")
     return "<small>Jc x 1000 (SI: m, rad)</small>\n\n" + "\n".join(rows)
 
 
