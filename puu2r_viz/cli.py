@@ -47,8 +47,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .experiments import result_metrics
-    from .experiments._figures import write_figures
+    from .experiments import result_metrics, write_figures
     from .sim import Simulator
 
     cfg = load_config(args.config) if args.config else Config()

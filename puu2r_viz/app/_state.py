@@ -10,8 +10,6 @@ kinematics or control logic lives here: it calls the model, control and sim laye
 
 from __future__ import annotations
 
-import collections
-import dataclasses
 import logging
 import math
 import threading
@@ -21,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control import CONTROLLERS, Controller, Gains, make_controller
+from ..control import Gains
 from ..model import MechanismParams, WorkspaceError
 from ..sim import (
     DisturbanceConfig,
@@ -33,23 +31,43 @@ from ..sim import (
     check_trajectory,
     paper_disturbance,
 )
+from ._gains import COMPARE_CONTROLLERS, ControllerCommands, GainBook, check_name, replace_gain
 from ._pacing import Pacer
 from ._reference import TRAJECTORIES, Reference
+from ._runstate import RunState
 from ._scenarios import Scenario, Scenarios
 from ._snapshot import RunFlags, ScenarioState, Snapshot, make_snapshot
 
 Array = NDArray[np.float64]
 log = logging.getLogger("puu2r_viz.app")
 
-COMPARE_CONTROLLERS: tuple[str, ...] = ("pid", "smc", "aftsmco")
-"""The controllers compare mode runs side by side (the paper's comparison)."""
-
-
 SPEED_RANGE = (0.1, 4.0)
 """Allowed speed factors (simulated time per wall time)."""
 
-class SimulationRunner:
+def clamp_speed(speed: float) -> float:
+    """A speed factor clamped to SPEED_RANGE; ValueError if not finite."""
+    s = float(speed)
+    if not math.isfinite(s):
+        raise ValueError(f"speed: must be finite, got {speed!r}")
+    return min(max(s, SPEED_RANGE[0]), SPEED_RANGE[1])
+
+
+def checked_impulse(impulse: Array, width: float) -> tuple[Array, float]:
+    """(impulse (4,), width) checked: 4 finite numbers (N s, N m s), width in 1 ms to 1 s."""
+    imp = np.asarray(impulse, dtype=float)
+    w = float(width)
+    if imp.shape != (4,) or not np.all(np.isfinite(imp)):
+        raise ValueError(f"impulse: expected 4 finite numbers, got {impulse!r}")
+    if not 1e-3 <= w <= 1.0:
+        raise ValueError(f"impulse width: must be in [0.001, 1] s, got {width!r}")
+    return imp, w
+
+
+class SimulationRunner(ControllerCommands):
     """Simulators plus the thread that runs them in (scaled) real time.
+
+    The run state machine is a ``RunState``, the gains a ``GainBook``; the controller, gain
+    and compare commands come from ``ControllerCommands``.
 
     Args:
         params: the nominal mechanism (the controllers' model; the plant adds ``plant``).
@@ -71,27 +89,19 @@ class SimulationRunner:
         self.params = params or MechanismParams()
         self.sim_config = sim_config or SimConfig()
         self._lock = threading.RLock()
-        self._events: collections.deque[tuple[str, str]] = collections.deque(maxlen=50)
-        self._gains: dict[str, Gains] = {n: c.gains_type() for n, c in CONTROLLERS.items()}
-        for name, g in (gains or {}).items():
-            self._check_gains(name, g)
-            self._gains[name] = g
+        self._book = GainBook(self.params, gains)
         self._plant = plant or PlantConfig()
         self._disturbance = disturbance if disturbance is not None else paper_disturbance()
         self._capacity = int(round(history_seconds / self.sim_config.dt)) + 2
-        self._metrics_every = max(1, min(500, self._capacity // 2))
-        self._speed = self._clamp_speed(speed)
+        self._speed = clamp_speed(speed)
         self._pacer = Pacer(self.sim_config.dt, self._runnable, self._advance_chunk,
                             lambda: self._speed, self._thread_failed)
-        self.loop = loop
-        self._playing = playing
-        self._finished = False
-        self._fault: str | None = None
         self._compare = False
-        self._run_id = 0
-        self._controller = self._check_name(controller)
+        self._controller = check_name(controller)
         self._ref = Reference(self.params, trajectory)
         self._sc = Scenarios(self.params, self.sim_config, self._capacity)
+        self._run = RunState(self._sc, self._ref, max(1, min(500, self._capacity // 2)), loop,
+                             playing)
         self._sc.items = [self._new_scenario(self._controller)]
 
     # ------------------------------------------------------------------ lifecycle
@@ -115,31 +125,8 @@ class SimulationRunner:
         self.close()
 
     # ------------------------------------------------------------------ helpers
-    @staticmethod
-    def _clamp_speed(speed: float) -> float:
-        s = float(speed)
-        if not math.isfinite(s):
-            raise ValueError(f"speed: must be finite, got {speed!r}")
-        return min(max(s, SPEED_RANGE[0]), SPEED_RANGE[1])
-
-    @staticmethod
-    def _check_name(name: str) -> str:
-        key = name.strip().lower()
-        if key not in CONTROLLERS:
-            raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
-        return key
-
-    def _check_gains(self, name: str, gains: Gains) -> None:
-        cls = CONTROLLERS[self._check_name(name)]
-        if not isinstance(gains, cls.gains_type):
-            raise TypeError(f"{name}: expected {cls.gains_type.__name__}, "
-                            f"got {type(gains).__name__}")
-
-    def _make_controller(self, name: str) -> Controller:
-        return make_controller(name, self.params, self._gains[name])
-
     def _new_scenario(self, name: str) -> Scenario:
-        return self._sc.make(name, self._make_controller(name), self._ref.traj, self._plant,
+        return self._sc.make(name, self._book.controller(name), self._ref.traj, self._plant,
                              self._disturbance)
 
     @property
@@ -149,37 +136,27 @@ class SimulationRunner:
     def _time(self) -> float:
         return self._sc.time()
 
-    def _event(self, level: str, text: str) -> None:
-        self._events.append((level, text))
-        getattr(log, "warning" if level == "error" else "info")(text)
-
-    def _reset_locked(self) -> None:
-        self._sc.reset()
-        self._finished = False
-        self._fault = None
-        self._run_id += 1
-
     # ------------------------------------------------------------------ run commands
     def play(self) -> None:
         """Run; after a finished run, start it again from t = 0."""
         with self._lock:
-            if self._finished:
-                self._reset_locked()
-            self._playing = True
+            if self._run.finished:
+                self._run.reset()
+            self._run.playing = True
         self._pacer.wake()
 
     def pause(self) -> None:
         with self._lock:
-            self._playing = False
+            self._run.playing = False
 
     @property
     def playing(self) -> bool:
-        return self._playing
+        return self._run.playing
 
     def step(self, n: int = 1) -> int:
         """Advance ``n`` control steps now (paused or not); returns the steps done."""
         with self._lock:
-            return self._advance(int(n))
+            return self._run.advance(int(n))
 
     def reset(self) -> None:
         """Back to t = 0 with the current reference, settings and gains (also after a stop)."""
@@ -188,12 +165,12 @@ class SimulationRunner:
             if held is not None:
                 self._sc.set_trajectory(held, restart_time=True)
                 self._ref.set(held, self._ref.name)
-            self._reset_locked()
+            self._run.reset()
 
     def set_speed(self, speed: float) -> float:
         """Speed factor, clamped to SPEED_RANGE; returns the value used."""
         with self._lock:
-            self._speed = self._clamp_speed(speed)
+            self._speed = clamp_speed(speed)
             return self._speed
 
     @property
@@ -220,9 +197,9 @@ class SimulationRunner:
             self._sc.set_trajectory(traj, restart_time=restart)
             self._ref.set(traj, name)
             if restart:
-                self._reset_locked()
-            elif self._finished:
-                self._finished = False
+                self._run.reset()
+            else:
+                self._run.finished = False
 
     def set_target(self, target: Array) -> Trajectory:
         """Move smoothly (quintic point-to-point) from the current reference to ``target``
@@ -242,7 +219,7 @@ class SimulationRunner:
             self._sc.set_trajectory(traj)
             self._ref.set(traj, "target")
             self._ref.target = target.copy()
-            self._finished = False
+            self._run.finished = False
             return traj
 
     def reference_path(self, n: int = 400) -> Array:
@@ -258,69 +235,6 @@ class SimulationRunner:
     @property
     def trajectory(self) -> Trajectory:
         return self._ref.traj
-
-    # ------------------------------------------------------------------ controllers
-    @property
-    def controller(self) -> str:
-        return self._controller
-
-    def controller_names(self) -> list[str]:
-        """Every controller id of the registry."""
-        return list(CONTROLLERS)
-
-    def set_controller(self, name: str) -> None:
-        """Switch the primary controller mid-run; the run goes on from the current state.
-
-        In compare mode a controller of the compared set becomes the primary one; another
-        one joins the comparison, which restarts at t = 0.
-        """
-        name = self._check_name(name)
-        with self._lock:
-            if self._compare:
-                names = self._sc.names()
-                if name in names:
-                    k = names.index(name)
-                    self._sc.items.insert(0, self._sc.items.pop(k))
-                else:
-                    self._controller = name
-                    self._build_compare()
-                    return
-            else:
-                self._primary.sim.set_controller(self._make_controller(name))
-                self._primary.name = name
-            self._controller = name
-
-    def gains(self, name: str | None = None) -> Gains:
-        """The gains in use for a controller (default: the primary one)."""
-        with self._lock:
-            return self._gains[self._check_name(name or self._controller)]
-
-    def default_gains(self, name: str | None = None) -> Gains:
-        return CONTROLLERS[self._check_name(name or self._controller)].gains_type()
-
-    def set_gains(self, gains: Gains, name: str | None = None) -> None:
-        """Replace a controller's gains whole; every scenario running it takes them at its
-        next control step (its internal state is kept)."""
-        name = self._check_name(name or self._controller)
-        self._check_gains(name, gains)
-        with self._lock:
-            self._sc.set_gains(name, gains)
-            self._gains[name] = gains
-
-    def reset_gains(self, name: str | None = None) -> Gains:
-        """Back to the controller's default gains; returns them."""
-        g = self.default_gains(name)
-        self.set_gains(g, name)
-        return g
-
-    def running_gains(self, name: str | None = None) -> Gains | list[Gains]:
-        """The gains the running controller object holds (for checks)."""
-        name = self._check_name(name or self._controller)
-        with self._lock:
-            for sc in self._sc.items:
-                if sc.name == name:
-                    return sc.sim.controller.gains
-        raise KeyError(f"no scenario runs {name}")
 
     # ------------------------------------------------------------------ plant, disturbance
     @property
@@ -354,105 +268,50 @@ class SimulationRunner:
         Raises:
             ValueError: not 4 finite numbers, or ``width`` outside 1 ms to 1 s.
         """
-        imp = np.asarray(impulse, dtype=float)
-        w = float(width)
-        if imp.shape != (4,) or not np.all(np.isfinite(imp)):
-            raise ValueError(f"impulse: expected 4 finite numbers, got {impulse!r}")
-        if not 1e-3 <= w <= 1.0:
-            raise ValueError(f"impulse width: must be in [0.001, 1] s, got {width!r}")
+        imp, w = checked_impulse(impulse, width)
         with self._lock:
             self._sc.impulse(imp, w)
 
-    # ------------------------------------------------------------------ compare mode
-    @property
-    def compare(self) -> bool:
-        return self._compare
-
-    def set_compare(self, on: bool) -> None:
-        """Compare mode: PID, SMC and AFTSMCO (plus the selected controller) side by side on
-        the same reference and disturbance, restarted together at t = 0. Off: the primary
-        scenario goes on alone."""
-        with self._lock:
-            if bool(on) == self._compare:
-                return
-            self._compare = bool(on)
-            if on:
-                self._build_compare()
-            else:
-                self._sc.items = self._sc.items[:1]
-                self._controller = self._primary.name
-
-    def _build_compare(self) -> None:
-        names = [self._controller] + [n for n in COMPARE_CONTROLLERS if n != self._controller]
-        self._sc.items = [self._new_scenario(n) for n in names]
-        self._reset_locked()
-
     # ------------------------------------------------------------------ stepping
-    def _advance(self, n: int) -> int:
-        """Step every live scenario n times (lock held); returns the steps done."""
-        if self._fault is not None or self._finished or not self._sc.alive():
-            return 0
-        done = 0
-        try:
-            T = self._ref.traj.duration
-            for _ in range(n):
-                self._sc.step()
-                done += 1
-                if done % self._metrics_every == 0:
-                    self._sc.update_metrics()  # before the ring buffer wraps
-                if not self._sc.alive():
-                    self._playing = False
-                    stop = self._sc.first_stop()
-                    self._event("error", f"run stopped: {stop.message if stop else '?'}")
-                    break
-                if self._time() >= T - 1e-9:
-                    break
-            self._sc.update_metrics()
-            if self._time() >= T - 1e-9:
-                if self.loop:
-                    self._reset_locked()
-                else:
-                    self._finished = True
-                    self._playing = False
-        except Exception as exc:  # noqa: BLE001  the thread must survive any step failure
-            log.exception("simulation step failed")
-            self._fault = f"simulation step failed at t = {self._time():.3f} s: {exc!r}"
-            self._playing = False
-            self._event("error", self._fault)
-        return done
-
     def _runnable(self) -> bool:
-        return self._playing and self._fault is None and not self._finished
+        return self._run.runnable()
 
     def _advance_chunk(self, n: int) -> int:
         """The pacing thread's steps: under the lock, none once paused."""
         with self._lock:
-            return self._advance(n) if self._playing else 0
+            return self._run.advance(n) if self._run.playing else 0
 
     def _thread_failed(self, exc: Exception) -> None:
         with self._lock:
-            self._fault = f"simulation thread error: {exc!r}"
-            self._playing = False
+            self._run.failed(f"simulation thread error: {exc!r}")
+
+    @property
+    def loop(self) -> bool:
+        """Restart a finished finite trajectory instead of pausing at its end."""
+        return self._run.loop
+
+    @loop.setter
+    def loop(self, on: bool) -> None:
+        self._run.loop = bool(on)
 
     # ------------------------------------------------------------------ reads
     def pop_events(self) -> list[tuple[str, str]]:
         """Messages (level, text) since the last call: stops, loop restarts, failures."""
         with self._lock:
-            out = list(self._events)
-            self._events.clear()
-        return out
+            return self._run.pop_events()
 
     def snapshot(self) -> Snapshot:
         """A consistent copy of what the GUI shows (cheap: call it per frame)."""
         with self._lock:
             scs = self._sc.states(self._ref.traj)
-            flags = RunFlags(self._playing, self._finished, self._fault, self._speed,
+            run = self._run
+            flags = RunFlags(run.playing, run.finished, run.fault, self._speed,
                              self._pacer.achieved)
             settings = dict(controller=self._controller, trajectory=self._ref.name,
-                            compare=self._compare, run_id=self._run_id, traj_id=self._ref.id,
+                            compare=self._compare, run_id=run.run_id, traj_id=self._ref.id,
                             steps=self._sc.steps(), loop=self.loop, plant=self._plant,
                             disturbance=self._disturbance,
-                            gains=self._gains[self._controller])
+                            gains=self._book[self._controller])
         return make_snapshot(self.params, scs, flags, **settings)
 
     def plot_data(self, seconds: float = 5.0, points: int = 500) -> dict[str, Any]:
@@ -483,7 +342,7 @@ class SimulationRunner:
                         "trajectory": self._ref.name, "controller": self._controller,
                         "target": None if self._ref.target is None else self._ref.target.tolist(),
                         "time": self._time()},
-                "gains": {n: g.to_dict() for n, g in self._gains.items()},
+                "gains": self._book.to_dict(),
                 "scenarios": [sc.sim.settings() for sc in self._sc.items],
                 "figures": {sc.name: sc.metrics.figures() for sc in self._sc.items},
             }
@@ -503,24 +362,6 @@ class SimulationRunner:
         """Run ``fn`` under the runner's lock (between two control steps); for tests."""
         with self._lock:
             return fn()
-
-
-def replace_gain(gains: Gains, field_name: str, axis: int | None, value: float) -> Gains:
-    """A new gain set with one field (one axis of it, or the scalar) replaced; validated by
-    the dataclass (ValueError naming the field when invalid)."""
-    old = getattr(gains, field_name)
-    if isinstance(old, tuple):
-        new: Any = list(old)
-        if axis is None:
-            new = [float(value)] * len(old)
-        else:
-            new[axis] = float(value)
-        new = tuple(new)
-    elif isinstance(old, bool):
-        new = bool(value)
-    else:
-        new = float(value)
-    return dataclasses.replace(gains, **{field_name: new})
 
 
 __all__ = ["COMPARE_CONTROLLERS", "TRAJECTORIES", "ScenarioState", "SimulationRunner",

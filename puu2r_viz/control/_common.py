@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import MechanismParams, dynamics_terms
-from ..model._kinematics import raise_on_status
+from ..model import MechanismParams, dynamics_terms, raise_on_status
 from ._base import Array, Reference
 
 _INPUT_NAMES = ("X", "Xdot", "ref.X", "ref.Xdot", "ref.Xddot")

@@ -3,6 +3,7 @@
 from ..metrics import Metrics as Metrics
 from ..metrics import metrics as metrics
 from ..metrics import result_metrics as result_metrics
+from ._figures import write_figures as write_figures
 from ._reproduce import MAIN as MAIN
 from ._reproduce import TABLE_COLUMNS as TABLE_COLUMNS
 from ._reproduce import Variant as Variant

@@ -38,3 +38,8 @@ from ._kinematics import (
 )
 from ._kinematics import workspace_margins as workspace_margins
 from ._params import MechanismParams as MechanismParams
+from ._reach import KinematicsBatch as KinematicsBatch
+from ._reach import as_poses as as_poses
+from ._reach import describe_status as describe_status
+from ._reach import kinematics_batch as kinematics_batch
+from ._reach import raise_on_status as raise_on_status

@@ -13,8 +13,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _kernels as K
-from ._kinematics import _kin, as_poses, raise_on_status
 from ._params import MechanismParams
+from ._reach import as_poses, raise_on_status
+from ._reach import kinematics_batch as _kin
 
 Array = NDArray[np.float64]
 

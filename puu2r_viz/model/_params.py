@@ -17,10 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..tomlio import dumps_toml, tomllib
-
-# Index of each quantity in the flat parameter vector handed to the numba kernels.
-P_W, P_L, P_E, P_R, P_S, P_QMIN, P_QMAX, P_M1, P_IZZ, P_M2, P_M3, P_M4, P_G = range(13)
-N_PARAMS = 13
+from ._layout import (  # re-exported: the vector's layout
+    N_PARAMS as N_PARAMS,
+)
+from ._layout import P_E, P_G, P_IZZ, P_L, P_M1, P_M2, P_M3, P_M4, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ._reach import describe_status, kinematics_batch
 
 
 @dataclass(frozen=True)
@@ -95,14 +96,11 @@ class MechanismParams:
         self._check_home_reachable()
 
     def _check_home_reachable(self) -> None:
-        from ._kinematics import WorkspaceError, inverse_kinematics  # the kernels need the params
-
-        try:
-            inverse_kinematics(self, self.home_pose)
-        except WorkspaceError as exc:
-            msg = str(exc).split("outside the workspace: ", 1)[-1]
+        kin = kinematics_batch(self, self.home_pose)
+        if kin.status[0]:
+            _, _, msg = describe_status(self, int(kin.status[0]), float(kin.detail[0]))
             raise ValueError(f"home: the home pose {self.home} is outside the workspace of this "
-                             f"geometry ({msg})") from None
+                             f"geometry ({msg})")
 
     @cached_property
     def vector(self) -> NDArray[np.float64]:

@@ -19,8 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import Controller, Gains, Reference
-from ..model import MechanismParams, WorkspaceError, inverse_kinematics
-from ..model._kinematics import describe_status
+from ..model import MechanismParams, WorkspaceError, describe_status, inverse_kinematics
 from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
 from ._plant import ST_DIVERGED, ST_NONFINITE_FORCE, plant_step

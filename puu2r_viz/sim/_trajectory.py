@@ -13,8 +13,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model import MechanismParams, WorkspaceError, workspace_margins
-from ..model._kinematics import _kin, describe_status
+from ..model import (
+    MechanismParams,
+    WorkspaceError,
+    describe_status,
+    kinematics_batch,
+    workspace_margins,
+)
 
 Array = NDArray[np.float64]
 
@@ -192,7 +197,7 @@ def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3
         step = max(dt, span / MAX_CHECK_SAMPLES)  # a move of days: coarser, bounded memory
         t = t0 + np.arange(0.0, span + 0.5 * step, step)
     X = traj.sample_many(t)[0]
-    kin = _kin(params, X)
+    kin = kinematics_batch(params, X)
     bad = np.flatnonzero(kin.status)
     if bad.size:
         k = int(bad[0])

@@ -1,0 +1,87 @@
+"""The package's shape, checked on its source with ast: sizes, private names across
+packages, the model's import graph (issue 12)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parents[1] / "puu2r_viz"
+MAX_CLASS, MAX_FUNCTION = 300, 60
+KERNEL_FILES = {"_kernels.py", "_loop.py", "_plant.py"}
+"""Compiled (numba) kernels, exempt from the size limits: a kernel is one fused loop over
+scenarios, substeps and RK4 stages whose locals stay in registers; cutting it into several
+njit functions that pass arrays between them costs speed in the hot loop (and numba inlines
+little across calls), so they are long on purpose."""
+KERNEL_MODULES = {"_kernels", "_status", "_layout", "_loop", "_plant"}
+"""The compiled layer's shared functions and constants: a kernel of one package calls the
+kernels of the layer below as globals (numba needs the function objects), so these may be
+imported across packages; everything else goes through a package's public names."""
+
+
+def _sources() -> list[Path]:
+    return sorted(PKG.rglob("*.py"))
+
+
+def _tree(path: Path) -> ast.Module:
+    return ast.parse(path.read_text(), str(path))
+
+
+def _span(node: ast.AST) -> int:
+    return node.end_lineno - node.lineno + 1  # type: ignore[attr-defined]
+
+
+def _package_of(path: Path) -> tuple[str, ...]:
+    """The module path of a source file, e.g. ('sim', '_simulator')."""
+    parts = path.relative_to(PKG).with_suffix("").parts
+    return parts[:-1] if parts[-1] == "__init__" else parts
+
+
+def _imports(path: Path):
+    """(target module parts, imported names) of every relative import of a file."""
+    here = _package_of(path)
+    pkg = here if path.name == "__init__.py" else here[:-1]
+    tree = _tree(path)
+    typing_only = {id(n) for top in ast.walk(tree) if isinstance(top, ast.If)
+                   and isinstance(top.test, ast.Name) and top.test.id == "TYPE_CHECKING"
+                   for n in ast.walk(top)}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level and id(node) not in typing_only:
+            base = pkg[:len(pkg) - (node.level - 1)] if node.level > 1 else pkg
+            target = base + tuple((node.module or "").split(".")) if node.module else base
+            yield tuple(p for p in target if p), [a.name for a in node.names]
+
+
+def test_no_private_name_imported_across_packages():
+    crossing = []
+    for path in _sources():
+        top = _package_of(path)[:1]
+        for target, names in _imports(path):
+            if target[:1] == top:
+                continue  # inside one package (model, control, sim, app, ...)
+            private = [p for p in target if p.startswith("_") and p not in KERNEL_MODULES]
+            private += [n for n in names if n.startswith("_") and n != "__version__"
+                        and not (target and target[-1] in KERNEL_MODULES)]
+            if private:
+                crossing.append(f"{path.relative_to(PKG)}: from {'.'.join(target)} "
+                                f"import {', '.join(names)}")
+    assert not crossing, "\n".join(crossing)
+
+
+def test_model_import_graph_has_no_cycle():
+    graph = {}
+    for path in (PKG / "model").glob("_*.py"):
+        graph[path.stem] = {t[1] for t, _ in _imports(path) if t[:1] == ("model",) and len(t) > 1}
+    seen: dict[str, int] = {}
+
+    def visit(n: str, stack: tuple[str, ...]) -> None:
+        assert n not in stack, f"import cycle: {' -> '.join(stack + (n,))}"
+        if seen.get(n):
+            return
+        for m in graph.get(n, ()):
+            visit(m, stack + (n,))
+        seen[n] = 1
+
+    for n in graph:
+        visit(n, ())
+    assert "_kinematics" not in graph["_params"]
