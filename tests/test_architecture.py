@@ -31,6 +31,30 @@ def _span(node: ast.AST) -> int:
     return node.end_lineno - node.lineno + 1  # type: ignore[attr-defined]
 
 
+IN_FLIGHT = {
+    "app/_scene.py:__init__": "MechanismView.__init__, 87 lines: the app helper's file",
+    "experiments/_reproduce.py:reproduce": "66 lines: the studies helper's file",
+}
+"""Over the limit in files other branches are rewriting now (split there, then drop the
+entry; the lead's merge). Nothing else may be added here."""
+
+
+def test_no_class_over_300_and_no_function_over_60_lines():
+    too_long = []
+    for path in _sources():
+        if path.name in KERNEL_FILES:
+            continue
+        for node in ast.walk(_tree(path)):
+            limit = (MAX_CLASS if isinstance(node, ast.ClassDef) else
+                     MAX_FUNCTION if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                     else None)
+            key = f"{path.relative_to(PKG).as_posix()}:{node.name}" if limit else ""
+            if limit is not None and _span(node) > limit and key not in IN_FLIGHT:
+                too_long.append(f"{path.relative_to(PKG)}:{node.lineno} {node.name} "
+                                f"({_span(node)} > {limit} lines)")
+    assert not too_long, "\n".join(too_long)
+
+
 def _package_of(path: Path) -> tuple[str, ...]:
     """The module path of a source file, e.g. ('sim', '_simulator')."""
     parts = path.relative_to(PKG).with_suffix("").parts
@@ -85,3 +109,14 @@ def test_model_import_graph_has_no_cycle():
     for n in graph:
         visit(n, ())
     assert "_kinematics" not in graph["_params"]
+
+
+def test_matplotlib_only_in_the_plotting_module():
+    users = set()
+    for path in _sources():
+        for node in ast.walk(_tree(path)):
+            mods = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                    [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if any(m.split(".")[0] == "matplotlib" for m in mods):
+                users.add(path.relative_to(PKG).as_posix())
+    assert users == {"plots.py"}

@@ -13,7 +13,6 @@ thread.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
@@ -31,8 +30,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..colors import DESIRED, FORCE_COLORS, TRACE, controller_color, hex_color
+from .. import plots
+from ..colors import DESIRED, TRACE, controller_color, hex_color
 from ..model import MechanismParams, mechanism_points
+from ..plots import encode_png as encode_png  # the panel encodes the view with it
 from ..sim import RunResult
 
 AXES = ("x", "y", "z", "alpha")
@@ -79,84 +80,6 @@ def _json_default(o: Any) -> Any:
     return str(o)
 
 
-def _figure(width: float = 8.0, height: float = 6.0):  # type: ignore[no-untyped-def]
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(width, height), dpi=100, layout="constrained")
-
-
-def _png(fig) -> bytes:  # type: ignore[no-untyped-def]
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    buf = io.BytesIO()
-    FigureCanvasAgg(fig).print_png(buf)
-    return buf.getvalue()
-
-
-def plot_errors(results: Sequence[RunResult], names: Sequence[str]) -> bytes:
-    """PNG: tracking error per axis (mm, mrad) over time, one line per scenario."""
-    fig = _figure(8, 7)
-    axs = fig.subplots(4, 1, sharex=True)
-    for res, name in zip(results, names, strict=True):
-        e = res["error"][:, 0] * 1e3
-        for k, ax in enumerate(axs):
-            ax.plot(res.t, e[:, k], lw=0.9, label=name)
-    for k, ax in enumerate(axs):
-        ax.set_ylabel(f"e_{AXES[k]} ({'mrad' if k == 3 else 'mm'})")
-        ax.grid(alpha=0.3)
-    axs[0].legend(loc="upper right", fontsize=8)
-    axs[-1].set_xlabel("t (s)")
-    fig.suptitle("Tracking error")
-    return _png(fig)
-
-
-def plot_forces(results: Sequence[RunResult], names: Sequence[str]) -> bytes:
-    """PNG: actuator forces tau_1..4 (N) over time, one panel per scenario."""
-    fig = _figure(8, 2.4 * len(results) + 0.6)
-    axs = np.atleast_1d(fig.subplots(len(results), 1, sharex=True, squeeze=False)[:, 0])
-    for ax, res, name in zip(axs, results, names, strict=True):
-        tau = res["tau"][:, 0]
-        for i in range(4):
-            ax.plot(res.t, tau[:, i], lw=0.8, color=hex_color(FORCE_COLORS[i]),
-                    label=f"tau_{i + 1}")
-        ax.set_ylabel("force (N)")
-        ax.set_title(name, fontsize=9)
-        ax.grid(alpha=0.3)
-    axs[0].legend(loc="upper right", fontsize=8, ncol=4)
-    axs[-1].set_xlabel("t (s)")
-    return _png(fig)
-
-
-def plot_xy(results: Sequence[RunResult], names: Sequence[str]) -> bytes:
-    """PNG: the tool point's XY path (mm), desired against actual."""
-    fig = _figure(6, 6)
-    ax = fig.subplots()
-    ref = results[0]["ref"][:, 0] * 1e3
-    ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="desired")
-    for res, name in zip(results, names, strict=True):
-        X = res["X"][:, 0] * 1e3
-        ax.plot(X[:, 0], X[:, 1], lw=0.9, label=name)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("XY path of the tool point")
-    return _png(fig)
-
-
-def encode_png(image: NDArray[Any]) -> bytes:
-    """PNG bytes of an (H, W, 3|4) uint8 (or 0-1 float) image."""
-    import matplotlib.image
-
-    buf = io.BytesIO()
-    matplotlib.image.imsave(buf, np.asarray(image), format="png")
-    return buf.getvalue()
-
-
-"""Ghost colour per controller (RGB), the same in the live view and the replay."""
-
-
 def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Sequence[str],
                 fps: float = 30.0) -> str:
     """A self-contained HTML page replaying the recorded 3-D motion (viser's serializer).
@@ -200,10 +123,35 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
                 _draw(desired, params, results[0]["ref"][k, 0])
                 main.set_saturation(results[0]["saturated"][k, 0])
             ser.insert_sleep(stride * dt)
-        return ser.as_html()
+        return with_overlay(ser.as_html(), results, names)
     finally:
         server.stop()
         console.quiet = quiet
+
+
+def with_overlay(page: str, results: Sequence[RunResult], names: Sequence[str]) -> str:
+    """The replay page with a panel fixed below the 3-D view: the colour legend (controller
+    names) and the tracking-error plot of the recording (collapsible). The plot is a still
+    image: viser's serializer exposes no playback time to follow with a cursor."""
+    import base64
+    import html
+
+    runs = dict(zip(names, results, strict=True))
+    img = base64.b64encode(plots.png(plots.errors_figure(runs), dpi=70)).decode()
+    swatches = "".join(
+        f'<span style="margin-right:14px;white-space:nowrap"><span style="display:inline-block;'
+        f'width:12px;height:12px;background:{hex_color(c)};margin-right:4px;'
+        f'vertical-align:middle"></span>{html.escape(label)}</span>'
+        for label, c in plots.legend_entries(names))
+    panel = ('<div id="puu2r-legend" style="position:fixed;left:0;right:0;bottom:0;z-index:1000;'
+             'background:rgba(255,255,255,0.92);font:12px sans-serif;padding:4px 8px;'
+             'max-height:40vh;overflow:auto;border-top:1px solid #ccc">'
+             '<details open><summary>Legend and tracking error</summary>'
+             f'<div style="margin:4px 0">{swatches}</div>'
+             f'<img alt="tracking error" style="max-width:100%;max-height:30vh" '
+             f'src="data:image/png;base64,{img}"></details></div>')
+    k = page.rfind("</body>")
+    return page[:k] + panel + page[k:] if k >= 0 else page + panel
 
 
 def _segments(points: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -220,6 +168,88 @@ def _draw(view: Any, params: MechanismParams, X: NDArray[np.float64]) -> None:
         pass
 
 
+def plot_files(results: Sequence[RunResult], names: Sequence[str]) -> dict[str, bytes]:
+    """The bundle's PNG plots by file name: errors, forces, the XY path (and the XZ/YZ path
+    when the reference moves in z)."""
+    runs = dict(zip(names, results, strict=True))
+    out = {"errors.png": plots.png(plots.errors_figure(runs)),
+           "forces.png": plots.png(plots.forces_figure(runs)),
+           "xy_path.png": plots.png(plots.path_figure(runs, ("xy",)))}
+    side = plots.side_planes(runs)
+    if side:
+        out["xz_yz_path.png"] = plots.png(plots.path_figure(runs, side))
+    return out
+
+
+def _settings_json(settings: dict[str, Any], results: Sequence[RunResult],
+                   names: Sequence[str]) -> str:
+    meta = dict(settings)
+    meta["export"] = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "scenarios": list(names),
+                      "recorded": [[float(r.t[0]), float(r.t[-1])] if len(r.t) else None
+                                   for r in results],
+                      "stops": [[None if s is None else vars(s) for s in r.stops]
+                                for r in results]}
+    return json.dumps(meta, indent=2, default=_json_default)
+
+
+def _reserve(out: Path, stamp: str) -> tuple[Path, Path]:
+    """A free (folder, zip) final name pair in ``out``, reserved against concurrent exports
+    of this process (release with ``_RESERVED.discard``)."""
+    with _NAME_LOCK:
+        final, zpath = out / stamp, out / f"{stamp}.zip"
+        n = 1
+        while final.exists() or zpath.exists() or final in _RESERVED:
+            final, zpath = out / f"{stamp}-{n}", out / f"{stamp}-{n}.zip"
+            n += 1
+        _inside(out, final)
+        _inside(out, zpath)
+        _RESERVED.add(final)
+    return final, zpath
+
+
+def _write_files(tmp: Path, results: Sequence[RunResult], names: Sequence[str],
+                 settings: dict[str, Any], params: MechanismParams, view_png: bytes | None,
+                 replay: str | None, make_replay: bool) -> list[str]:
+    """Every file of a bundle into the folder ``tmp``; returns their names."""
+    files = []
+    for res, name in zip(results, names, strict=True):
+        fname = "history.csv" if len(results) == 1 else f"history_{name}.csv"
+        res.save_csv(str(_inside(tmp, tmp / fname)))
+        files.append(fname)
+    blobs: dict[str, bytes | str] = {"settings.json": _settings_json(settings, results, names)}
+    blobs.update(plot_files(results, names))
+    if view_png is not None:
+        blobs["view.png"] = plots.with_legend(view_png, names)
+    if replay is None and make_replay:
+        replay = replay_html(params, results, names)
+    if replay is not None:
+        blobs["replay.html"] = replay
+    for fname, blob in blobs.items():
+        path = _inside(tmp, tmp / fname)
+        if isinstance(blob, bytes):
+            path.write_bytes(blob)
+        else:
+            path.write_text(blob)
+        files.append(fname)
+    return files
+
+
+def _zip(out: Path, folder: Path, files: Sequence[str], zpath: Path, arcdir: str) -> None:
+    """Zip ``files`` of ``folder`` under ``arcdir/`` into ``zpath`` (written under a
+    temporary name first)."""
+    fd, zname = tempfile.mkstemp(prefix=f".{zpath.name}.", suffix=".tmp", dir=out)
+    os.close(fd)
+    ztmp = Path(zname)
+    try:
+        os.chmod(ztmp, 0o666 & ~_UMASK)
+        with zipfile.ZipFile(ztmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            for fname in files:
+                zf.write(folder / fname, f"{arcdir}/{fname}")
+        os.replace(ztmp, zpath)
+    finally:
+        ztmp.unlink(missing_ok=True)
+
+
 def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Sequence[str],
                  settings: dict[str, Any], params: MechanismParams, *,
                  view_png: bytes | None = None, replay: str | None = None,
@@ -229,7 +259,8 @@ def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Seque
     Args:
         results: per scenario, the recorded history (primary first); names: their ids.
         settings: every setting, written as settings.json.
-        view_png: the 3-D view as PNG (from ``client.get_render``), if any.
+        view_png: the 3-D view as PNG (from ``client.get_render``), if any; written with a
+            legend of its colours.
         replay: the replay HTML if already made; else made here when ``make_replay``.
         stamp: the bundle's name (default: the local date and time).
     Returns:
@@ -239,54 +270,14 @@ def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Seque
     out.mkdir(parents=True, exist_ok=True)
     stamp = safe_name(stamp or time.strftime("run-%Y%m%d-%H%M%S"))
     names = [safe_name(n, "scenario") for n in names]
-    with _NAME_LOCK:  # reserve a free final name (concurrent exports in this process)
-        final, zpath = out / stamp, out / f"{stamp}.zip"
-        n = 1
-        while final.exists() or zpath.exists() or final in _RESERVED:
-            final, zpath = out / f"{stamp}-{n}", out / f"{stamp}-{n}.zip"
-            n += 1
-        _inside(out, final)
-        _inside(out, zpath)
-        _RESERVED.add(final)
+    final, zpath = _reserve(out, stamp)
     tmp: Path | None = None
-    ztmp: Path | None = None
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=out))
         os.chmod(tmp, 0o777 & ~_UMASK)  # mkdtemp makes 0700; give the usual permissions
-        files = []
-        for res, name in zip(results, names, strict=True):
-            fname = "history.csv" if len(results) == 1 else f"history_{name}.csv"
-            res.save_csv(str(_inside(tmp, tmp / fname)))
-            files.append(fname)
-        meta = dict(settings)
-        meta["export"] = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "scenarios": list(names),
-                          "recorded": [[float(r.t[0]), float(r.t[-1])] if len(r.t) else None
-                                       for r in results],
-                          "stops": [[None if s is None else vars(s) for s in r.stops]
-                                    for r in results]}
-        (tmp / "settings.json").write_text(json.dumps(meta, indent=2, default=_json_default))
-        files.append("settings.json")
-        for fname, fn in (("errors.png", plot_errors), ("forces.png", plot_forces),
-                          ("xy_path.png", plot_xy)):
-            (tmp / fname).write_bytes(fn(results, names))
-            files.append(fname)
-        if view_png is not None:
-            (tmp / "view.png").write_bytes(view_png)
-            files.append("view.png")
-        if replay is None and make_replay:
-            replay = replay_html(params, results, names)
-        if replay is not None:
-            (tmp / "replay.html").write_text(replay)
-            files.append("replay.html")
-        fd, zname = tempfile.mkstemp(prefix=f".{zpath.name}.", suffix=".tmp", dir=out)
-        os.close(fd)
-        ztmp = Path(zname)
-        os.chmod(ztmp, 0o666 & ~_UMASK)
-        with zipfile.ZipFile(ztmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            for fname in files:
-                zf.write(tmp / fname, f"{final.name}/{fname}")
-        os.replace(ztmp, zpath)  # the zip first: a folder under its final name means both
-        ztmp = None
+        files = _write_files(tmp, results, names, settings, params, view_png, replay,
+                             make_replay)
+        _zip(out, tmp, files, zpath, final.name)  # the zip first: a folder means both
         try:
             os.rename(tmp, final)
         except BaseException:
@@ -296,8 +287,6 @@ def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Seque
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
-        if ztmp is not None:
-            ztmp.unlink(missing_ok=True)
         with _NAME_LOCK:
             _RESERVED.discard(final)
     return Bundle(final, zpath, tuple(files))
