@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .colors import DESIRED, RGB, SATURATED, TRACE, controller_color, hex_color
+from .colors import DESIRED, PART_COLORS, RGB, SATURATED, TRACE, controller_color, hex_color
 from .sim import RunResult
 
 Runs = Mapping[str, RunResult]
@@ -144,7 +144,7 @@ def path_figure(runs: Runs, planes: Sequence[str] = ("xy",),
 def legend_entries(names: Sequence[str]) -> list[tuple[str, RGB]]:
     """What the colours of the 3-D view mean: the primary mechanism, the ghosts of the other
     controllers, the desired pose and path, the actual path, a saturated slider."""
-    out = [(f"{names[0]} (mechanism)", controller_color(names[0]))] if names else []
+    out = [(f"{names[0]}: the mechanism", PART_COLORS["platform"])] if names else []
     out += [(f"{n} (ghost)", controller_color(n)) for n in names[1:]]
     return out + [("desired pose and path", DESIRED), ("actual path", TRACE),
                   ("slider at its force limit", SATURATED)]

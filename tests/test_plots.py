@@ -64,5 +64,5 @@ def test_view_png_gets_a_legend_and_replay_an_overlay(runs):
     page = with_overlay("<html><body><div id=root></div></body></html>",
                         list(runs.values()), list(runs))
     assert page.index("puu2r-legend") < page.index("</body>")
-    for text in ("pid (mechanism)", "smc (ghost)", "desired pose and path", "data:image/png"):
+    for text in ("pid: the mechanism", "smc (ghost)", "desired pose and path", "data:image/png"):
         assert text in page

@@ -143,9 +143,10 @@ def with_overlay(page: str, results: Sequence[RunResult], names: Sequence[str]) 
         f'width:12px;height:12px;background:{hex_color(c)};margin-right:4px;'
         f'vertical-align:middle"></span>{html.escape(label)}</span>'
         for label, c in plots.legend_entries(names))
-    panel = ('<div id="puu2r-legend" style="position:fixed;left:0;right:0;bottom:0;z-index:1000;'
-             'background:rgba(255,255,255,0.92);font:12px sans-serif;padding:4px 8px;'
-             'max-height:40vh;overflow:auto;border-top:1px solid #ccc">'
+    panel = ('<div id="puu2r-legend" style="position:fixed;left:0;bottom:48px;z-index:1000;'
+             'max-width:min(100%,760px);background:rgba(255,255,255,0.92);'
+             'font:12px sans-serif;padding:4px 8px;max-height:45vh;overflow:auto;'
+             'border:1px solid #ccc;border-left:0">'
              '<details open><summary>Legend and tracking error</summary>'
              f'<div style="margin:4px 0">{swatches}</div>'
              f'<img alt="tracking error" style="max-width:100%;max-height:30vh" '
