@@ -17,7 +17,7 @@ from .config import Config, ConfigError, load_config
 from .control import PRESETS, make_controller
 from .model import WorkspaceError
 from .sim import TRAJECTORIES
-from .studies._dask import DaskError
+from .studies import DaskError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -124,8 +124,7 @@ def _centre(cfg: Config, name: str):  # noqa: ANN202
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .studies import tune
-    from .studies._tune import open_storage
+    from .studies import open_storage, tune
 
     _check_budget(args.budget)
     cfg = _study_config(args)
@@ -222,7 +221,7 @@ def _study_flags(p: argparse.ArgumentParser, tune_like: bool = True) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .experiments._metrics import result_metrics
+    from .metrics import result_metrics
     from .sim import Simulator
 
     cfg = load_config(args.config) if args.config else Config()
@@ -260,7 +259,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                                    "run": res.settings}, indent=2))
     (out / "config.toml").write_text(cfg.to_toml())
     if not args.no_figures:  # matplotlib only when figures are drawn (start-up time)
-        from .experiments._figures import write_figures
+        from .experiments import write_figures
         write_figures(out, {(cfg.experiment, "paper", name): res}, [name])
     print(json.dumps(m.as_dict(), indent=2))
     if stop is not None:

@@ -29,6 +29,7 @@ from ._presets import Preset as Preset
 from ._presets import get_preset as get_preset
 from ._presets import load_preset as load_preset
 from ._presets import register_preset as register_preset
+from ._presets import sized_switching as sized_switching
 from ._registry import CONTROLLERS as CONTROLLERS
 from ._registry import make_controller as make_controller
 from ._smc import SMC as SMC
@@ -37,3 +38,4 @@ from ._user import UserControllerError as UserControllerError
 from ._user import is_spec as is_spec
 from ._user import load_controller as load_controller
 from ._user import resolve_controller as resolve_controller
+from ._user import source_of as source_of

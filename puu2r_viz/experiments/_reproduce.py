@@ -23,9 +23,9 @@ from typing import Any
 
 from ..config import Config, make_trajectory
 from ..control import PRESETS, Gains, make_controller
+from ..metrics import Metrics, result_metrics
 from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator
-from ._metrics import Metrics, result_metrics
 
 TABLE_COLUMNS = ("experiment", "controller", "cost", "cost_after_1s", "rms_x_mm", "rms_y_mm",
                  "rms_z_mm", "rms_alpha_mrad", "max_pos_error_mm", "max_pos_error_after_1s_mm",
@@ -282,8 +282,7 @@ TUNED_FAMILIES = {"pid": ("pid",), "smc": ("smc", "smc_bl"),
 def tuned_ablations(aftsmco: Gains, smc_k: Sequence[float]) -> list[Variant]:
     """TSM and TSMO with the tuned AFTSMCO's surface (and observer) and a fixed switching
     gain sized like the tuned sign SMC (its K / M^)."""
-    from ..control import TSMGains, TSMOGains
-    from ..control._presets import sized_switching
+    from ..control import TSMGains, TSMOGains, sized_switching
     surf = {k: getattr(aftsmco, k) for k in ("k1", "g1", "k2", "g2", "ks")}
     ks = sized_switching(tuple(smc_k))
     return [Variant("tsm", "tsm", TSMGains(**surf, k_switch=ks)),

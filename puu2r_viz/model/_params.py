@@ -13,17 +13,15 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
 import numpy as np
 from numpy.typing import NDArray
 
-# Index of each quantity in the flat parameter vector handed to the numba kernels.
-P_W, P_L, P_E, P_R, P_S, P_QMIN, P_QMAX, P_M1, P_IZZ, P_M2, P_M3, P_M4, P_G = range(13)
-N_PARAMS = 13
+from ..tomlio import dumps_toml, tomllib
+from ._layout import (  # re-exported: the vector's layout
+    N_PARAMS as N_PARAMS,
+)
+from ._layout import P_E, P_G, P_IZZ, P_L, P_M1, P_M2, P_M3, P_M4, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ._reach import describe_status, kinematics_batch
 
 
 @dataclass(frozen=True)
@@ -98,14 +96,11 @@ class MechanismParams:
         self._check_home_reachable()
 
     def _check_home_reachable(self) -> None:
-        from ._kinematics import WorkspaceError, inverse_kinematics  # the kernels need the params
-
-        try:
-            inverse_kinematics(self, self.home_pose)
-        except WorkspaceError as exc:
-            msg = str(exc).split("outside the workspace: ", 1)[-1]
+        kin = kinematics_batch(self, self.home_pose)
+        if kin.status[0]:
+            _, _, msg = describe_status(self, int(kin.status[0]), float(kin.detail[0]))
             raise ValueError(f"home: the home pose {self.home} is outside the workspace of this "
-                             f"geometry ({msg})") from None
+                             f"geometry ({msg})")
 
     @cached_property
     def vector(self) -> NDArray[np.float64]:
@@ -151,11 +146,7 @@ class MechanismParams:
 
     def to_toml(self) -> str:
         """The parameters as a TOML ``[mechanism]`` table."""
-        lines = ["[mechanism]"]
-        for k, v in self.to_dict().items():
-            lines.append(f"{k} = {v!r}" if not isinstance(v, list)
-                         else f"{k} = [{', '.join(repr(x) for x in v)}]")
-        return "\n".join(lines) + "\n"
+        return dumps_toml({"mechanism": self.to_dict()})
 
     def save_toml(self, path: str | Path) -> None:
         """Write the parameters to a TOML file (a ``[mechanism]`` table)."""

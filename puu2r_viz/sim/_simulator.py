@@ -24,11 +24,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control._base import Axis, Controller, Gains, LoopSpec, Reference
-from ..control._user import source_of
-from ..model import MechanismParams, WorkspaceError, inverse_kinematics
-from ..model._kinematics import describe_status
-from ..model._params import P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ..control import Controller, Gains, LoopSpec, Reference, source_of
+from ..model import MechanismParams, WorkspaceError, describe_status, inverse_kinematics
+from ..model._layout import P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W
 from ..model._status import (
     ST_CONTROLLER,
     ST_DIVERGED,
@@ -37,6 +35,7 @@ from ..model._status import (
     ST_OK,
     ST_SINGULAR,
 )
+from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
 from ._loop import PARALLEL_FROM, run_chunk, run_chunk_parallel
 from ._plant import plant_step
@@ -46,7 +45,7 @@ Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
-class PlantConfig(Gains):
+class PlantConfig(Validated):
     """The TRUE plant, distinct from the controllers' nominal model.
 
     Attributes:
@@ -88,7 +87,7 @@ class PlantConfig(Gains):
 
 
 @dataclass(frozen=True)
-class SimConfig(Gains):
+class SimConfig(Validated):
     """Timing and run-stopping rules.
 
     Attributes:
@@ -101,8 +100,8 @@ class SimConfig(Gains):
     """
 
     dt: float = 1e-3
-    substeps: float = 1
-    seed: float = 0
+    substeps: int = 1
+    seed: int = 0
     initial_offset: Axis = (0.001, -0.001, 0.0, 0.01)
     max_position_error: float = 0.05
     max_angle_error: float = 0.5

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from ..config import make_trajectory
 from ..control import Gains, make_controller
-from ..experiments import Metrics
+from ..metrics import Metrics, RunningMetrics
 from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PlantConfig, SimConfig, Simulator, StopReason
 
@@ -37,9 +37,6 @@ Array = NDArray[np.float64]
 
 PIECE = 500
 """Control steps simulated between two folds of the history into the metric sums."""
-
-SETTLE = 1.0
-"""Start of the 'after 1 s' metrics (s)."""
 
 
 class Cancelled(Exception):
@@ -155,61 +152,6 @@ def _numba_threads(n: int) -> Iterator[None]:
         numba.set_num_threads(old)
 
 
-class _Sums:
-    """Running sums of one chunk's metrics, the same formulas as experiments.metrics."""
-
-    def __init__(self, batch: int):
-        B = batch
-        self.n = np.zeros(B)
-        self.n_late = np.zeros(B)
-        self.sse = np.zeros((B, 4))
-        self.sse_late = np.zeros(B)
-        self.max_pos = np.zeros(B)
-        self.max_pos_late = np.full(B, -np.inf)
-        self.chat = np.zeros(B)
-        self.n_diff = np.zeros(B)
-        self.last_tau = np.zeros((B, 4))
-        self.has_last = np.zeros(B, dtype=bool)
-
-    def add(self, t: Array, err: Array, tau: Array, valid: NDArray[np.bool_]) -> None:
-        """Fold rows t (n,), err, tau (n, B, 4), valid (n, B) into the sums."""
-        if len(t) == 0:
-            return
-        e2 = np.where(valid[..., None], err**2, 0.0)
-        late = valid & (t[:, None] >= SETTLE - 1e-9)
-        pos = np.where(valid, np.linalg.norm(err[..., :3], axis=-1), 0.0)
-        self.n += valid.sum(0)
-        self.n_late += late.sum(0)
-        self.sse += e2.sum(0)
-        self.sse_late += np.where(late, e2.sum(-1), 0.0).sum(0)
-        self.max_pos = np.maximum(self.max_pos, pos.max(0))
-        self.max_pos_late = np.maximum(self.max_pos_late,
-                                       np.where(late, pos, -np.inf).max(0))
-        tau_ext = np.concatenate([self.last_tau[None], tau])
-        ok_ext = np.concatenate([self.has_last[None], valid])
-        pair = ok_ext[1:] & ok_ext[:-1]
-        self.chat += np.where(pair, np.abs(np.diff(tau_ext, axis=0)).sum(-1), 0.0).sum(0)
-        self.n_diff += pair.sum(0)
-        last = np.where(valid.any(0))[0]
-        for b in last:  # the last valid row of each scenario carries over
-            k = np.flatnonzero(valid[:, b])[-1]
-            self.last_tau[b] = tau[k, b]
-            self.has_last[b] = True
-
-    def metrics(self, b: int) -> Metrics:
-        n, nl = self.n[b], self.n_late[b]
-        nan = float("nan")
-        rms = np.sqrt(self.sse[b] / n) if n else np.full(4, nan)
-        return Metrics(
-            cost=float(np.sqrt(self.sse[b].sum() / n)) if n else nan,
-            cost_after_1s=float(np.sqrt(self.sse_late[b] / nl)) if nl else nan,
-            rms_x_mm=float(rms[0] * 1e3), rms_y_mm=float(rms[1] * 1e3),
-            rms_z_mm=float(rms[2] * 1e3), rms_alpha_mrad=float(rms[3] * 1e3),
-            max_pos_error_mm=float(self.max_pos[b] * 1e3) if n else nan,
-            max_pos_error_after_1s_mm=float(self.max_pos_late[b] * 1e3) if nl else nan,
-            chattering_N=float(self.chat[b] / (4 * self.n_diff[b])) if self.n_diff[b] else 0.0)
-
-
 def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
               cancel: Callable[[], bool] | None = None) -> list[Outcome]:
     """Run one chunk; ``on_steps(k)`` is told every k scenario-steps done, ``cancel()``
@@ -223,7 +165,7 @@ def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
                         capacity=PIECE)
         n = chunk.steps()
         T = n * chunk.sim.dt
-        sums = _Sums(B)
+        sums = [RunningMetrics() for _ in range(B)]  # the one metrics definition
         done = 0
         while done < n and sim.alive.any():
             if cancel is not None and cancel():
@@ -235,11 +177,14 @@ def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
             h = sim.history
             t = h.times(new)
             stop_t = np.array([math.inf if s is None else s.time for s in sim.stops])
-            sums.add(t, h.get("error", new), h.get("tau", new), t[:, None] <= stop_t + 1e-12)
+            err, tau = h.get("error", new), h.get("tau", new)
+            for b in range(B):  # each scenario's rows up to its stop
+                keep = t <= stop_t[b] + 1e-12
+                sums[b].update(t[keep], err[keep, b], tau[keep, b])
             if on_steps is not None:
                 on_steps((n - done if not sim.alive.any() else k) * B)
             done += k
-        return [Outcome(sums.metrics(b), sim.stops[b], T) for b in range(B)]
+        return [Outcome(sums[b].result(), sim.stops[b], T) for b in range(B)]
 
 
 ProgressFn = Callable[[float], None]

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from puu2r_viz.control import PRESETS, make_controller
-from puu2r_viz.experiments._metrics import result_metrics
 from puu2r_viz.experiments._reproduce import Variant
+from puu2r_viz.metrics import result_metrics
 from puu2r_viz.model import MechanismParams
 from puu2r_viz.sim import PlantConfig, SimConfig, Simulator, named_trajectory, paper_disturbance
 
