@@ -86,12 +86,16 @@ def test_gain_slider_reaches_the_controller(app) -> None:
     p, r = app.panel, app.runner
     _select_controller(p, "pid")
     h = p["controller"].gain_inputs[("kp", 0)]
-    h.value = 3.0
+    h.value = 3.0  # the slider moves log10 of the gain
     assert r.running_gains().kp[0] == pytest.approx(1000.0)
-    assert h.label == "x = 1e+03"
+    n = p["controller"].gain_numbers[("kp", 0)]
+    assert n.value == pytest.approx(1000.0)  # the number field, in N/m, follows
+    n.value = 250.0  # typed in its units
+    assert r.running_gains().kp[0] == 250.0
+    assert h.value == pytest.approx(np.log10(250.0), abs=0.006)  # the slider follows
     p["controller"].reset_gains.value = True  # a click
     assert r.gains() == PIDGains()
-    assert p["controller"].gain_inputs[("kp", 0)].label == f"x = {PIDGains().kp[0]:.3g}"
+    assert n.value == pytest.approx(PIDGains().kp[0])
 
 
 def test_controller_switch_keeps_running(app) -> None:

@@ -92,22 +92,82 @@ def test_page_loads_draws_and_has_controls(page, tmp_path) -> None:
     _tab(page, "Run")
 
 
-def test_gain_change_from_the_page_reaches_the_controller(page, app) -> None:
+def _type_slowly(page, box, text: str) -> None:
+    """Replace a number box's text, one key every 0.3 s (a person's pace)."""
+    box.wait_for(timeout=10_000)
+    box.click()
+    box.press("Control+a")
+    box.press_sequentially(text, delay=300)
+
+
+def _slider_box(page, handle):
+    """The number box beside a viser slider."""
+    return _by_handle(page, handle).locator("xpath=..").locator(
+        "input:not([type=hidden])").first
+
+
+def _record(monkeypatch, obj, name: str) -> list:
+    """Record the arguments of every call of ``obj.name`` (still calling it)."""
+    calls: list = []
+    real = getattr(obj, name)
+
+    def spy(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(obj, name, spy)
+    return calls
+
+
+def test_typed_speed_lands_whole(page, app, monkeypatch) -> None:
+    _tab(page, "Run")
+    calls = _record(monkeypatch, app.runner, "set_speed")
+    _type_slowly(page, _slider_box(page, app.panel["run"].speed), "0.5")
+    assert wait_for(lambda: app.runner.speed == pytest.approx(0.5))
+    page.get_by_text("speed 0.5x").first.wait_for(timeout=10_000)
+    assert [c[0] for c in calls] == [pytest.approx(0.5)], calls  # never 0 or 0.
+    assert "Refused" not in page.inner_text("body")
+    _type_slowly(page, _slider_box(page, app.panel["run"].speed), "1")
+    assert wait_for(lambda: app.runner.speed == 1.0)
+
+
+def test_typed_gain_lands_whole_in_its_units(page, app, monkeypatch) -> None:
     _tab(page, "Controller")
     _select(page, app.panel["controller"].controller, "PID (pid)")
     assert wait_for(lambda: app.runner.controller == "pid")
-    assert wait_for(lambda: ("kp", 0) in app.panel["controller"].gain_inputs)
-    slider = app.panel["controller"].gain_inputs[("kp", 0)]
-    box = _by_handle(page, slider).locator("xpath=..").locator("input:not([type=hidden])").first
-    box.wait_for(timeout=10_000)
-    box.fill("3")  # log10: kp_x = 1000 N/m
-    box.press("Enter")
-    assert wait_for(lambda: app.runner.running_gains("pid").kp[0] == pytest.approx(1000.0))
+    assert wait_for(lambda: ("kp", 0) in app.panel["controller"].gain_numbers)
+    calls = _record(monkeypatch, app.runner, "set_gains")
+    number = app.panel["controller"].gain_numbers[("kp", 0)]
+    # kp_x = 12000 N/m typed as such: 1, 12, 120 are below the range, 1200 is inside it
+    _type_slowly(page, _by_handle(page, number), "12000")
+    assert wait_for(lambda: app.runner.running_gains("pid").kp[0] == 12000.0)
+    assert [c[0].kp[0] for c in calls] == [12000.0], calls  # no prefix ever applied
     assert app.runner.running_gains("pid").kp[1:] == app.runner.default_gains("pid").kp[1:]
-    page.get_by_text("x = 1e+03").first.wait_for(timeout=10_000)
+    slider = app.panel["controller"].gain_inputs[("kp", 0)]
+    assert wait_for(lambda: slider.value == pytest.approx(4.08, abs=0.006))  # it follows
+    assert _by_handle(page, number).input_value() == "12000"
+    assert "Refused" not in page.inner_text("body")
     page.get_by_role("button", name="Reset gains to defaults").click()
     assert wait_for(lambda: app.runner.running_gains("pid") == app.runner.default_gains("pid"))
     assert app.runner.snapshot().state == "running"
+
+
+def test_typed_replay_time(page, app) -> None:
+    assert wait_for(lambda: app.runner.history_span()[1] > 2.5, timeout=60)
+    _tab(page, "Export")
+    page.get_by_text("Replay the recorded history").click()
+    ex = app.panel["export"]
+    assert wait_for(lambda: ex.active and not ex.replay_time.disabled)
+    t0, t1 = app.runner.history_span()
+    want = round(t0 + 1.25, 2)
+    _type_slowly(page, _slider_box(page, ex.replay_time), f"{want:.2f}")
+    assert wait_for(lambda: ex.time == pytest.approx(want))
+    page.get_by_text(f"replay t = {want:.2f} s").first.wait_for(timeout=10_000)
+    page.get_by_text("Replay the recorded history").click()
+    assert wait_for(lambda: not ex.active)
+    _tab(page, "Run")
+    page.get_by_role("button", name="Play").click()
+    assert wait_for(lambda: app.runner.snapshot().state == "running")
 
 
 def test_switching_controller_from_the_page_keeps_running(page, app) -> None:

@@ -103,7 +103,10 @@ def _headline(scs: list[ScenarioState], flags: RunFlags) -> tuple[str, str]:
         return "error", flags.fault
     if not any(s.alive for s in scs):
         stop = p.stop or next(s.stop for s in scs if s.stop)
-        return "stopped", f"{STOP_KINDS.get(stop.kind, stop.kind)}: {stop.message} (press Reset)"
+        kind = STOP_KINDS.get(stop.kind, stop.kind)
+        # the message may begin with the kind already ('diverged at t = ...'): say it once
+        text = stop.message if stop.message.startswith(kind) else f"{kind}: {stop.message}"
+        return "stopped", f"{text} (press Reset)"
     if flags.finished:
         return "finished", f"finished at t = {p.t:.2f} s"
     if flags.playing:

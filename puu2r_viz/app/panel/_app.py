@@ -261,10 +261,12 @@ class AppPanel:
         head, warns = snap.headline, snap.warnings
         badge = BADGES[snap.state]
         rest = head[len(snap.state):] if head.startswith(snap.state) else ": " + head
-        line = f"**{badge}**{rest}  \nt = {snap.t:.2f} s, speed {snap.speed:g}x, "
+        # milliseconds when not running: a Step advances one 1 ms control step
+        t = f"{snap.t:.2f}" if snap.state == "running" else f"{snap.t:.3f}"
+        replay = self.ctx.replay
+        when = f"replay t = {replay.time:.2f} s of {t} s" if replay.active else f"t = {t} s"
+        line = f"**{badge}**{rest}  \n{when}, speed {snap.speed:g}x, "
         line += f"{CONTROLLERS[snap.controller].label}, {snap.trajectory}"
-        if self.ctx.replay.active:
-            line += " (replay)"
         if warns:
             line += "  \n**Warning:** " + ", ".join(warns)
         err = self.ctx.gui_error

@@ -31,6 +31,18 @@ log = logging.getLogger("puu2r_viz.app")
 
 AXES = ("x", "y", "z", "alpha")
 
+SETTLE_SECONDS = 1.0
+"""How long a number typed (or dragged) in the browser must stay unchanged before it is
+taken (s). viser 1.1.1 sends a number box's value on every keystroke and has no commit
+event (its client's NumberInput calls ``setValue`` in ``onChange``), so ``300`` arrives as
+3, 30, 300: a pause of 1 s is longer than a person's gap between keys (0.2-0.5 s) and short
+enough to feel like Enter. Programmatic assignments (``handle.value = v``) apply at once."""
+
+REFUSE_SECONDS = 3.0
+"""A typed value that would be refused (e.g. speed ``0`` on the way to ``0.5``; ``0.`` sends
+nothing new, so the pause before ``5`` is two key gaps) is refused, with its message, only
+once it has stood this long (s): a person has stopped there."""
+
 REFUSED: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError)
 """Exceptions that mean "this input or action was refused" (a message for people)."""
 
@@ -127,6 +139,12 @@ def update_note(note: Any, title: str, body: str, auto_close: float | None = Non
         pass
 
 
+def _timer(seconds: float, fn: Callable[[], None]) -> None:
+    t = threading.Timer(max(seconds, 0.0), fn)
+    t.daemon = True
+    t.start()
+
+
 class NoReplay:
     """The replay seen by components when no component offers one."""
 
@@ -158,8 +176,65 @@ class PanelContext:
         self.replay: Any = NoReplay()
         self.plot_seconds = 5.0
         self.components: list[Component] = []
+        self.settle_seconds = SETTLE_SECONDS
+        """See ``SETTLE_SECONDS``; 0 applies every client value at once."""
+        self.refuse_seconds = REFUSE_SECONDS
+        """See ``REFUSE_SECONDS``."""
         self._quiet = threading.local()
         self._force = threading.Event()
+        self._pending: dict[int, int] = {}
+        self._pending_lock = threading.Lock()
+
+    def settle(self, event: Any, attempt: Callable[[Any, bool], bool]) -> bool:
+        """Hold a client's number until it has been stable ``settle_seconds``, then
+        ``attempt(latest event, final)`` it; an attempt that returns False (the value was
+        refused, nothing changed) is tried once more, with ``final`` True, when the value
+        has been stable ``refuse_seconds``. Returns False if ``event`` is not a client's
+        number (the caller applies it now).
+
+        The pause is measured from viser's ``update_timestamp`` (set when the message
+        arrives), so a busy thread pool does not shorten it; a newer value of the same
+        control cancels the older one's wait.
+        """
+        target = getattr(event, "target", None)
+        value = getattr(target, "value", None)
+        if (self.settle_seconds <= 0 or getattr(event, "client", None) is None
+                or isinstance(value, bool) or not isinstance(value, (int, float))):
+            return False
+        key = id(target)
+        with self._pending_lock:
+            gen = self._pending.get(key, 0) + 1
+            self._pending[key] = gen
+
+        def check() -> None:
+            with self._pending_lock:
+                if self._pending.get(key) != gen:
+                    return  # a newer value of this control has its own timer
+            age = time.time() - float(getattr(target, "update_timestamp", 0.0))
+            if age < self.settle_seconds - 1e-3:
+                _timer(self.settle_seconds - age, check)
+                return
+            final = age >= self.refuse_seconds - 1e-3
+            if final:  # no longer pending: a refusal puts this control back
+                done(gen)
+            if attempt(event, final):
+                done(gen)
+            elif not final:
+                _timer(self.refuse_seconds - age, check)
+
+        def done(g: int) -> None:
+            with self._pending_lock:
+                if self._pending.get(key) == g:
+                    del self._pending[key]
+
+        _timer(self.settle_seconds, check)
+        return True
+
+    def pending(self, handle: Any = None) -> bool:
+        """Whether a typed value (of ``handle``, or of any control) is waiting for its
+        pause: showing the state in that control would overwrite what is being typed."""
+        with self._pending_lock:
+            return id(handle) in self._pending if handle is not None else bool(self._pending)
 
     def set_quiet(self, handle: Any, value: Any) -> None:
         """Assign a GUI value without running its callback (viser calls it synchronously)."""
@@ -289,7 +364,9 @@ class Component:
         """Wrap a callback: skip programmatic updates; on any exception put the controls
         back to what the runner holds (nothing half-applied), log it and tell the client.
 
-        Refused input (ValueError, TypeError, KeyError, OSError: a message for people) is
+        A client's number (slider or number box) is taken only once it has been stable
+        for ``ctx.settle_seconds`` (``PanelContext.settle``): never a prefix of what is being
+        typed. Refused input (ValueError, TypeError, KeyError, OSError: a message for people) is
         logged at INFO, notified as "Refused" and puts back only its own control; anything
         else is a bug: logged with its traceback, notified as "Error", shown in the status
         line, and every control of every component is put back. Neither reaches viser's
@@ -303,17 +380,24 @@ class Component:
         def wrapped(event: Any) -> None:
             if ctx.quiet:
                 return
+            if not ctx.settle(event, apply):
+                apply(event)
+
+        def apply(event: Any, final: bool = True) -> bool:
             target = getattr(event, "target", None)
             refused_value = getattr(target, "value", None)
             try:
                 fn(event)
-            except Reported as rep:
-                log.info("GUI action failed (%s): %s", name, rep.__cause__)
-                self.restore(target, refused_value)
             except REFUSED as exc:
+                if not final:  # nothing changed; maybe a prefix: refuse it only if it stays
+                    log.debug("typed value %r held (%s): %s", refused_value, name, exc)
+                    return False
                 log.info("GUI action refused (%s): %s", name, exc)
                 self.restore(target, refused_value)
                 ctx.notify(event, "Refused", message(exc), color="red")
+            except Reported as rep:
+                log.info("GUI action failed (%s): %s", name, rep.__cause__)
+                self.restore(target, refused_value)
             except Exception as exc:  # noqa: BLE001  a bug must not kill the GUI
                 log.exception("GUI callback %s failed", name)
                 ctx.restore_all()
@@ -325,10 +409,12 @@ class Component:
                     ctx.state_changed(self)
                 except Exception:  # noqa: BLE001  the render loop follows at 5 Hz anyway
                     log.exception("components could not follow %s", name)
+            return True
 
         wrapped.__name__ = name
         return wrapped
 
 
-__all__ = ["AXES", "REFUSED", "Component", "Field", "PanelContext", "Reported",
-           "checked_value", "md_text", "message", "same_value", "update_note"]
+__all__ = ["AXES", "REFUSE_SECONDS", "REFUSED", "SETTLE_SECONDS", "Component", "Field",
+           "PanelContext", "Reported", "checked_value", "md_text", "message", "same_value",
+           "update_note"]

@@ -60,6 +60,20 @@ class SliderSpec:
     def from_slider(self, x: float) -> float:
         return float(10**x) if self.kind == "log" else float(x)
 
+    @property
+    def value_range(self) -> tuple[float, float]:
+        """The range of the gain itself (its units), for the number field."""
+        if self.kind == "log":
+            return float(10**self.lo), float(10**self.hi)
+        return float(self.lo), float(self.hi)
+
+    def marks(self) -> tuple[tuple[float, str], ...] | None:
+        """A log slider's ticks at whole decades, labelled with the gain (not its log)."""
+        if self.kind != "log":
+            return None
+        decades = range(math.ceil(self.lo), math.floor(self.hi) + 1)
+        return tuple((float(d), f"{10.0**d:g}") for d in decades)
+
 
 # Fields whose range is not "a few decades around the default".
 _LINEAR: dict[str, tuple[float, float, float]] = {
@@ -89,6 +103,13 @@ def _fmt(v: float) -> str:
     return f"{v:.3g}"
 
 
+def _number_step(spec: SliderSpec) -> float:
+    """The number field's arrow step: about 1 % of the low end of a log range."""
+    if spec.kind == "log":
+        return float(f"{10**spec.lo:.1g}")
+    return spec.step
+
+
 def controller_label(name: str) -> str:
     """The dropdown label of a controller id: 'AFTSMCO (aftsmco)'."""
     return f"{CONTROLLERS[name].label} ({name})"
@@ -103,7 +124,9 @@ class ControllerTab(Component):
 
     Attributes:
         controller: the dropdown; reset_gains: the button.
-        gain_inputs: per (field, axis) the slider (or checkbox) of the shown controller.
+        gain_inputs: per (field, axis) the slider (or checkbox) of the shown controller
+            (log10 of the gain for a log-scaled gain, ticks labelled with the gain).
+        gain_numbers: per (field, axis) the number field of the gain in its own units.
     """
 
     name = "controller"
@@ -117,6 +140,7 @@ class ControllerTab(Component):
         self._gain_name: str | None = None
         self._shown_gains: Gains | None = None
         self.gain_inputs: dict[GainKey, Any] = {}
+        self.gain_numbers: dict[GainKey, Any] = {}
         self._gain_specs: dict[GainKey, SliderSpec] = {}
 
     def build(self) -> None:
@@ -129,8 +153,9 @@ class ControllerTab(Component):
         self.reset_gains = gui.add_button("Reset gains to defaults", icon=viser.Icon.RESTORE)
         self.reset_gains.on_click(self.callback(self._on_reset_gains))
         gui.add_markdown(
-            "<small>Gains apply at the next control step, the run goes on. Log-scaled "
-            "sliders (label 'log') move log10 of the gain; the label shows the value.</small>")
+            "<small>Gains apply at the next control step, the run goes on. Type a gain in "
+            "its units (taken after a 1 s pause) or drag its slider ('log10' sliders move "
+            "the exponent; ticks show the gain).</small>")
         self._build_gains(enter=False)
 
     def _on_controller(self, event: Any) -> None:
@@ -155,20 +180,17 @@ class ControllerTab(Component):
             h = self.gain_inputs[(fname, axis)]
             spec = self._gain_specs[(fname, axis)]
             old = self.runner.gains(name)
-            try:
-                if spec.kind == "bool":
-                    value: Any = bool(h.value)
-                else:
-                    x = self.value(h, f"{fname}{'' if axis is None else '_' + AXES[axis]}")
-                    value = spec.from_slider(x)
-                new = replace_gain(old, fname, axis, value)
-                self.runner.set_gains(new, name)
-                self._shown_gains = new
-            except Exception:
-                self.show_gains(old)  # put the slider back
-                raise
-        if spec.kind != "bool":
-            h.label = self._label(fname, axis, value)
+            label = f"{fname}{'' if axis is None else '_' + AXES[axis]}"
+            # a refusal changes nothing here: the callback wrapper puts the control back
+            if spec.kind == "bool":
+                value: Any = bool(h.value)
+            elif getattr(event, "target", None) is self.gain_numbers.get((fname, axis)):
+                value = self.value(self.gain_numbers[(fname, axis)], label)
+            else:
+                value = spec.from_slider(self.value(h, label))
+            new = replace_gain(old, fname, axis, value)
+            self.runner.set_gains(new, name)
+            self.show_gains(new)  # the other widget of this gain follows
 
     # ------------------------------------------------------------------ gain sliders
     def _build_gains(self, enter: bool = True) -> None:
@@ -189,7 +211,7 @@ class ControllerTab(Component):
         gains = self.runner.gains(name)
         docs = field_docs(cls)
         defaults = cls()
-        self.gain_inputs, self._gain_specs = {}, {}
+        self.gain_inputs, self.gain_numbers, self._gain_specs = {}, {}, {}
         self._gain_name, self._shown_gains = name, gains
         with gui.add_folder(f"Gains of {CONTROLLERS[name].label}") as self._gain_folder:
             for k, f in enumerate(dataclasses.fields(cls)):
@@ -203,10 +225,7 @@ class ControllerTab(Component):
                     self.gain_inputs[(f.name, None)] = h
                     continue
                 per_axis = isinstance(default, tuple)
-                kinds = {slider_spec(f.name, d).kind
-                         for d in (default if per_axis else (default,))}
-                tag = " (log)" if kinds == {"log"} else ""
-                with gui.add_folder(f"{f.name}{tag}", expand_by_default=k < 2):
+                with gui.add_folder(f.name, expand_by_default=k < 2):
                     if hint:
                         gui.add_markdown(f"<small>{hint}</small>")
                     for axis, a in enumerate(AXES if per_axis else (f.name,)):
@@ -215,25 +234,38 @@ class ControllerTab(Component):
                         v = value[axis] if per_axis else value
                         key = (f.name, axis if per_axis else None)
                         spec = self._gain_specs[key] = slider_spec(f.name, d)
-                        h = gui.add_slider(f"{a} = {_fmt(v)}", spec.lo, spec.hi, spec.step,
-                                           spec.to_slider(v))
-                        h.on_update(self.callback(functools.partial(self._on_gain, name, *key)))
+                        cb = self.callback(functools.partial(self._on_gain, name, *key))
+                        lo, hi = spec.value_range
+                        n = gui.add_number(a, float(v), min=lo, max=hi,
+                                           step=_number_step(spec),
+                                           hint=f"{a}: {_fmt(lo)} to {_fmt(hi)} (typed, taken "
+                                                "after a 1 s pause)")
+                        n.on_update(cb)
+                        self.gain_numbers[key] = n
+                        h = gui.add_slider(f"{a} log10" if spec.kind == "log" else f"{a} slide",
+                                           spec.lo, spec.hi, spec.step, spec.to_slider(v),
+                                           marks=spec.marks())
+                        h.on_update(cb)
                         self.gain_inputs[key] = h
 
-    def _label(self, fname: str, axis: int | None, v: float) -> str:
-        return f"{AXES[axis] if axis is not None else fname} = {_fmt(v)}"
-
     def show_gains(self, gains: Gains) -> None:
-        """Every gain slider (quietly) and its label from ``gains``."""
+        """Every gain slider and number field (quietly) from ``gains``, but those holding a
+        value still being typed (it lands after its pause)."""
+        ctx = self.ctx
+
+        def show(h: Any, v: Any) -> None:
+            if not ctx.pending(h):
+                ctx.set_quiet(h, v)
+
         for (fname, axis), h in self.gain_inputs.items():
             v = getattr(gains, fname)
             spec = self._gain_specs[(fname, axis)]
             if spec.kind == "bool":
-                self.ctx.set_quiet(h, bool(v))
+                show(h, bool(v))
                 continue
             v = v[axis] if isinstance(v, tuple) else v
-            self.ctx.set_quiet(h, spec.to_slider(v))
-            h.label = self._label(fname, axis, v)
+            show(h, spec.to_slider(v))
+            show(self.gain_numbers[(fname, axis)], float(v))
         self._shown_gains = gains
 
     # ------------------------------------------------------------------ state
@@ -241,7 +273,8 @@ class ControllerTab(Component):
         self.put(self.controller, controller_label(snap.controller))
         with self._gain_lock:
             if (self.gain_inputs and self._gain_name == snap.controller
-                    and self.restoring(self.gain_inputs.values())):
+                    and self.restoring([*self.gain_inputs.values(),
+                                        *self.gain_numbers.values()])):
                 self.show_gains(snap.gains)
 
     def follow(self, snap: Snapshot) -> None:

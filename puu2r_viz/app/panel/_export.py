@@ -39,6 +39,7 @@ class ExportTab(Component):
         self.export_dir = Path(export_dir)
         self.last_export: Any = None
         self._export_lock = threading.Lock()
+        self._time = 0.0
 
     def build(self) -> None:
         gui = self.ctx.server.gui
@@ -67,8 +68,9 @@ class ExportTab(Component):
 
     @property
     def time(self) -> float:
-        """The scrubber's time (s)."""
-        return float(self.replay_time.value)
+        """The replayed time (s): the scrubber's last taken value (not a prefix being
+        typed)."""
+        return self._time
 
     def leave(self, event: Any) -> None:
         """Turn the replay off (a run command from another tab)."""
@@ -85,17 +87,20 @@ class ExportTab(Component):
                 raise ValueError("nothing recorded yet")
             self.replay_time.min, self.replay_time.max = t0, t1
             self.ctx.set_quiet(self.replay_time, t1)
+            self._time = t1
         self.replay_time.disabled = not on
         self.ctx.redraw()
 
     def _on_replay_time(self, event: Any) -> None:
-        self.read(self.replay_time, REPLAY_TIME)
+        self._time = self.read(self.replay_time, REPLAY_TIME)
         self.ctx.redraw()
 
     def sync(self, snap: Snapshot) -> None:
         rt = self.replay_time
         if not np.isfinite(rt.value) or not rt.min <= rt.value <= rt.max:
             self.put(rt, rt.max)
+        elif self.restoring([rt]):
+            self.put(rt, self._time)
 
     # ------------------------------------------------------------------ export
     def _on_export(self, event: Any) -> None:
