@@ -49,6 +49,27 @@ FORCE_COLORS: tuple[RGB, RGB, RGB, RGB] = ((224, 138, 40), (70, 120, 190), (140,
 """Actuator forces tau_1..4 in plots."""
 
 
+WORKSPACE_SCALE: tuple[RGB, ...] = ((253, 231, 37), (94, 201, 98), (33, 145, 140),
+                                    (59, 82, 139), (68, 1, 84))
+"""The workspace overlay's colour scale (viridis), from good (well conditioned, far from a
+constraint singularity) to bad."""
+
+DESIRED_PATH: RGB = DESIRED
+"""The desired path line (same colour as the desired ghost)."""
+
+
+def scale_colors(v: object) -> object:
+    """RGB 0-255 (..., 3) uint8 of values ``v`` in [0, 1] (0 good, 1 bad) on
+    ``WORKSPACE_SCALE``, linear between its stops (values outside are clipped)."""
+    import numpy as np
+
+    x = np.clip(np.asarray(v, dtype=float), 0.0, 1.0) * (len(WORKSPACE_SCALE) - 1)
+    stops = np.asarray(WORKSPACE_SCALE, dtype=float)
+    k = np.minimum(x.astype(int), len(WORKSPACE_SCALE) - 2)
+    f = (x - k)[..., None]
+    return np.round(stops[k] * (1 - f) + stops[k + 1] * f).astype(np.uint8)
+
+
 def controller_color(name: str) -> RGB:
     """The colour of a controller id or variant name."""
     return CONTROLLER_COLORS.get(name, OTHER_CONTROLLER)
@@ -59,6 +80,6 @@ def hex_color(rgb: RGB) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 
 
-__all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "DESIRED", "FORCE_COLORS", "OTHER_CONTROLLER",
-           "PART_COLORS", "RGB", "SATURATED", "TRACE", "WARNING_TINT", "controller_color",
-           "hex_color"]
+__all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "DESIRED", "DESIRED_PATH", "FORCE_COLORS",
+           "OTHER_CONTROLLER", "PART_COLORS", "RGB", "SATURATED", "TRACE", "WARNING_TINT",
+           "WORKSPACE_SCALE", "controller_color", "hex_color", "scale_colors"]

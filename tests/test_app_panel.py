@@ -276,3 +276,51 @@ def test_ctrl_c_stops_cleanly() -> None:
             proc.kill()
     assert proc.returncode == 0, rest
     assert "puu2r-viz stopped" in rest and "Traceback" not in rest
+
+
+def test_geometry_tab_restarts_on_a_new_mechanism_and_refuses_a_bad_one(app) -> None:
+    p, r = app.panel, app.runner
+    g = p["geometry"]
+    before = r.params
+    g.inputs["L"].value = 550.0  # mm
+    assert r.params.L == pytest.approx(0.55) and r.params.W == before.W
+    assert p.params is r.params and p.ctx.params is r.params  # the scene follows
+    assert wait_for(lambda: r.snapshot().t > 0.05)  # runs on it
+    sim = r.call_locked(lambda: r._primary.sim)
+    assert sim.nominal.L == pytest.approx(0.55)  # the plant's mechanism
+    assert sim.controller.nominal.L == pytest.approx(0.55)  # the controller's model
+    good = r.params
+    g.inputs["L"].value = 200.0  # the arms cannot reach home: refused, nothing changed
+    assert r.params is good
+    assert g.inputs["L"].value == pytest.approx(550.0)  # put back
+    g.reset.value = True
+    assert r.params == dataclasses.replace(good, L=before.L)
+    assert g.inputs["L"].value == pytest.approx(before.L * 1e3)
+
+
+def test_view_tab_workspace_overlay_and_plot_window(app) -> None:
+    from puu2r_viz.app.panel._view import GRID, margin_badness, workspace_grid
+    from puu2r_viz.model import workspace_margins
+
+    p, r = app.panel, app.runner
+    v = p["view"]
+    v.window.value = "30"
+    assert p.ctx.plot_seconds == 30.0
+    v.window.value = "5"
+    v.workspace.value = True
+    assert wait_for(lambda: v.computed > 0 and v.cloud.visible)
+    n = len(v.cloud.points)
+    assert 0 < n <= int(np.prod(GRID))  # one bounded node
+    # the overlay shows exactly the reachable grid points (a second route: the margins)
+    X = np.asarray(r.snapshot().scenarios[0].X)
+    grid = workspace_grid(X)
+    m = workspace_margins(r.params, grid)
+    reach = m.reachable & np.all(m.stroke >= 0, axis=-1)
+    ok, bad = margin_badness(r.params, grid, "cond(J)")
+    assert (ok == reach).all() and abs(int(reach.sum()) - n) <= int(0.2 * n)
+    assert ((bad >= 0) & (bad <= 1)).all()
+    v.colour_by.value = "constraint margin"
+    c0 = v.computed
+    assert wait_for(lambda: v.computed > c0)
+    v.workspace.value = False
+    assert not v.cloud.visible

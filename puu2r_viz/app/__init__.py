@@ -108,6 +108,7 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
             kwargs.update(plant=cfg.plant, disturbance=cfg.disturbance)
         except ImportError:
             pass
+    kwargs.setdefault("loop", False)  # a finite run ends and says so; looping is a choice
     kwargs.update(runner_kwargs)
     check_meshes()  # a broken install says which file, before anything is bound
     runner = SimulationRunner(playing=playing, **kwargs)

@@ -17,7 +17,7 @@ import viser
 import viser.transforms as vtf
 from numpy.typing import NDArray
 
-from ..colors import PART_COLORS, RGB, SATURATED, TRACE, WARNING_TINT
+from ..colors import DESIRED, PART_COLORS, RGB, SATURATED, TRACE, WARNING_TINT
 from ..model import RAIL_DIRECTIONS, MechanismParams, MechanismPoints, mechanism_points
 
 _PACKAGE_MESHES = Path(__file__).resolve().parents[1] / "meshes"
@@ -86,6 +86,77 @@ def _wxyz_from_columns(x: NDArray[np.float64], y: NDArray[np.float64],
     return vtf.SO3.from_matrix(np.stack([x, y, z], axis=-1)).wxyz
 
 
+class _Parts:
+    """Adds the meshes of one view: names under its prefix, its colour and opacity."""
+
+    def __init__(self, scene: viser.SceneApi, prefix: str, color: RGB | None,
+                 opacity: float | None, mesh_dir: Path):
+        self.scene, self.prefix, self.color = scene, prefix, color
+        self.opacity, self.mesh_dir = opacity, mesh_dir
+
+    def name(self, part: str) -> str:
+        return f"{self.prefix}/{part}"
+
+    def colour(self, part: str) -> RGB:
+        return self.color if self.color is not None else COLORS[part]
+
+    def mesh(self, part: str) -> dict:
+        m = load_mesh(part, self.mesh_dir)
+        shadow = self.opacity is None
+        return dict(vertices=m.vertices, faces=m.faces, opacity=self.opacity,
+                    cast_shadow=shadow, receive_shadow=shadow)
+
+    def batched(self, node: str, part: str, n: int, **kwargs) -> viser.BatchedMeshHandle:
+        kwargs.setdefault("batched_wxyzs", np.tile([1.0, 0, 0, 0], (n, 1)))
+        kwargs.setdefault("batched_positions", np.zeros((n, 3)))
+        kwargs.setdefault("batched_colors", self.colour(part))
+        return self.scene.add_batched_meshes_simple(self.name(node), **kwargs,
+                                                    **self.mesh(part))
+
+
+def _slider_wxyz(params: MechanismParams) -> NDArray[np.float64]:
+    """(4, 4) orientations of rails and sliders: the rail mesh (built along +X for q > 0)
+    turned onto u_i, and by pi more for the negative-stroke rails 1, 4."""
+    u = RAIL_DIRECTIONS
+    negative = params.stroke_limits()[:, 1] < 0
+    return _wxyz_rz(np.arctan2(u[:, 1], u[:, 0]) + np.where(negative, np.pi, 0))
+
+
+def _add_static_parts(parts: _Parts, params: MechanismParams,
+                      slider_wxyz: NDArray[np.float64]) -> tuple:
+    """The fixed frame and the four rails (at c_i, from the home pose)."""
+    home = mechanism_points(params, params.home_pose)
+    rail_zero = home.A - home.q[:, None] * RAIL_DIRECTIONS  # c_i
+    base = parts.scene.add_mesh_simple(parts.name("base_frame"),
+                                       color=parts.colour("base_frame"),
+                                       **parts.mesh("base_frame"))
+    rails = parts.batched("rails", "rail", 4, batched_wxyzs=slider_wxyz,
+                          batched_positions=rail_zero)
+    return base, rails
+
+
+def _add_moving_parts(parts: _Parts, params: MechanismParams,
+                      slider_wxyz: NDArray[np.float64]) -> tuple:
+    """Sliders, U joints, arms (scaled by L), bars (by r, s), R joints, platform (by e)."""
+    sliders = parts.batched("sliders", "slider", 4, batched_wxyzs=slider_wxyz,
+                            batched_colors=np.tile(np.array(parts.colour("slider"), np.uint8),
+                                                   (4, 1)))
+    # Joints 0-3 lower (at A_i), 4-7 upper (at B_i): both U joints of an arm share axes.
+    ujoints = parts.batched("ujoints", "ujoint", 8)
+    arms = parts.batched("arms", "arm", 4,
+                         batched_scales=np.tile([1.0, 1.0, params.L / _MESH_L], (4, 1)))
+    # Bar 2 is bar 1 turned by pi about Z; both only translate.
+    bars = parts.batched("bars", "lateral_bar", 2,
+                         batched_wxyzs=_wxyz_rz(np.array([0.0, np.pi])),
+                         batched_scales=np.tile([params.r / _MESH_R, params.s / _MESH_S, 1.0],
+                                                (2, 1)))
+    rjoints = parts.batched("rjoints", "rjoint", 2)
+    platform = parts.scene.add_mesh_simple(
+        parts.name("platform"), color=parts.colour("platform"),
+        scale=(1.0, params.e / _MESH_E, 1.0), **parts.mesh("platform"))
+    return sliders, ujoints, arms, bars, rjoints, platform
+
+
 class MechanismView:
     """The mechanism drawn in a viser scene: base, rails, sliders, U joints, arms,
     lateral bars, R joints and the moving platform with its tool frame.
@@ -120,78 +191,36 @@ class MechanismView:
         self._prefix = prefix.rstrip("/")
         self._L = float(params.L)
         self._ghost_color = color
-
-        def mesh_kwargs(part: str) -> dict:
-            m = load_mesh(part, mesh_dir)
-            return dict(vertices=m.vertices, faces=m.faces, opacity=opacity,
-                        cast_shadow=opacity is None, receive_shadow=opacity is None)
-
-        def colour(part: str) -> RGB:
-            return color if color is not None else COLORS[part]
-
-        def name(part: str) -> str:
-            return f"{self._prefix}/{part}"
-
-        ident4 = np.tile([1.0, 0, 0, 0], (4, 1))
-        zeros4 = np.zeros((4, 3))
-        # Rails and sliders keep one orientation: the rail mesh (built along +X for q > 0)
-        # turned onto u_i, and by pi more for the negative-stroke rails 1, 4.
-        u = RAIL_DIRECTIONS
-        negative = params.stroke_limits()[:, 1] < 0
-        slider_wxyz = _wxyz_rz(np.arctan2(u[:, 1], u[:, 0]) + np.where(negative, np.pi, 0))
-
+        parts = _Parts(scene, self._prefix, color, opacity, mesh_dir)
+        slider_wxyz = _slider_wxyz(params)
         self.base = self.rails = None
         if static_parts:
-            home = mechanism_points(params, params.home_pose)
-            rail_zero = home.A - home.q[:, None] * u  # c_i
-            self.base = scene.add_mesh_simple(name("base_frame"), color=colour("base_frame"),
-                                              **mesh_kwargs("base_frame"))
-            self.rails = scene.add_batched_meshes_simple(
-                name("rails"), batched_wxyzs=slider_wxyz,
-                batched_positions=rail_zero, batched_colors=colour("rail"),
-                **mesh_kwargs("rail"))
-
-        self.sliders = scene.add_batched_meshes_simple(
-            name("sliders"), batched_wxyzs=slider_wxyz, batched_positions=zeros4,
-            batched_colors=np.tile(np.array(colour("slider"), np.uint8), (4, 1)),
-            **mesh_kwargs("slider"))
-        # Joints 0-3 lower (at A_i), 4-7 upper (at B_i): both U joints of an arm share axes.
-        self.ujoints = scene.add_batched_meshes_simple(
-            name("ujoints"), batched_wxyzs=np.tile([1.0, 0, 0, 0], (8, 1)),
-            batched_positions=np.zeros((8, 3)), batched_colors=colour("ujoint"),
-            **mesh_kwargs("ujoint"))
-        self.arms = scene.add_batched_meshes_simple(
-            name("arms"), batched_wxyzs=ident4, batched_positions=zeros4,
-            batched_scales=np.tile([1.0, 1.0, self._L / _MESH_L], (4, 1)),
-            batched_colors=colour("arm"), **mesh_kwargs("arm"))
-        # Bar 2 is bar 1 turned by pi about Z; both only translate.
-        self.bars = scene.add_batched_meshes_simple(
-            name("bars"), batched_wxyzs=_wxyz_rz(np.array([0.0, np.pi])),
-            batched_positions=np.zeros((2, 3)),
-            batched_scales=np.tile([params.r / _MESH_R, params.s / _MESH_S, 1.0], (2, 1)),
-            batched_colors=colour("lateral_bar"), **mesh_kwargs("lateral_bar"))
-        self.rjoints = scene.add_batched_meshes_simple(
-            name("rjoints"), batched_wxyzs=np.tile([1.0, 0, 0, 0], (2, 1)),
-            batched_positions=np.zeros((2, 3)), batched_colors=colour("rjoint"),
-            **mesh_kwargs("rjoint"))
-        self.platform = scene.add_mesh_simple(
-            name("platform"), color=colour("platform"), scale=(1.0, params.e / _MESH_E, 1.0),
-            **mesh_kwargs("platform"))
+            self.base, self.rails = _add_static_parts(parts, params, slider_wxyz)
+        (self.sliders, self.ujoints, self.arms, self.bars, self.rjoints,
+         self.platform) = _add_moving_parts(parts, params, slider_wxyz)
         # The tool frame sits at p, the task point, and turns with the platform.
         self.tool_frame = scene.add_frame(
-            name("tool_frame"), axes_length=0.06, axes_radius=0.003, origin_radius=0.006,
-            visible=color is None)
-
+            parts.name("tool_frame"), axes_length=0.06, axes_radius=0.003,
+            origin_radius=0.006, visible=color is None)
         self.path = scene.add_line_segments(
-            name("path"), points=np.zeros((1, 2, 3)), colors=(40, 90, 230), thickness=0.003,
+            parts.name("path"), points=np.zeros((1, 2, 3)), colors=DESIRED, thickness=0.003,
             visible=False)
         self.trace = scene.add_line_segments(
-            name("trace"), points=np.zeros((1, 2, 3)), colors=TRACE, thickness=0.003,
+            parts.name("trace"), points=np.zeros((1, 2, 3)), colors=TRACE, thickness=0.003,
             visible=False)
         self._trace_buf = np.zeros((0, 3))
         self._trace_capacity = int(trace_capacity)
         self._trace_min_step = 5e-4
         self._warning = False
+        self.path_missing = True
+        """No path drawn since this view was built (the panel then draws it)."""
+
+    def remove(self) -> None:
+        """Remove every node of this view from the scene."""
+        for h in (self.base, self.rails, self.sliders, self.ujoints, self.arms, self.bars,
+                  self.rjoints, self.platform, self.tool_frame, self.path, self.trace):
+            if h is not None:
+                h.remove()
 
     # -- per frame -------------------------------------------------------------------
 
@@ -242,6 +271,7 @@ class MechanismView:
     def set_path(self, points: NDArray[np.float64] | None) -> None:
         """Show the desired trajectory as a polyline through (N, 3) points (m); None hides it."""
         _set_polyline(self.path, points)
+        self.path_missing = False
 
     def trace_append(self, point: NDArray[np.float64]) -> None:
         """Append the tool point (3,) to the trace (a ring of the last ``trace_capacity``
@@ -283,7 +313,8 @@ def configure_scene(server: viser.ViserServer) -> None:
         "/floor", width=2.0, height=2.0, cell_size=0.1, section_size=0.5,
         position=(0.0, 0.0, -0.55), shadow_opacity=0.1)
     cam = server.initial_camera
-    # Looking slightly right of the mechanism keeps it clear of the control panel.
-    cam.position = (1.45, -1.6, 0.55)
-    cam.look_at = (0.16, 0.12, -0.2)
+    # The View tab's "Iso" preset: the arms, bars and platform fill the view (the frame,
+    # 1.7 m wide, is cut at the edges)
+    cam.position = (0.85, -0.95, 0.35)
+    cam.look_at = (0.0, 0.0, -0.2)
     cam.fov = np.deg2rad(45.0)

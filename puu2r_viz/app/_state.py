@@ -368,6 +368,31 @@ class SimulationRunner:
     def compare(self) -> bool:
         return self._compare
 
+    def set_params(self, params: MechanismParams) -> None:
+        """Run on another mechanism (W, L, e, r, s, strokes): the plant and every
+        controller's nominal model take it, the run restarts at t = 0 with the same
+        reference name, controllers, gains and settings.
+
+        Raises:
+            WorkspaceError: the reference is not reachable on it (nothing changed).
+            TypeError: not a MechanismParams.
+        """
+        if not isinstance(params, MechanismParams):
+            raise TypeError(f"expected MechanismParams, got {type(params).__name__}")
+        with self._lock:
+            old = (self.params, self._ref, self._sc)
+            try:
+                self.params = params
+                self._ref = Reference(params, self._ref.name)
+                self._ref.id = old[1].id + 1  # the view redraws the path
+                names = self._sc.names()
+                self._sc = Scenarios(params, self.sim_config, self._capacity)
+                self._sc.items = [self._new_scenario(n) for n in names]
+            except Exception:
+                self.params, self._ref, self._sc = old
+                raise
+            self._reset_locked()
+
     def set_compare(self, on: bool) -> None:
         """Compare mode: PID, SMC and AFTSMCO (plus the selected controller) side by side on
         the same reference and disturbance, restarted together at t = 0. Off: the primary

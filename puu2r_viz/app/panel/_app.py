@@ -27,9 +27,11 @@ from .._state import SimulationRunner, Snapshot
 from ._base import Component, PanelContext, md_text, message
 from ._controller import ControllerTab
 from ._export import ExportTab
+from ._geometry import GeometryTab
 from ._plant import PlantTab
 from ._plots import PlotsTab
 from ._run import RunTab
+from ._view import ViewTab
 
 log = logging.getLogger("puu2r_viz.app")
 ERROR_SECONDS = 30.0
@@ -41,8 +43,8 @@ ComponentFactory = Callable[[PanelContext], Component]
 
 
 def default_components(export_dir: str | Path = "exports") -> tuple[ComponentFactory, ...]:
-    """The app's tabs, in order: Run, Controller, Plant, Plots, Export."""
-    return (RunTab, ControllerTab, PlantTab, PlotsTab,
+    """The app's tabs, in order: Run, Controller, Plant, Plots, View, Geometry, Export."""
+    return (RunTab, ControllerTab, PlantTab, PlotsTab, ViewTab, GeometryTab,
             functools.partial(ExportTab, export_dir=export_dir))
 
 
@@ -74,7 +76,9 @@ class AppPanel:
         """Scene updates sent so far (for the measured rate)."""
         self._frame_times: list[float] = []
         configure_scene(server)
+        self._scene_lock = threading.RLock()
         self._build_scene()
+        self.ctx.rebuild_scene = self.rebuild_scene
         gui = server.gui
         gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
         self.status = gui.add_markdown("**starting**")
@@ -92,6 +96,16 @@ class AppPanel:
         return self.components[name]
 
     # ------------------------------------------------------------------ scene
+    def rebuild_scene(self) -> None:
+        """Rebuild the 3-D views on the runner's mechanism (after a geometry change): the
+        same node names, so the scene does not grow."""
+        with self._scene_lock:
+            for v in (self.view, self.desired, *self.ghosts.values()):
+                v.remove()
+            self.params = self.ctx.params = self.runner.params
+            self._build_scene()
+        self.ctx.redraw()
+
     def _build_scene(self) -> None:
         sc = self.server.scene
         self.view = MechanismView(sc, self.params, prefix="/mechanism")
@@ -116,6 +130,10 @@ class AppPanel:
             return None
 
     def _draw(self, snap: Snapshot) -> None:
+        with self._scene_lock:
+            self._draw_locked(snap)
+
+    def _draw_locked(self, snap: Snapshot) -> None:
         p = snap.scenarios[0]
         pts, ref_pts = self._points(p.X), self._points(p.ref)
         others = snap.scenarios[1:]
@@ -149,7 +167,7 @@ class AppPanel:
         poses = self.runner.recorded_poses(t)
         if not poses:
             return
-        with self.server.atomic():
+        with self._scene_lock, self.server.atomic():
             name, X, ref, sat = poses[0]
             pts, ref_pts = self._points(X), self._points(ref)
             if pts is not None:
@@ -210,12 +228,14 @@ class AppPanel:
                 self._stop.wait(rest)
 
     def _frame(self, snap: Snapshot, forced: bool, seen: dict[str, Any]) -> None:
-        if snap.traj_id != seen["traj"]:
-            self.view.set_path(self.runner.reference_path())
+        if snap.traj_id != seen["traj"] or self.view.path_missing:
+            with self._scene_lock:
+                self.view.set_path(self.runner.reference_path())
             seen["traj"] = snap.traj_id
         if snap.run_id != seen["run"]:
-            for v in (self.view, *self.ghosts.values()):
-                v.trace_clear()
+            with self._scene_lock:
+                for v in (self.view, *self.ghosts.values()):
+                    v.trace_clear()
             seen["run"] = snap.run_id
         replay = self.ctx.replay
         if replay.active:

@@ -15,7 +15,7 @@ import math
 import re
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -128,6 +128,15 @@ class Field:
                               **kwargs)
 
 
+def swatch(rgb: Sequence[int], text: str = "") -> str:
+    """An inline colour square (HTML for a markdown element), then ``text``."""
+    r, g, b = (int(c) for c in rgb)
+    box = (f'<span style="display:inline-block;width:0.9em;height:0.9em;'
+           f'background:rgb({r},{g},{b});border:1px solid #555;vertical-align:middle">'
+           '</span>')
+    return f"{box} {text}" if text else box
+
+
 def update_note(note: Any, title: str, body: str, auto_close: float | None = None) -> None:
     """Turn a loading notification into a final one (ignored if its client went away)."""
     try:
@@ -164,7 +173,7 @@ class PanelContext:
         gui_error: the last internal error (text, monotonic time), shown in the status.
         replay: the replay state (``active``, ``time``, ``leave(event)``), set by the
             component that offers it (the Export tab).
-        plot_seconds: the time window of the live plots (s).
+        plot_seconds: the time window of the live plots (s); plot_skip: see below.
     """
 
     def __init__(self, server: viser.ViserServer, runner: SimulationRunner):
@@ -175,6 +184,10 @@ class PanelContext:
         self.gui_error: tuple[str, float] | None = None
         self.replay: Any = NoReplay()
         self.plot_seconds = 5.0
+        self.plot_skip = 1.0
+        """Seconds from t = 0 that the live plots' y scales ignore (the start transient)."""
+        self.rebuild_scene: Callable[[], None] = lambda: None
+        """Rebuild the 3-D views on ``runner.params`` (set by ``AppPanel``)."""
         self.components: list[Component] = []
         self.settle_seconds = SETTLE_SECONDS
         """See ``SETTLE_SECONDS``; 0 applies every client value at once."""
@@ -417,4 +430,4 @@ class Component:
 
 __all__ = ["AXES", "REFUSE_SECONDS", "REFUSED", "SETTLE_SECONDS", "Component", "Field",
            "PanelContext", "Reported", "checked_value", "md_text", "message", "same_value",
-           "update_note"]
+           "swatch", "update_note"]

@@ -42,8 +42,11 @@ class LivePlot:
 
     def __init__(self, gui: viser.GuiApi, title: str, labels: Sequence[str],
                  strokes: Sequence[str], yrange: float, *, seconds: float = 5.0,
-                 fixed: bool = False, dashed: tuple[int, ...] = ()):
+                 fixed: bool = False, dashed: tuple[int, ...] = (), settings: Any = None):
         self.seconds, self.yrange, self.fixed = seconds, yrange, fixed
+        self.settings = settings
+        """An object with ``plot_seconds`` (the window, s) and ``plot_skip`` (s from t = 0
+        the y scale ignores), read at every ``set`` (the panel's context), or None."""
         x = np.array([-seconds, 0.0])
         data = (x,) + tuple(np.zeros(2) for _ in labels)
         series: list[dict[str, Any]] = [{"label": "t - now (s)"}]
@@ -57,17 +60,25 @@ class LivePlot:
             data, tuple(series), title=title, aspect=1.7,
             scales=_scales(seconds, yrange), legend={"show": True}, cursor={"show": False})
 
-    def set(self, t: np.ndarray, ys: list[np.ndarray]) -> None:
-        """New data: t (n,) s relative to now, ys series of (n,) values."""
-        finite = np.concatenate([y[np.isfinite(y)] for y in ys]) if ys else np.zeros(1)
+    def set(self, t: np.ndarray, ys: list[np.ndarray], now: float | None = None) -> None:
+        """New data: t (n,) s relative to now, ys series of (n,) values; ``now`` (s) is the
+        run time of t = 0, for the y scale to ignore the start transient."""
+        seconds = float(getattr(self.settings, "plot_seconds", self.seconds))
+        skip = float(getattr(self.settings, "plot_skip", 0.0))
+        rescale = seconds != self.seconds
+        self.seconds = seconds
+        keep = np.ones(len(t), bool) if now is None or skip <= 0 else t + now >= skip
+        parts = [y[keep & np.isfinite(y)] for y in ys]
+        finite = np.concatenate(parts) if parts else np.zeros(0)
         if not self.fixed and finite.size:
             peak = float(np.max(np.abs(finite))) * 1.1
             r = self.yrange
             if peak > r or peak < 0.2 * r:  # change the fixed range rarely
                 r = _nice(max(peak, 1e-6))
-                if r != self.yrange:
-                    self.yrange = r
-                    self.handle.scales = _scales(self.seconds, r)
+                rescale |= r != self.yrange
+                self.yrange = r
+        if rescale:
+            self.handle.scales = _scales(self.seconds, self.yrange)
         # contiguous float64 copies: viser ships the raw buffers (a strided column would not)
         self.handle.data = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (t, *ys))
 

@@ -9,10 +9,10 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
-from ...colors import controller_color, hex_color
+from ...colors import TRACE, controller_color, hex_color
 from ...control import CONTROLLERS
 from .._state import TRAJECTORIES, Snapshot
-from ._base import AXES, Component, Field, PanelContext
+from ._base import AXES, Component, Field, PanelContext, swatch
 from ._plot import AXIS_STROKES, LivePlot, PlotData
 
 SPEED = Field("speed", "Speed", "x", 0.1, 4.0, 0.1,
@@ -21,18 +21,23 @@ RUN_COMMANDS = ("Play", "Pause", "Step", "Reset")
 
 
 def figures_md(snap: Snapshot) -> str:
-    """The figures table of every scenario (markdown)."""
-    rows = ["| | Jc | Jc t>1s | max e xyz mm | max e alpha mrad | chatter N |",
-            "|---|---|---|---|---|---|"]
-    for s in snap.scenarios:
+    """The figures table of every scenario (markdown), each row with the colour it is
+    drawn in (the primary: its actual trace; the others: their compare ghosts), and the
+    span of time the figures cover."""
+    rows = ["| | | Jc | Jc t>1s | max e xyz mm | max e alpha mrad | chatter N |",
+            "|---|---|---|---|---|---|---|"]
+    for k, s in enumerate(snap.scenarios):
         f = s.figures
         after = f["jc_after_1s"]
         me = f["max_error_mm"]
         label = s.label + ("" if s.alive else " (stopped)")
-        rows.append(f"| {label} | {f['jc'] * 1e3:.3f} | "
+        colour = TRACE if k == 0 else controller_color(s.name)
+        rows.append(f"| {swatch(colour)} | {label} | {f['jc'] * 1e3:.3f} | "
                     f"{'-' if after is None else f'{after * 1e3:.3f}'} | "
                     f"{max(me[:3]):.2f} | {me[3]:.1f} | {f['chattering']:.3f} |")
-    return "<small>Jc x 1000 (SI: m, rad)</small>\n\n" + "\n".join(rows)
+    t_end = max(s.t for s in snap.scenarios) if snap.scenarios else 0.0
+    return (f"<small>Over t = 0 to {t_end:.2f} s of this run; Jc x 1000 (SI: m, rad)"
+            "</small>\n\n" + "\n".join(rows))
 
 
 class RunTab(Component):
@@ -46,6 +51,7 @@ class RunTab(Component):
     def __init__(self, ctx: PanelContext):
         super().__init__(ctx)
         self.cmp_plot: LivePlot | None = None
+        self._cmp_plots: dict[tuple[str, ...], LivePlot] = {}
         self._cmp_names: tuple[str, ...] = ()
         self._last_figures = ""
 
@@ -56,7 +62,10 @@ class RunTab(Component):
             self.run_buttons.on_click(self.callback(self._on_run_button))
             self.speed = SPEED.add(gui, r.speed)
             self.speed.on_update(self.callback(self._on_speed))
-            self.loop = gui.add_checkbox("Loop finite runs", r.loop)
+            self.loop = gui.add_checkbox(
+                "Loop finite runs", r.loop,
+                hint="Off: a finite run stops at its end and says so (FINISHED); press "
+                     "Play to run it again. On: it restarts at t = 0.")
             self.loop.on_update(self.callback(self._on_loop))
             self.compare = gui.add_checkbox(
                 "Compare mode", r.compare,
@@ -68,14 +77,14 @@ class RunTab(Component):
                                                initial_value=TRAJECTORIES[r.trajectory_name])
             self.trajectory.on_update(self.callback(self._on_trajectory))
             self.target_hint = gui.add_markdown(
-                "Drag the gizmo (arrows: move, rings: turn about Z); on release the "
+                "Drag the gizmo (arrows: move, ring: turn about Z); on release the "
                 "platform moves there on a smooth path. Unreachable targets are refused.",
                 visible=r.trajectory_name == "target")
         with gui.add_folder("Figures"):
             self.figures = gui.add_markdown("")
         self.err_plot = LivePlot(gui, "Tracking error (mm, alpha mrad)",
                                  [f"e_{a}" for a in AXES], AXIS_STROKES, 1.0,
-                                 seconds=self.ctx.plot_seconds)
+                                 seconds=self.ctx.plot_seconds, settings=self.ctx)
         self._build_gizmo()
 
     # ------------------------------------------------------------------ run controls
@@ -128,8 +137,9 @@ class RunTab(Component):
     def _build_gizmo(self) -> None:
         pose = self.runner.current_reference()
         self.gizmo = self.ctx.server.scene.add_transform_controls(
-            "/target", scale=0.12, position=tuple(pose[:3]), wxyz=tuple(vtf.SO3.from_z_radians(
-                pose[3]).wxyz), depth_test=False, visible=False, line_width=3.0)
+            "/target", scale=0.3, position=tuple(pose[:3]), wxyz=tuple(vtf.SO3.from_z_radians(
+                pose[3]).wxyz), depth_test=False, visible=False, line_width=4.0,
+            disable_rotations=False, disable_sliders=True)
         self._accepted_target = pose.copy()
         self.gizmo.on_update(self.callback(self._on_gizmo))
 
@@ -168,29 +178,35 @@ class RunTab(Component):
     def plot(self, snap: Snapshot, data: PlotData) -> None:
         t, order = data["t"], tuple(data["order"])
         e = data[order[0]]["error"] * 1e3
-        self.err_plot.set(t, [e[:, k] for k in range(4)])
+        self.err_plot.set(t, [e[:, k] for k in range(4)], snap.t)
         if len(order) > 1:
             if order != self._cmp_names:
-                self._rebuild_cmp_plot(order)
+                self._show_cmp_plot(order)
             assert self.cmp_plot is not None
             self.cmp_plot.set(t, [np.linalg.norm(data[n]["error"][:, :3], axis=1) * 1e3
-                                  for n in order])
+                                  for n in order], snap.t)
         elif self.cmp_plot is not None:
-            self.cmp_plot.remove()
+            # hidden, not removed: a removal racing the last data update made every other
+            # browser tab log "Tried to update non-existent component"
+            self.cmp_plot.handle.visible = False
             self.cmp_plot, self._cmp_names = None, ()
 
-    def _rebuild_cmp_plot(self, order: tuple[str, ...]) -> None:
+    def _show_cmp_plot(self, order: tuple[str, ...]) -> None:
+        """The compare plot of these scenarios: made once per order (a few at most), the
+        others hidden."""
         if self.cmp_plot is not None:
-            self.cmp_plot.remove()
-        strokes = [hex_color(controller_color(n))
-                   for n in order]
-        strokes[0] = "#222222"
-        with self.ctx.gui_lock, self.tab:
-            self.cmp_plot = LivePlot(self.ctx.server.gui,
-                                     "Position error |e| (mm) per controller",
-                                     [CONTROLLERS[n].label for n in order], strokes, 1.0,
-                                     seconds=self.ctx.plot_seconds)
-        self._cmp_names = order
+            self.cmp_plot.handle.visible = False
+        plot = self._cmp_plots.get(order)
+        if plot is None:
+            strokes = [hex_color(controller_color(n)) for n in order]
+            strokes[0] = "#222222"
+            with self.ctx.gui_lock, self.tab:
+                plot = LivePlot(self.ctx.server.gui, "Position error |e| (mm) per controller",
+                                [CONTROLLERS[n].label for n in order], strokes, 1.0,
+                                seconds=self.ctx.plot_seconds, settings=self.ctx)
+            self._cmp_plots[order] = plot
+        plot.handle.visible = True
+        self.cmp_plot, self._cmp_names = plot, order
 
     def refresh(self, snap: Snapshot) -> None:
         text = figures_md(snap)

@@ -1,0 +1,80 @@
+"""The Geometry tab: the mechanism's dimensions (W, L, e, r, s, the stroke limits).
+
+A change builds a new ``MechanismParams`` (which checks that the home pose is inside its
+workspace); the runner then restarts on it (plant and controllers' nominal model), and the
+3-D views are rebuilt. A refused geometry changes nothing and says why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import viser
+
+from ...model import MechanismParams
+from .._state import Snapshot
+from ._base import Component, Field
+
+FIELDS: dict[str, Field] = {
+    "W": Field("W", "W, rail spacing", "mm", 100.0, 500.0, 1.0, scale=1e3),
+    "L": Field("L", "L, arm length", "mm", 200.0, 1000.0, 1.0, scale=1e3),
+    "e": Field("e", "e, platform half width", "mm", 20.0, 200.0, 1.0, scale=1e3),
+    "r": Field("r", "r, bar offset", "mm", 10.0, 200.0, 1.0, scale=1e3),
+    "s": Field("s", "s, bar half length", "mm", 10.0, 200.0, 1.0, scale=1e3),
+    "stroke_min": Field("stroke_min", "Stroke min", "mm", 0.0, 400.0, 1.0, scale=1e3),
+    "stroke_max": Field("stroke_max", "Stroke max", "mm", 100.0, 1500.0, 1.0, scale=1e3),
+}
+"""The editable MechanismParams fields (GUI in mm)."""
+
+
+class GeometryTab(Component):
+    """Attributes: inputs (field name -> slider), reset (button), info (markdown)."""
+
+    name = "geometry"
+    title = "Geometry"
+    icon = viser.Icon.RULER_MEASURE
+
+    def build(self) -> None:
+        gui, p = self.ctx.server.gui, self.runner.params
+        gui.add_markdown("<small>The plant and the controllers' model both take the new "
+                         "mechanism; the run restarts at t = 0. A geometry whose home pose "
+                         "is outside its workspace is refused.</small>")
+        doc = {f.name: f for f in dataclasses.fields(MechanismParams)}
+        self.inputs: dict[str, Any] = {}
+        for name, field in FIELDS.items():
+            assert name in doc, name
+            h = field.add(gui, getattr(p, name))
+            h.on_update(self.callback(self._on_field))
+            self.inputs[name] = h
+        self.reset = gui.add_button("Reset to the spec's geometry", icon=viser.Icon.RESTORE)
+        self.reset.on_click(self.callback(self._on_reset))
+        self.info = gui.add_markdown("")
+
+    def _on_field(self, event: Any) -> None:
+        values = {n: self.read(h, FIELDS[n]) for n, h in self.inputs.items()}
+        self._apply(dataclasses.replace(self.runner.params, **values))
+
+    def _on_reset(self, event: Any) -> None:
+        spec = MechanismParams()
+        values = {n: getattr(spec, n) for n in FIELDS}
+        self._apply(dataclasses.replace(self.runner.params, **values))
+        self.restore()
+
+    def _apply(self, params: MechanismParams) -> None:
+        """Run on ``params`` (already checked by MechanismParams); ValueError otherwise."""
+        if params == self.runner.params:
+            return
+        self.runner.set_params(params)
+        self.ctx.rebuild_scene()
+        self.info.content = "<small>Running on W = {:.0f}, L = {:.0f}, e = {:.0f}, r = {:.0f}, " \
+            "s = {:.0f} mm, stroke {:.0f} to {:.0f} mm</small>".format(
+                *(getattr(params, n) * 1e3 for n in FIELDS))
+
+    def sync(self, snap: Snapshot) -> None:
+        p = self.runner.params
+        for n, h in self.inputs.items():
+            self.put(h, FIELDS[n].to_gui(getattr(p, n)))
+
+
+__all__ = ["FIELDS", "GeometryTab"]
