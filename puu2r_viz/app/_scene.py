@@ -313,8 +313,8 @@ def configure_scene(server: viser.ViserServer) -> None:
         "/floor", width=2.0, height=2.0, cell_size=0.1, section_size=0.5,
         position=(0.0, 0.0, -0.55), shadow_opacity=0.1)
     cam = server.initial_camera
-    # The View tab's "Iso" preset: the arms, bars and platform fill the view (the frame,
-    # 1.7 m wide, is cut at the edges)
-    cam.position = (0.85, -0.95, 0.35)
-    cam.look_at = (0.0, 0.0, -0.2)
+    # The View tab's "Iso" preset: from below the frame (1.7 m wide, it would hide the
+    # mechanism from above), so the arms, bars and platform fill the view
+    cam.position = (0.62, -0.74, -0.02)
+    cam.look_at = (0.0, 0.0, -0.22)
     cam.fov = np.deg2rad(45.0)

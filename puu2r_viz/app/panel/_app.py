@@ -281,6 +281,8 @@ class AppPanel:
         head, warns = snap.headline, snap.warnings
         badge = BADGES[snap.state]
         rest = head[len(snap.state):] if head.startswith(snap.state) else ": " + head
+        if snap.state == "finished":  # the time is on the next line: say it once
+            rest = ": end of the reference (Play runs it again)"
         # milliseconds when not running: a Step advances one 1 ms control step
         t = f"{snap.t:.2f}" if snap.state == "running" else f"{snap.t:.3f}"
         replay = self.ctx.replay

@@ -28,10 +28,10 @@ from ._base import Component, PanelContext, swatch
 
 log = logging.getLogger("puu2r_viz.app")
 
-CENTRE = np.array([0.0, 0.0, -0.2])
+CENTRE = np.array([0.0, 0.0, -0.22])
 """Where the presets look: the middle of the arms' travel (m)."""
 CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "Iso": ((0.85, -0.95, 0.55), (0.0, 0.0, 1.0)),
+    "Iso": ((0.62, -0.74, 0.2), (0.0, 0.0, 1.0)),  # below the frame, which hides nothing
     "Top": ((0.0, -0.02, 1.45), (0.0, 1.0, 0.0)),
     "Front": ((0.0, -1.4, 0.05), (0.0, 0.0, 1.0)),
     "Side": ((1.4, 0.0, 0.05), (0.0, 0.0, 1.0)),
@@ -41,9 +41,9 @@ WINDOWS = ("5", "10", "30")
 COLOUR_BY = ("cond(J)", "constraint margin")
 HOME_CONSTRAINT = 0.32
 """The constraint-singularity margin at home (MECHANISM.md): the good end of its scale."""
-GRID = (15, 15, 11)
-"""Workspace grid points in x, y, z (at most 2475 points in one point-cloud node)."""
-HALF = np.array([0.14, 0.14, 0.10])
+GRID = (21, 21, 13)
+"""Workspace grid points in x, y, z (at most 5733 points in one point-cloud node)."""
+HALF = np.array([0.35, 0.35, 0.18])
 """Half size of the workspace grid around the current pose (m)."""
 
 
@@ -147,7 +147,7 @@ class ViewTab(Component):
         with gui.add_folder("Legend"):
             self.legend = gui.add_markdown(legend_md())
         self.cloud = self.ctx.server.scene.add_point_cloud(
-            "/workspace", points=np.zeros((1, 3)), colors=(0, 0, 0), point_size=0.007,
+            "/workspace", points=np.zeros((1, 3)), colors=(0, 0, 0), point_size=0.004,
             point_shape="circle", visible=False)
 
     # ------------------------------------------------------------------ camera, plots

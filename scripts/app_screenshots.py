@@ -1,0 +1,70 @@
+"""Screenshots of the app for the README (headless Chromium): the default view, the View
+tab's legend and the workspace overlay, into docs/.
+
+    PYTHONPATH=. python scripts/app_screenshots.py [--out docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from browser_support import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
+
+from puu2r_viz.app import start_app  # noqa: E402
+
+
+def _wait(cond, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            raise TimeoutError("condition not met")
+        time.sleep(0.2)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "docs"), help="folder for the PNGs")
+    out = Path(ap.parse_args().out)
+    out.mkdir(parents=True, exist_ok=True)
+    from playwright.sync_api import sync_playwright
+
+    app = start_app("127.0.0.1", 0, fps=20, export_dir=out / ".exports")
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1280, "height": 760})
+            page.goto(app.url)
+            page.wait_for_selector("canvas", timeout=60_000)
+            page.get_by_text("RUNNING").first.wait_for(timeout=60_000)
+            _wait(lambda: app.runner.snapshot().t > 2.0)
+            close = page.locator(".mantine-Notification-closeButton")  # software-WebGL notice
+            if close.count():
+                close.first.click()
+            page.wait_for_timeout(3000)  # let software WebGL draw a few frames
+            page.screenshot(path=str(out / "app_default.png"), timeout=120_000)
+            page.get_by_role("tab", name="View").click()
+            page.get_by_text("desired pose").first.wait_for(timeout=20_000)
+            page.get_by_text("Show reachable workspace").click()
+            view = app.panel["view"]
+            _wait(lambda: view.computed > 0 and view.cloud.visible)
+            page.wait_for_timeout(3000)
+            page.screenshot(path=str(out / "app_workspace_legend.png"), timeout=120_000)
+            app.runner.pause()
+            page.get_by_role("button", name="Top").click()
+            page.wait_for_timeout(3000)
+            page.screenshot(path=str(out / "app_workspace_top.png"), timeout=120_000)
+            browser.close()
+    finally:
+        app.close()
+    print("wrote", *(p.name for p in sorted(out.glob("app_*.png"))))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
