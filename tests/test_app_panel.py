@@ -324,3 +324,23 @@ def test_view_tab_workspace_overlay_and_plot_window(app) -> None:
     assert wait_for(lambda: v.computed > c0)
     v.workspace.value = False
     assert not v.cloud.visible
+
+
+def test_status_shows_milliseconds_after_a_step_and_says_a_stop_once(app) -> None:
+    import re
+
+    from puu2r_viz.app._snapshot import RunFlags, _headline
+    from puu2r_viz.sim import StopReason
+
+    p, r = app.panel, app.runner
+    p["run"].run_buttons.value = "Step"
+    t = r.snapshot().t
+    assert wait_for(lambda: f"t = {t:.3f} s" in p.status.content), p.status.content
+    assert re.search(r"t = \d+\.\d{3} s", p.status.content)
+    p["run"].run_buttons.value = "Play"
+    # a stop whose message begins with its kind says the kind once
+    snap = r.snapshot()
+    sc = dataclasses.replace(snap.scenarios[0], alive=False, stop=StopReason(
+        "diverged", 1.0, "diverged at t = 1.000 s: tracking error 51 mm"))
+    state, head = _headline([sc], RunFlags(True, False, None, 1.0, 1.0))
+    assert state == "stopped" and head.count("diverged") == 1, head

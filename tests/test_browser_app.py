@@ -23,8 +23,9 @@ VIEWPORT = {"width": 1000, "height": 680}
 
 @pytest.fixture(scope="module")
 def app(app_server):
-    # 20 scene updates/s is plenty to test with and leaves the CPU to the browser
-    return app_server(fps=20)
+    # 20 scene updates/s is plenty to test with and leaves the CPU to the browser; an
+    # endless reference: finite runs end (looping is off by default)
+    return app_server(fps=20, trajectory="pick_and_place")
 
 
 @pytest.fixture(scope="module")
@@ -222,3 +223,25 @@ def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
         page.get_by_text("RUNNING").first.wait_for(timeout=10_000)
     finally:
         second.close()
+
+
+def test_compare_off_from_a_second_tab_leaves_the_first_tabs_console_clean(
+        chromium, app, page) -> None:  # noqa: F811
+    logged: list[str] = []
+    page.on("console", lambda msg: logged.append(msg.text))
+    second = chromium.new_page(viewport=VIEWPORT)
+    try:
+        second.goto(app.url)
+        second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
+        second.get_by_text("Compare mode").click()
+        assert wait_for(lambda: app.runner.compare)
+        assert wait_for(lambda: app.panel["run"].cmp_plot is not None, timeout=60)
+        page.get_by_text("Position error |e|").first.wait_for(timeout=30_000)
+        second.get_by_text("Compare mode").click()
+        assert wait_for(lambda: not app.runner.compare)
+        assert wait_for(lambda: app.panel["run"].cmp_plot is None)
+        page.get_by_text("Position error |e|").first.wait_for(state="hidden", timeout=30_000)
+        _sim_time(page)  # the first tab still draws
+    finally:
+        second.close()
+    assert not [t for t in logged if "non-existent" in t], logged
