@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 
 import msgspec
 import pytest
@@ -214,3 +215,30 @@ def test_two_exports_at_once_both_whole_or_refused(app) -> None:
         assert b.zip_path.exists() and (b.folder / "settings.json").exists()
     assert not [f for f in p["export"].export_dir.iterdir() if f.name.startswith(".")]
     assert _alive(app)
+
+
+def test_typed_prefixes_from_a_client_never_apply(app, monkeypatch) -> None:
+    """What the page sends while a person types 0.5 into the speed box (0, 0., 0.5, a key
+    every 0.3 s), at the default commit pause: only 0.5 reaches the runner, no refusal."""
+    r, p = app.runner, app.panel
+    assert p.ctx.settle_seconds == 1.0 and p.ctx.refuse_seconds == 3.0
+    calls: list[float] = []
+    real = r.set_speed
+    monkeypatch.setattr(r, "set_speed", lambda v: (calls.append(v), real(v))[1])
+    notes: list[str] = []
+    monkeypatch.setattr(p.ctx, "notify", lambda ev, title, body, color=None: notes.append(body))
+    a = WsClient(app.port)
+    try:
+        assert wait_for(lambda: len(app.server.get_clients()) >= 1)
+        for v in (0.0, 0.0, 0.5):  # '0', '0.' (the same number), '0.5'
+            a.send_value(p["run"].speed, v)
+            time.sleep(0.3)  # a person's pace: the input under test, not a wait
+        assert wait_for(lambda: r.speed == 0.5)
+        assert calls == [0.5] and not notes, (calls, notes)
+        # a value that stays refused is refused after its longer pause, and put back
+        a.send_value(p["run"].speed, 9.0)
+        assert wait_for(lambda: notes and p["run"].speed.value == 0.5)
+        assert r.speed == 0.5 and "outside" in notes[0]
+    finally:
+        a.close()
+        r.set_speed(1.0)

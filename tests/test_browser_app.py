@@ -25,7 +25,12 @@ VIEWPORT = {"width": 1000, "height": 680}
 def app(app_server):
     # 20 scene updates/s is plenty to test with and leaves the CPU to the browser; an
     # endless reference: finite runs end (looping is off by default)
-    return app_server(fps=20, trajectory="pick_and_place")
+    a = app_server(fps=20, trajectory="pick_and_place")
+    # Chromium with software WebGL on a loaded 2-core machine delivers keys late (gaps of
+    # seconds were seen at load 9-13 with a 0.3 s typing delay): the pauses are stretched
+    # here; the default 1 s / 3 s are tested over the websocket (test_app_robustness_clients)
+    a.panel.ctx.settle_seconds, a.panel.ctx.refuse_seconds = 2.5, 8.0
+    return a
 
 
 @pytest.fixture(scope="module")

@@ -32,7 +32,7 @@ CENTRE = np.array([0.0, 0.0, -0.22])
 """Where the presets look: the middle of the arms' travel (m)."""
 CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
     "Iso": ((0.62, -0.74, 0.2), (0.0, 0.0, 1.0)),  # below the frame, which hides nothing
-    "Top": ((0.0, -0.02, 1.45), (0.0, 1.0, 0.0)),
+    "Top": ((0.0, -0.2, 1.35), (0.0, 0.0, 1.0)),  # tilted 8 deg: the orbit keeps +z up
     "Front": ((0.0, -1.4, 0.05), (0.0, 0.0, 1.0)),
     "Side": ((1.4, 0.0, 0.05), (0.0, 0.0, 1.0)),
 }
