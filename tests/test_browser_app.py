@@ -238,11 +238,12 @@ def test_compare_off_from_a_second_tab_leaves_the_first_tabs_console_clean(
     try:
         second.goto(app.url)
         second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
-        second.get_by_text("Compare mode").click()
+        box = _by_handle(second, app.panel["run"].compare)
+        box.click(timeout=90_000)  # a second software-WebGL page: slow on a loaded machine
         assert wait_for(lambda: app.runner.compare)
         assert wait_for(lambda: app.panel["run"].cmp_plot is not None, timeout=60)
         page.get_by_text("Position error |e|").first.wait_for(timeout=30_000)
-        second.get_by_text("Compare mode").click()
+        box.click(timeout=90_000)
         assert wait_for(lambda: not app.runner.compare)
         assert wait_for(lambda: app.panel["run"].cmp_plot is None)
         page.get_by_text("Position error |e|").first.wait_for(state="hidden", timeout=30_000)
