@@ -32,7 +32,7 @@ CENTRE = np.array([0.0, 0.0, -0.22])
 """Where the presets look: the middle of the arms' travel (m)."""
 CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
     "Iso": ((0.62, -0.74, 0.2), (0.0, 0.0, 1.0)),  # below the frame, which hides nothing
-    "Top": ((0.0, -0.2, 1.35), (0.0, 0.0, 1.0)),  # tilted 8 deg: the orbit keeps +z up
+    "Top": ((0.02, -0.35, 1.3), (0.0, 0.0, 1.0)),  # tilted 15 deg: the orbit keeps +z up
     "Front": ((0.0, -1.4, 0.05), (0.0, 0.0, 1.0)),
     "Side": ((1.4, 0.0, 0.05), (0.0, 0.0, 1.0)),
 }
@@ -53,8 +53,8 @@ def place_camera(client: Any, preset: str, centre: np.ndarray = CENTRE) -> None:
     cam = client.camera
     with client.atomic():
         cam.up_direction = up
-        cam.look_at = tuple(float(v) for v in centre)
         cam.position = tuple(float(v) for v in centre + np.asarray(offset))
+        cam.look_at = tuple(float(v) for v in centre)
 
 
 def margin_badness(params: Any, X: np.ndarray, by: str) -> tuple[np.ndarray, np.ndarray]:
