@@ -86,12 +86,16 @@ def test_gain_slider_reaches_the_controller(app) -> None:
     p, r = app.panel, app.runner
     _select_controller(p, "pid")
     h = p["controller"].gain_inputs[("kp", 0)]
-    h.value = 3.0
+    h.value = 3.0  # the slider moves log10 of the gain
     assert r.running_gains().kp[0] == pytest.approx(1000.0)
-    assert h.label == "x = 1e+03"
+    n = p["controller"].gain_numbers[("kp", 0)]
+    assert n.value == pytest.approx(1000.0)  # the number field, in N/m, follows
+    n.value = 250.0  # typed in its units
+    assert r.running_gains().kp[0] == 250.0
+    assert h.value == pytest.approx(np.log10(250.0), abs=0.006)  # the slider follows
     p["controller"].reset_gains.value = True  # a click
     assert r.gains() == PIDGains()
-    assert p["controller"].gain_inputs[("kp", 0)].label == f"x = {PIDGains().kp[0]:.3g}"
+    assert n.value == pytest.approx(PIDGains().kp[0])
 
 
 def test_controller_switch_keeps_running(app) -> None:
@@ -272,3 +276,71 @@ def test_ctrl_c_stops_cleanly() -> None:
             proc.kill()
     assert proc.returncode == 0, rest
     assert "puu2r-viz stopped" in rest and "Traceback" not in rest
+
+
+def test_geometry_tab_restarts_on_a_new_mechanism_and_refuses_a_bad_one(app) -> None:
+    p, r = app.panel, app.runner
+    g = p["geometry"]
+    before = r.params
+    g.inputs["L"].value = 550.0  # mm
+    assert r.params.L == pytest.approx(0.55) and r.params.W == before.W
+    assert p.params is r.params and p.ctx.params is r.params  # the scene follows
+    assert wait_for(lambda: r.snapshot().t > 0.05)  # runs on it
+    sim = r.call_locked(lambda: r._primary.sim)
+    assert sim.nominal.L == pytest.approx(0.55)  # the plant's mechanism
+    assert sim.controller.nominal.L == pytest.approx(0.55)  # the controller's model
+    good = r.params
+    g.inputs["L"].value = 200.0  # the arms cannot reach home: refused, nothing changed
+    assert r.params is good
+    assert g.inputs["L"].value == pytest.approx(550.0)  # put back
+    g.reset.value = True
+    assert r.params == dataclasses.replace(good, L=before.L)
+    assert g.inputs["L"].value == pytest.approx(before.L * 1e3)
+
+
+def test_view_tab_workspace_overlay_and_plot_window(app) -> None:
+    from puu2r_viz.app.panel._view import GRID, margin_badness, workspace_grid
+    from puu2r_viz.model import workspace_margins
+
+    p, r = app.panel, app.runner
+    v = p["view"]
+    v.window.value = "30"
+    assert p.ctx.plot_seconds == 30.0
+    v.window.value = "5"
+    v.workspace.value = True
+    assert wait_for(lambda: v.computed > 0 and v.cloud.visible)
+    n = len(v.cloud.points)
+    assert 0 < n <= int(np.prod(GRID))  # one bounded node
+    # the overlay shows exactly the reachable grid points (a second route: the margins)
+    X = np.asarray(r.snapshot().scenarios[0].X)
+    grid = workspace_grid(X)
+    m = workspace_margins(r.params, grid)
+    reach = m.reachable & np.all(m.stroke >= 0, axis=-1)
+    ok, bad = margin_badness(r.params, grid, "cond(J)")
+    assert (ok == reach).all() and abs(int(reach.sum()) - n) <= int(0.2 * n)
+    assert ((bad >= 0) & (bad <= 1)).all()
+    v.colour_by.value = "constraint margin"
+    c0 = v.computed
+    assert wait_for(lambda: v.computed > c0)
+    v.workspace.value = False
+    assert not v.cloud.visible
+
+
+def test_status_shows_milliseconds_after_a_step_and_says_a_stop_once(app) -> None:
+    import re
+
+    from puu2r_viz.app._snapshot import RunFlags, _headline
+    from puu2r_viz.sim import StopReason
+
+    p, r = app.panel, app.runner
+    p["run"].run_buttons.value = "Step"
+    t = r.snapshot().t
+    assert wait_for(lambda: f"t = {t:.3f} s" in p.status.content), p.status.content
+    assert re.search(r"t = \d+\.\d{3} s", p.status.content)
+    p["run"].run_buttons.value = "Play"
+    # a stop whose message begins with its kind says the kind once
+    snap = r.snapshot()
+    sc = dataclasses.replace(snap.scenarios[0], alive=False, stop=StopReason(
+        "diverged", 1.0, "diverged at t = 1.000 s: tracking error 51 mm"))
+    state, head = _headline([sc], RunFlags(True, False, None, 1.0, 1.0))
+    assert state == "stopped" and head.count("diverged") == 1, head

@@ -79,7 +79,7 @@ def runner_kwargs_from_config(path: str | Path) -> dict[str, Any]:
 
     cfg = load_config(path)
     family, gains = cfg.resolve_controller()  # a preset runs as its family with its gains
-    table = {k: g for k, g in cfg.gains.items() if k in CONTROLLERS}
+    table = {k: g for k, g in dict(cfg.gains).items() if k in CONTROLLERS}
     table[family] = gains
     return dict(params=cfg.mechanism, plant=cfg.plant, disturbance=cfg.disturbance,
                 gains=table, controller=family, trajectory=cfg.experiment, sim_config=cfg.sim)
@@ -111,6 +111,7 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
             kwargs.update(plant=cfg.plant, disturbance=cfg.disturbance)
         except ImportError:
             pass
+    kwargs.setdefault("loop", False)  # a finite run ends and says so; looping is a choice
     kwargs.update(runner_kwargs)
     check_meshes()  # a broken install says which file, before anything is bound
     runner = SimulationRunner(playing=playing, **kwargs)

@@ -32,6 +32,7 @@ from ..sim import (
     paper_disturbance,
 )
 from ._gains import COMPARE_CONTROLLERS, ControllerCommands, GainBook, check_name, replace_gain
+from ._geometry import GeometryCommands
 from ._pacing import Pacer
 from ._reference import TRAJECTORIES, Reference
 from ._runstate import RunState
@@ -63,7 +64,7 @@ def checked_impulse(impulse: Array, width: float) -> tuple[Array, float]:
     return imp, w
 
 
-class SimulationRunner(ControllerCommands):
+class SimulationRunner(ControllerCommands, GeometryCommands):
     """Simulators plus the thread that runs them in (scaled) real time.
 
     The run state machine is a ``RunState``, the gains a ``GainBook``; the controller, gain
