@@ -27,9 +27,12 @@ def app(app_server):
     # endless reference: finite runs end (looping is off by default)
     a = app_server(fps=20, trajectory="pick_and_place")
     # Chromium with software WebGL on a loaded 2-core machine delivers keys late (gaps of
-    # seconds were seen at load 9-13 with a 0.3 s typing delay): the pauses are stretched
-    # here; the default 1 s / 3 s are tested over the websocket (test_app_robustness_clients)
-    a.panel.ctx.settle_seconds, a.panel.ctx.refuse_seconds = 2.5, 8.0
+    # 2.5 s and more were seen at load 6-13 with a 0.3 s typing delay, and a prefix that
+    # stands that long is, by the rule, committed): here the pauses are stretched so that
+    # these tests check what the page sends (every keystroke, the last one landing whole);
+    # the default 1 s / 3 s are tested over the websocket with controlled timing
+    # (test_app_robustness_clients)
+    a.panel.ctx.settle_seconds, a.panel.ctx.refuse_seconds = 10.0, 20.0
     return a
 
 
@@ -100,7 +103,7 @@ def test_page_loads_draws_and_has_controls(page, tmp_path) -> None:
 
 def _type_slowly(page, box, text: str) -> None:
     """Replace a number box's text, one key every 0.3 s (a person's pace)."""
-    box.wait_for(timeout=10_000)
+    box.wait_for(timeout=30_000)
     box.click()
     box.press("Control+a")
     box.press_sequentially(text, delay=300)
@@ -130,7 +133,7 @@ def test_typed_speed_lands_whole(page, app, monkeypatch) -> None:
     calls = _record(monkeypatch, app.runner, "set_speed")
     _type_slowly(page, _slider_box(page, app.panel["run"].speed), "0.5")
     assert wait_for(lambda: app.runner.speed == pytest.approx(0.5))
-    page.get_by_text("speed 0.5x").first.wait_for(timeout=10_000)
+    page.get_by_text("speed 0.5x").first.wait_for(timeout=30_000)
     assert [c[0] for c in calls] == [pytest.approx(0.5)], calls  # never 0 or 0.
     assert "Refused" not in page.inner_text("body")
     _type_slowly(page, _slider_box(page, app.panel["run"].speed), "1")
@@ -168,7 +171,7 @@ def test_typed_replay_time(page, app) -> None:
     want = round(t0 + 1.25, 2)
     _type_slowly(page, _slider_box(page, ex.replay_time), f"{want:.2f}")
     assert wait_for(lambda: ex.time == pytest.approx(want))
-    page.get_by_text(f"replay t = {want:.2f} s").first.wait_for(timeout=10_000)
+    page.get_by_text(f"replay t = {want:.2f} s").first.wait_for(timeout=30_000)
     page.get_by_text("Replay the recorded history").click()
     assert wait_for(lambda: not ex.active)
     _tab(page, "Run")
@@ -184,7 +187,7 @@ def test_switching_controller_from_the_page_keeps_running(page, app) -> None:
     assert wait_for(lambda: app.runner.snapshot().t > t0 + 0.5)
     snap = app.runner.snapshot()
     assert snap.state == "running" and snap.scenarios[0].alive
-    page.get_by_text("Gains of SMC").wait_for(timeout=10_000)
+    page.get_by_text("Gains of SMC").wait_for(timeout=30_000)
     _select(page, app.panel["controller"].controller, "AFTSMCO (aftsmco)")
     assert wait_for(lambda: app.runner.controller == "aftsmco")
 
@@ -223,9 +226,9 @@ def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
         assert len(app.server.get_clients()) >= 2
         # a change made in one tab shows in the other (one shared panel)
         second.get_by_role("button", name="Pause").click()
-        page.get_by_text("PAUSED").first.wait_for(timeout=10_000)
+        page.get_by_text("PAUSED").first.wait_for(timeout=30_000)
         second.get_by_role("button", name="Play").click()
-        page.get_by_text("RUNNING").first.wait_for(timeout=10_000)
+        page.get_by_text("RUNNING").first.wait_for(timeout=30_000)
     finally:
         second.close()
 
