@@ -48,6 +48,18 @@ FORCE_COLORS: tuple[RGB, RGB, RGB, RGB] = ((224, 138, 40), (70, 120, 190), (140,
                                            (23, 190, 207))
 """Actuator forces tau_1..4 in plots."""
 
+STUDY_COLORS: dict[str, RGB] = {
+    "trial": (31, 119, 180), "infeasible": (214, 39, 40), "best": (0, 0, 0),
+    "preset": (128, 128, 128), "stopped_cell": (217, 217, 217),
+}
+"""The studies' figures: feasible trials, infeasible runs (marks, bands, the chattering
+limit, stopped map cells' hatch and letter), the best-so-far and mean curves, the preset's
+value, the fill of a stopped map cell."""
+
+EXPERIMENT_COLORS: dict[str, RGB] = {"exp1": (31, 119, 180), "exp2": (255, 127, 14)}
+"""Per-experiment curves of a sweep, by the short name of the studies' scenario labels
+('exp1 0kg'); another name is drawn in ``OTHER_CONTROLLER``."""
+
 
 def controller_color(name: str) -> RGB:
     """The colour of a controller id or variant name."""
@@ -59,6 +71,6 @@ def hex_color(rgb: RGB) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 
 
-__all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "DESIRED", "FORCE_COLORS", "OTHER_CONTROLLER",
-           "PART_COLORS", "RGB", "SATURATED", "TRACE", "WARNING_TINT", "controller_color",
-           "hex_color"]
+__all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "DESIRED", "EXPERIMENT_COLORS", "FORCE_COLORS",
+           "OTHER_CONTROLLER", "PART_COLORS", "RGB", "SATURATED", "STUDY_COLORS", "TRACE",
+           "WARNING_TINT", "controller_color", "hex_color"]

@@ -7,11 +7,14 @@ canvas, never pyplot: no global state, safe in the export threads. Colours come 
 ``colors`` (the same as in the live view).
 
 ``runs`` is a mapping name -> RunResult, primary first; each run's scenario 0 is drawn.
+The studies' figures (``convergence_figure``, ``sweep_figure``, ``map_figure``) are drawn
+from their result objects (``studies.TuneResult``, ``SweepResult``, ``MapResult``).
 """
 
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -19,7 +22,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .colors import DESIRED, PART_COLORS, RGB, SATURATED, TRACE, controller_color, hex_color
+from .colors import (
+    DESIRED,
+    EXPERIMENT_COLORS,
+    OTHER_CONTROLLER,
+    PART_COLORS,
+    RGB,
+    SATURATED,
+    STUDY_COLORS,
+    TRACE,
+    controller_color,
+    hex_color,
+)
 from .sim import RunResult
 
 Runs = Mapping[str, RunResult]
@@ -32,6 +46,9 @@ narrower x/y span (pick-and-place: y span 0, z moves; the helices of Experiments
 z span 20 mm against 100 mm, the XY circle shows them)."""
 MOVES_TOL = 1e-4
 """A z span up to this (m) is no motion."""
+STOP_MARK = {"diverged": "D", "workspace": "W", "stroke": "S", "singular": "X",
+             "nonfinite": "N", "controller": "C"}
+"""Letter drawn on a robustness-map cell whose run stopped, by stop kind."""
 
 
 def figure(width: float = 8.0, height: float = 6.0) -> Any:
@@ -180,6 +197,154 @@ def encode_png(image: NDArray[Any]) -> bytes:
     return buf.getvalue()
 
 
-__all__ = ["AXES", "PLANES", "Runs", "draw_errors", "draw_forces", "draw_path", "encode_png",
-           "errors_figure", "figure", "forces_figure", "legend_entries", "path_figure", "png",
-           "save", "side_planes", "with_legend"]
+def _study(key: str) -> str:
+    return hex_color(STUDY_COLORS[key])
+
+
+def convergence_figure(result: Any) -> Any:
+    """Objective of every trial and the best feasible so far against the trial number
+    (a ``studies.TuneResult``)."""
+    fig = figure(7, 4)
+    ax = fig.subplots()
+    tr = sorted(result.trials, key=lambda r: r["number"])
+    feas = [r for r in tr if r["feasible"]]
+    ax.semilogy([r["number"] for r in feas], [r["value"] * 1e3 for r in feas], ".",
+                color=_study("trial"), alpha=0.6, label="feasible trial")
+    bad = [r for r in tr if not r["feasible"]]
+    if bad:
+        top = max([r["value"] * 1e3 for r in feas], default=10.0) * 1.5
+        ax.plot([r["number"] for r in bad], [top] * len(bad), "x", color=_study("infeasible"),
+                label="infeasible (stopped or chattering > 1 N/step)")
+    best, cur = [], math.inf
+    for r in tr:
+        if r["feasible"]:
+            cur = min(cur, r["value"])
+        best.append(cur * 1e3 if math.isfinite(cur) else np.nan)
+    ax.step([r["number"] for r in tr], best, where="post", color=_study("best"),
+            label="best so far")
+    if tr and tr[0]["feasible"]:
+        ax.axhline(tr[0]["value"] * 1e3, color=_study("preset"), ls=":",
+                   label="the preset's gains")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective: mean whole-run Jc (1e-3 SI)")
+    ax.set_title(f"tuning {result.preset} ({result.controller}), budget {result.budget}, "
+                 f"seed {result.seed}")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _sweep_panel(ax: Any, result: Any, key: str, title: str) -> None:
+    """One panel of ``sweep_figure``: ``key`` (cost, cost_after_1s, chattering) per
+    experiment and the mean against the swept value; infeasible points marked."""
+    x, log = np.asarray(result.values), result.log
+    scale = 1.0 if key == "chattering" else 1e3
+    curves = result.curves(key)
+    for name, ys in curves.items():
+        mean = name == "mean"
+        color = _study("best") if mean else hex_color(EXPERIMENT_COLORS.get(name,
+                                                                            OTHER_CONTROLLER))
+        ax.plot(x, np.asarray(ys) * scale, "o-" if mean else ".-", lw=2 if mean else 1,
+                label=name, color=color)
+    bad = ~np.asarray(result.feasible)
+    if bad.any():
+        mean = np.asarray(curves["mean"]) * scale
+        ax.plot(x[bad], mean[bad], "X", color=_study("infeasible"), ms=9, label="infeasible")
+        for xv in x[bad]:
+            ax.axvspan(xv / 1.08 if log else xv - 1e-3, xv * 1.08 if log else xv + 1e-3,
+                       color=_study("infeasible"), alpha=0.15, lw=0)
+    ax.axvline(result.centre_value, color=_study("preset"), ls=":", label="preset value")
+    if log:
+        ax.set_xscale("log")
+    ys_all = np.concatenate([np.asarray(v, dtype=float) for v in curves.values()])
+    if np.any(np.isfinite(ys_all) & (ys_all > 0)):
+        ax.set_yscale("log")
+    else:
+        ax.text(0.5, 0.5, "no data (run shorter than 1 s?)", transform=ax.transAxes,
+                ha="center")
+    ax.set_xlabel(f"{result.field} ({result.axis_note})")
+    ax.set_ylabel("Jc (1e-3 SI)" if key != "chattering" else "N per step")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+
+
+def sweep_figure(result: Any) -> Any:
+    """Whole-run and after-1-s cost and the chattering against the swept gain, per
+    experiment and the mean (a ``studies.SweepResult``)."""
+    fig = figure(13, 4)
+    axes = fig.subplots(1, 3)
+    for ax, key, title in ((axes[0], "cost", "whole run"),
+                           (axes[1], "cost_after_1s", "after 1 s"),
+                           (axes[2], "chattering", "chattering (N/step)")):
+        _sweep_panel(ax, result, key, title)
+    if result.feasible is not None and (~np.asarray(result.feasible)).any():
+        axes[2].axhline(1.0, color=_study("infeasible"), ls="--",
+                        label="1 N/step (infeasible above)")
+    axes[0].legend(fontsize=7)
+    axes[2].legend(fontsize=7)
+    fig.suptitle(f"sensitivity of {result.preset} to {result.field} (others fixed; red: "
+                 "a run stopped or chattering > 1 N/step)")
+    return fig
+
+
+def _cell_edges(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Edges (n + 1,) of cells centred on the grid values v (n,); width 1 for one value."""
+    if len(v) == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def _mark_stopped(ax: Any, result: Any, c: int, pe: NDArray[np.float64],
+                  ae: NDArray[np.float64]) -> None:
+    """Hatch controller c's stopped cells and write the stop kind's letter on them."""
+    from matplotlib.patches import Rectangle
+
+    P, A = np.asarray(result.payloads), np.asarray(result.amplitudes)
+    for i in range(len(P)):
+        for j in range(len(A)):
+            kind = result.stop_kinds[c][i][j]
+            if kind:
+                ax.add_patch(Rectangle((ae[j], pe[i]), ae[j + 1] - ae[j], pe[i + 1] - pe[i],
+                                       facecolor=_study("stopped_cell"),
+                                       edgecolor=_study("infeasible"), hatch="///", lw=0))
+                ax.text(A[j], P[i], STOP_MARK.get(kind, "?"), ha="center", va="center",
+                        fontsize=7, color=_study("infeasible"), weight="bold")
+
+
+def map_figure(result: Any) -> Any:
+    """Heat maps of Jc (log scale), one column per controller, rows whole run and after
+    1 s, one colour scale per row; stopped cells hatched with a letter (a
+    ``studies.MapResult``)."""
+    from matplotlib.colors import LogNorm
+
+    C = len(result.names)
+    fig = figure(4.2 * C + 1.2, 7.6)
+    axes = fig.subplots(2, C, squeeze=False)
+    pe, ae = _cell_edges(np.asarray(result.payloads)), _cell_edges(np.asarray(result.amplitudes))
+    for row, key, title in ((0, "cost", "Jc whole run"), (1, "cost_after_1s", "Jc after 1 s")):
+        data = np.asarray(getattr(result, key)) * 1e3
+        ok = ~result.stopped_mask() & np.isfinite(data) & (data > 0)
+        vmin = float(np.min(data[ok])) if ok.any() else 1e-3
+        vmax = float(np.max(data[ok])) if ok.any() else 1.0
+        norm = LogNorm(vmin=vmin, vmax=max(vmax, vmin * 1.01))
+        for c, name in enumerate(result.names):
+            ax = axes[row, c]
+            im = ax.pcolormesh(ae, pe, np.where(ok[c], data[c], np.nan), norm=norm,
+                               cmap="viridis", shading="flat")
+            _mark_stopped(ax, result, c, pe, ae)
+            ax.set_title(f"{name}: {title}", fontsize=10)
+            ax.set_xlabel("disturbance amplitude (x paper F_d)")
+            ax.set_ylabel("payload (kg)")
+        fig.colorbar(im, ax=list(axes[row]), label=f"{title} (1e-3 SI, log scale)")
+    kinds = sorted({k for c in result.stop_kinds for r in c for k in r if k})
+    legend = ", ".join(f"{STOP_MARK.get(k, '?')} = {k}" for k in kinds)
+    fig.suptitle(f"robustness on {result.experiment}" + (f" (hatched: stopped; {legend})"
+                                                         if legend else ""))
+    return fig
+
+
+__all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "draw_errors",
+           "draw_forces", "draw_path", "encode_png", "errors_figure", "figure", "forces_figure",
+           "legend_entries", "map_figure", "path_figure", "png", "save", "side_planes",
+           "sweep_figure", "with_legend"]

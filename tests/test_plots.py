@@ -66,3 +66,50 @@ def test_view_png_gets_a_legend_and_replay_an_overlay(runs):
     assert page.index("puu2r-legend") < page.index("</body>")
     for text in ("pid: the mechanism", "smc (ghost)", "desired pose and path", "data:image/png"):
         assert text in page
+
+
+def _map_result():
+    from puu2r_viz.studies import MapResult
+
+    P, A = np.array([0.0, 1.0]), np.array([0.0, 5.0, 10.0])
+    cost = np.array([[[1, 2, 3], [2, 3, 4]], [[1, 1, 2], [1, 2, 9]]], dtype=float) * 1e-3
+    kinds = [[["", "", ""], ["", "", "diverged"]], [["", "", ""], ["", "", ""]]]
+    stop_t = np.where(np.array([[[bool(k) for k in r] for r in c] for c in kinds]), 0.5, np.nan)
+    return MapResult(["pid", "aftsmco"], "experiment1", P, A, cost, cost / 2, cost * 0,
+                     cost * 0, kinds, stop_t, [[[""] * 3] * 2] * 2)
+
+
+def test_study_figures_draw_without_pyplot_from_threads():
+    """The studies' figures (the app's Study tab draws in a background thread): no pyplot
+    figure is created, two threads at once give the same PNG, a stopped map cell gets its
+    letter and hatch, each sweep experiment its colour from the colour table."""
+    import types
+    from concurrent.futures import ThreadPoolExecutor
+
+    from puu2r_viz.colors import EXPERIMENT_COLORS, hex_color
+
+    def pyplot_figures() -> list[int]:
+        pyplot = sys.modules.get("matplotlib.pyplot")
+        return [] if pyplot is None else pyplot.get_fignums()
+
+    before = pyplot_figures()
+    res = _map_result()
+    with ThreadPoolExecutor(2) as pool:
+        a, b = pool.map(lambda _: plots.png(plots.map_figure(res)), range(2))
+    assert a[:8] == b"\x89PNG\r\n\x1a\n" and a == b
+    assert pyplot_figures() == before
+    ax = plots.map_figure(res).axes[0]
+    assert [t.get_text() for t in ax.texts] == ["D"]
+    assert [p.get_hatch() for p in ax.patches] == ["///"]
+    curves = {"exp1": [1e-3, 2e-3], "exp2": [3e-3, 1e-3], "mean": [2e-3, 1.5e-3]}
+    sweep = types.SimpleNamespace(values=[1.0, 2.0], log=True, feasible=np.array([True, False]),
+                                  centre_value=1.0, field="kp", axis_note="all axes",
+                                  preset="pid", curves=lambda key: curves)
+    lines = plots.sweep_figure(sweep).axes[0].lines
+    assert {ln.get_label(): ln.get_color() for ln in lines[:2]} == {
+        k: hex_color(EXPERIMENT_COLORS[k]) for k in ("exp1", "exp2")}
+    trials = [{"number": i, "value": v, "feasible": v < 1} for i, v in enumerate([0.5, 9, 0.2])]
+    tune = types.SimpleNamespace(trials=trials, preset="pid", controller="pid", budget=3, seed=0)
+    best = [ln for ln in plots.convergence_figure(tune).axes[0].lines
+            if ln.get_label() == "best so far"][0]
+    np.testing.assert_allclose(best.get_ydata(), [500, 500, 200])

@@ -92,8 +92,8 @@ class SweepResult:
                             f"{e.cost:.9g}", f"{e.cost_after_1s:.9g}", f"{e.chattering:.6g}",
                             e.reason] + [f"{o.metrics.cost:.9g}" for o in e.outcomes]
                            + [f"{o.metrics.cost_after_1s:.9g}" for o in e.outcomes])
-        from ._plots import plot_sweep
-        plot_sweep(self, out / "sweep.png")
+        from ..plots import save, sweep_figure
+        save(sweep_figure(self), out / "sweep.png")
 
 
 def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = None,
@@ -188,8 +188,8 @@ class MapResult:
                                     f"{self.chattering[c, i, j]:.6g}", self.stop_kinds[c][i][j],
                                     "" if np.isnan(st) else f"{st:.3f}",
                                     self.stop_messages[c][i][j]])
-        from ._plots import plot_map
-        plot_map(self, out / "map.png")
+        from ..plots import map_figure, save
+        save(map_figure(self), out / "map.png")
 
 
 def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Sequence[float],

@@ -21,7 +21,7 @@ from typing import Any
 from ..control import Gains
 from ..model import MechanismParams
 from ..sim import SimConfig
-from ._batch import Scenario
+from ._batch import ProgressFn, Scenario
 from ._objective import Evaluation, evaluate_candidates, objective_scenarios
 from ._space import SearchSpace, search_space
 
@@ -81,8 +81,8 @@ class TuneResult:
             head += "# no feasible trial: these are the preset's own gains\n"
         _atomic_write(out / "best.toml", head + self.best_config().to_toml())
         _write_trials(out / "trials.csv", self.trials, self.labels)
-        from ._plots import plot_convergence
-        plot_convergence(self, out / "convergence.png")
+        from ..plots import convergence_figure, save
+        save(convergence_figure(self), out / "convergence.png")
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -182,9 +182,6 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
         StudyError: the storage holds a study of another preset / seed / objective.
         Cancelled, KeyboardInterrupt: after marking the unfinished trials failed.
     """
-    import optuna
-    from optuna.trial import TrialState
-
     if not isinstance(budget, int) or budget < 1:
         raise ValueError(f"budget: must be a whole number >= 1, got {budget!r}")
     space = search_space(preset, centre)
@@ -192,12 +189,36 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
     if not isinstance(pop, int) or pop < 4:
         raise ValueError(f"population: must be a whole number >= 4, got {pop!r}")
     scen = list(scenarios or objective_scenarios(duration_scale))
-    labels = [s.label for s in scen]
+    study = _open_study(storage, space, _signature(space, seed, duration_scale, pop), seed, pop)
+
+    def evaluate(cands: list[Gains], tick: ProgressFn) -> list[Evaluation]:
+        return evaluate_candidates(space.controller, cands, scen, mechanism, sim, executor,
+                                   chunk_size, threads, tick, cancel)
+
+    _run_generations(study, space, budget, pop, evaluate, progress)
+    recs = _records(study)
+    feas = [r for r in recs if r["feasible"]]
+    best_rec = min(feas, key=lambda r: (r["value"], r["number"])) if feas else None
+    best_gains = (type(space.centre).from_dict(best_rec["gains"]) if best_rec
+                  else space.centre)
+    return TuneResult(space.preset, space.controller, space, budget, recs, best_rec,
+                      best_gains, storage if isinstance(storage, str) else "", seed,
+                      [s.label for s in scen])
+
+
+def _open_study(storage: Any, space: SearchSpace, sig: dict[str, Any], seed: int,
+                pop: int) -> Any:
+    """The study in ``storage`` (created, or continued if its signature ``sig`` matches),
+    with a CMA-ES sampler and no RUNNING trial left.
+
+    Raises:
+        StudyError: the storage holds a study with another signature.
+    """
+    import optuna
+
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     store = open_storage(storage) if isinstance(storage, str) else storage
-    sig = _signature(space, seed, duration_scale, pop)
-    names = optuna.study.get_all_study_names(store)
-    if STUDY_NAME in names:
+    if STUDY_NAME in optuna.study.get_all_study_names(store):
         attrs = optuna.load_study(study_name=STUDY_NAME, storage=store).user_attrs
         diff = [k for k in sig if attrs.get(k) != sig[k]]
         if diff:
@@ -217,22 +238,36 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
         if study.user_attrs.get(k) != v:
             study.set_user_attr(k, v)
     _fail_unfinished(study)  # left by a run that was killed
+    return study
+
+
+def _finished(study) -> list[Any]:  # noqa: ANN001
+    from optuna.trial import TrialState
+    return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+
+
+def _records(study) -> list[dict[str, Any]]:  # noqa: ANN001
+    """The record of every finished trial."""
+    return [t.user_attrs["record"] for t in _finished(study)]
+
+
+def _best_value(study) -> float:  # noqa: ANN001
+    vals = [r["value"] for r in _records(study) if r["feasible"]]
+    return min(vals) if vals else math.nan
+
+
+def _run_generations(study, space: SearchSpace, budget: int, pop: int,  # noqa: ANN001
+                     evaluate: Callable[[list[Gains], ProgressFn], list[Evaluation]],
+                     progress: TuneProgress | None) -> None:
+    """Ask, evaluate (one batch per generation) and tell until ``budget`` trials finished;
+    trial 0 is the centre. On any exception the generation's trials are marked failed."""
+    from optuna.trial import TrialState
+
     dists = space.distributions()
-
-    def finished() -> list[Any]:
-        return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
-
-    def records() -> list[dict[str, Any]]:
-        return [t.user_attrs["record"] for t in finished()]
-
-    def best_value() -> float:
-        vals = [r["value"] for r in records() if r["feasible"]]
-        return min(vals) if vals else math.nan
-
-    n_done = len(finished())
+    n_done = len(_finished(study))
     if n_done == 0 and not study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
         study.enqueue_trial(space.x0())  # trial 0: the centre (again, if it was interrupted)
-    best = best_value()
+    best = _best_value(study)
     while n_done < budget:
         n_ask = 1 if n_done == 0 else min(pop, budget - n_done)
         asked: list[Any] = []
@@ -244,8 +279,7 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
             def tick(frac: float, base: int = n_done, k: int = n_ask, b: float = best) -> None:
                 if progress is not None:
                     progress(base + min(frac, 0.999) * k, budget, b)  # whole: after tell
-            evs = evaluate_candidates(space.controller, cands, scen, mechanism, sim,
-                                      executor, chunk_size, threads, tick, cancel)
+            evs = evaluate(cands, tick)
             for t, ev, g in zip(asked, evs, cands, strict=True):
                 t.set_user_attr("record", _record(t.number, ev, g))
                 study.tell(t, ev.value)
@@ -253,13 +287,6 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
             _fail_unfinished(study)  # (also one created by an ask the signal interrupted)
             raise
         n_done += n_ask
-        best = best_value()
+        best = _best_value(study)
         if progress is not None:
             progress(n_done, budget, best)
-    recs = records()
-    feas = [r for r in recs if r["feasible"]]
-    best_rec = min(feas, key=lambda r: (r["value"], r["number"])) if feas else None
-    best_gains = (type(space.centre).from_dict(best_rec["gains"]) if best_rec
-                  else space.centre)
-    return TuneResult(space.preset, space.controller, space, budget, recs, best_rec,
-                      best_gains, storage if isinstance(storage, str) else "", seed, labels)
