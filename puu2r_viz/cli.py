@@ -12,6 +12,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from .config import Config, ConfigError, load_config
 from .control import PRESETS, make_controller
@@ -273,6 +274,16 @@ def build_parser() -> argparse.ArgumentParser:
         "2-(PUU)2R mechanism: reproduce the paper's experiments, run one simulation, "
         "or start the browser app."))
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_reproduce(sub)
+    _add_studies(sub)
+    _add_run(sub)
+    a = sub.add_parser("app", help="start the browser app (same flags as app.py)",
+                       add_help=False)
+    a.set_defaults(func=None)
+    return p
+
+
+def _add_reproduce(sub: Any) -> None:
     r = sub.add_parser("reproduce", help="Experiments 1 and 2 for every controller: "
                        "table4.csv/.md, figures, settings.json, sweeps")
     r.add_argument("--out", required=True, help="output folder")
@@ -292,6 +303,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=int, default=None, help="processes of --dask local")
     r.add_argument("--threads", type=int, default=1, help="numba threads per chunk")
     r.set_defaults(func=_cmd_reproduce)
+
+
+def _add_studies(sub: Any) -> None:
+    """The tune, sweep and map commands."""
     t = sub.add_parser("tune", help="tune one controller's gains (Optuna CMA-ES): best.toml, "
                        "trials.csv, convergence.png")
     t.add_argument("--controller", required=True, choices=sorted(PRESETS), metavar="NAME",
@@ -319,6 +334,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--out", required=True)
     _study_flags(m, tune_like=False)
     m.set_defaults(func=_cmd_map)
+
+
+def _add_run(sub: Any) -> None:
     s = sub.add_parser("run", help="one closed-loop run: history.csv, metrics.json, figures")
     s.add_argument("--experiment", choices=list(TRAJECTORIES),
                    help="the reference trajectory (default: the config's, else experiment1)")
@@ -332,10 +350,6 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-figures", action="store_true")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=_cmd_run)
-    a = sub.add_parser("app", help="start the browser app (same flags as app.py)",
-                       add_help=False)
-    a.set_defaults(func=None)
-    return p
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -33,7 +33,6 @@ def _span(node: ast.AST) -> int:
 
 IN_FLIGHT = {
     "app/_scene.py:__init__": "MechanismView.__init__, 87 lines: the app helper's file",
-    "experiments/_reproduce.py:reproduce": "66 lines: the studies helper's file",
 }
 """Over the limit in files other branches are rewriting now (split there, then drop the
 entry; the lead's merge). Nothing else may be added here."""

@@ -165,24 +165,10 @@ def main(argv: list[str] | None = None) -> int:
     if not _is_loopback(args.host):
         print(f"warning: binding {args.host}: the app has no authentication; anyone who can "
               "reach this address can control it", file=sys.stderr)
-    if args.config is not None:
-        try:
-            runner_kwargs_from_config(args.config)
-        except ImportError:
-            print("error: --config needs puu2r_viz.config, which is missing", file=sys.stderr)
-            return 2
-        except (ValueError, TypeError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-    extra: dict[str, Any] = {}
-    if args.controller is not None:
-        from ..control import resolve_controller
-
-        try:  # registers a user controller before the runner builds its gain table
-            extra["controller"] = resolve_controller(args.controller).name
-        except ValueError as exc:
-            print(f"error: --controller: {exc}", file=sys.stderr)
-            return 2
+    extra = _app_options(args)
+    if isinstance(extra, str):
+        print(f"error: {extra}", file=sys.stderr)
+        return 2
     try:
         app = start_app(args.host, args.port, config=args.config, export_dir=args.export_dir,
                         **extra)
@@ -192,6 +178,34 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"error: cannot serve on {args.host}:{args.port}: {exc}", file=sys.stderr)
         return 1
+    _serve(app, args)
+    print("puu2r-viz stopped", flush=True)
+    return 0
+
+
+def _app_options(args: argparse.Namespace) -> dict[str, Any] | str:
+    """The extra ``start_app`` options of --config and --controller (both checked first),
+    or the message of a refused one."""
+    if args.config is not None:
+        try:
+            runner_kwargs_from_config(args.config)
+        except ImportError:
+            return "--config needs puu2r_viz.config, which is missing"
+        except (ValueError, TypeError) as exc:
+            return str(exc)
+    extra: dict[str, Any] = {}
+    if args.controller is not None:
+        from ..control import resolve_controller
+
+        try:  # registers a user controller before the runner builds its gain table
+            extra["controller"] = resolve_controller(args.controller).name
+        except ValueError as exc:
+            return f"--controller: {exc}"
+    return extra
+
+
+def _serve(app: App, args: argparse.Namespace) -> None:
+    """Serve until --run-for elapses, Ctrl-C or SIGTERM; then close the app."""
     stop = threading.Event()
 
     def _term(signum: int, frame: Any) -> None:
@@ -218,8 +232,6 @@ def main(argv: list[str] | None = None) -> int:
         app.close()
         for sig, handler in prev.items():
             signal.signal(sig, handler)
-    print("puu2r-viz stopped", flush=True)
-    return 0
 
 
 def _wait_forever(stop: threading.Event) -> None:

@@ -137,26 +137,11 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
                 say(f"{exp} {case} {v.name}")
                 r = run_variant(v, exp, plant, dist, cfg.mechanism, cfg.sim, T)
                 results[(exp, case, v.name)] = r
-                row = _row(exp, v.name, result_metrics(r))
-                row["stopped"] = r.stops[0].message if r.stops[0] else ""
-                sink.append(row)
+                sink.append({**_row(exp, v.name, result_metrics(r)), "stopped": _stopped(r)})
     write_table(rows, out / "table4.csv", out / "table4.md")
     write_table(ideal_rows, out / "table4_ideal.csv", out / "table4_ideal.md")
-    sweep_rows: list[dict[str, Any]] = []
+    sweep_rows = _sweep_rows(cfg, variants, duration_scale, say) if sweeps else []
     if sweeps:
-        cases: list[tuple[str, PlantConfig]] = [
-            (f"payload_{p:g}kg", dataclasses.replace(cfg.plant, payload=p))
-            for p in (0.0, 2.0, 3.0)]
-        cases.append(("noise", dataclasses.replace(cfg.plant, noise_pos=(1e-5, 1e-5, 1e-5, 1e-4),
-                                                   noise_vel=(1e-3, 1e-3, 1e-3, 1e-2))))
-        for exp in ("experiment1", "experiment2"):
-            T = make_trajectory(exp).duration * duration_scale
-            for case, plant in cases:
-                for v in variants:
-                    say(f"sweep {exp} {case} {v.name}")
-                    r = run_variant(v, exp, plant, cfg.disturbance, cfg.mechanism, cfg.sim, T)
-                    sweep_rows.append({"case": case, **_row(exp, v.name, result_metrics(r)),
-                                       "stopped": r.stops[0].message if r.stops[0] else ""})
         write_table(sweep_rows, out / "sweep.csv", out / "sweep.md",
                     ("case",) + TABLE_COLUMNS + ("stopped",))
     if figures:
@@ -172,6 +157,31 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
     (out / "settings.json").write_text(json.dumps(settings, indent=2))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary
+
+
+def _stopped(r: RunResult) -> str:
+    """The stop message of scenario 0, '' for a complete run."""
+    return r.stops[0].message if r.stops[0] else ""
+
+
+def _sweep_rows(cfg: Config, variants: Sequence[Variant], duration_scale: float,
+                say: Callable[[str], None]) -> list[dict[str, Any]]:
+    """The rows of sweep.csv: every variant at payloads 0, 2, 3 kg and with small
+    measurement noise, in both experiments."""
+    cases: list[tuple[str, PlantConfig]] = [
+        (f"payload_{p:g}kg", dataclasses.replace(cfg.plant, payload=p)) for p in (0.0, 2.0, 3.0)]
+    cases.append(("noise", dataclasses.replace(cfg.plant, noise_pos=(1e-5, 1e-5, 1e-5, 1e-4),
+                                               noise_vel=(1e-3, 1e-3, 1e-3, 1e-2))))
+    rows = []
+    for exp in ("experiment1", "experiment2"):
+        T = make_trajectory(exp).duration * duration_scale
+        for case, plant in cases:
+            for v in variants:
+                say(f"sweep {exp} {case} {v.name}")
+                r = run_variant(v, exp, plant, cfg.disturbance, cfg.mechanism, cfg.sim, T)
+                rows.append({"case": case, **_row(exp, v.name, result_metrics(r)),
+                             "stopped": _stopped(r)})
+    return rows
 
 
 def _by(rows: Sequence[dict[str, Any]], exp: str) -> dict[str, dict[str, Any]]:
@@ -299,11 +309,32 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
     tuned at the same ``budget`` (studies in out/tune/<row>/, continued when rerun), then
     run in the paper setting: table4_tuned.csv/.md, tuning.md, summary.json with the claims
     judged on both tables."""
-    from ..studies import tune
     out = Path(out)
     cfg = config or Config()
     say = progress or (lambda msg: None)
     summary = reproduce(out, cfg, duration_scale, sweeps, figures, progress)
+    tuned = _tune_families(out, budget, cfg, seed, duration_scale, executor, threads, say,
+                           tune_progress)
+    variants = [Variant(row, tuned[row].controller, tuned[row].best_gains)
+                for row, _ in TUNED_PRESETS]
+    variants += tuned_ablations(tuned["aftsmco"].best_gains, tuned["smc"].best_gains.k)
+    rows = _tuned_rows(variants, tuned, cfg, duration_scale, budget, say)
+    write_table(rows, out / "table4_tuned.csv", out / "table4_tuned.md",
+                TABLE_COLUMNS + ("budget",))
+    tuning = _write_tuning(out / "tuning.md", tuned, budget)
+    summary["tuned_rows"] = rows
+    summary["tuned_claims"] = check_claims(rows, TUNED_FAMILIES, "aftsmco")
+    summary["tuned_claims_no_ks"] = check_claims(rows, TUNED_FAMILIES, "aftsmco_no_ks")
+    summary["tuning"] = tuning
+    summary["budget"] = budget
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    return summary
+
+def _tune_families(out: Path, budget: int, cfg: Config, seed: int, duration_scale: float,
+                   executor, threads: int, say: Callable[[str], None],  # noqa: ANN001
+                   tune_progress) -> dict[str, Any]:  # noqa: ANN001
+    """Every row of TUNED_PRESETS tuned at ``budget`` (out/tune/<row>/): row -> TuneResult."""
+    from ..studies import tune
     tuned: dict[str, Any] = {}
     for row, preset in TUNED_PRESETS:
         say(f"tuning {row} (from preset {preset}), budget {budget}")
@@ -315,9 +346,13 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
                    progress=None if tune_progress is None else tune_progress(row))
         res.write(d)
         tuned[row] = res
-    variants = [Variant(row, tuned[row].controller, tuned[row].best_gains)
-                for row, _ in TUNED_PRESETS]
-    variants += tuned_ablations(tuned["aftsmco"].best_gains, tuned["smc"].best_gains.k)
+    return tuned
+
+
+def _tuned_rows(variants: Sequence[Variant], tuned: dict[str, Any], cfg: Config,
+                duration_scale: float, budget: int,
+                say: Callable[[str], None]) -> list[dict[str, Any]]:
+    """The rows of table4_tuned: every tuned variant in the paper setting."""
     rows = []
     for exp in ("experiment1", "experiment2"):
         T = make_trajectory(exp).duration * duration_scale
@@ -325,13 +360,16 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
             say(f"tuned table: {exp} {v.name}")
             r = run_variant(v, exp, cfg.plant, cfg.disturbance, cfg.mechanism, cfg.sim, T)
             row = {**_row(exp, v.name, result_metrics(r)), "budget": budget,
-                   "stopped": r.stops[0].message if r.stops[0] else ""}
+                   "stopped": _stopped(r)}
             if v.name in tuned and tuned[v.name].best is None:
                 row["infeasible"] = (f"no feasible trial in {len(tuned[v.name].trials)}: "
                                      "these are the untuned preset's gains")
             rows.append(row)
-    write_table(rows, out / "table4_tuned.csv", out / "table4_tuned.md",
-                TABLE_COLUMNS + ("budget",))
+    return rows
+
+
+def _write_tuning(path: Path, tuned: dict[str, Any], budget: int) -> dict[str, Any]:
+    """tuning.md (the best trial of every tuned row); returns row -> its summary entry."""
     lines = ["| row | tuned from | objective | feasible | Jc after 1 s (mean) | chattering | "
              "best trial | trials |", "|---|---|---|---|---|---|---|---|"]
     tuning = {}
@@ -347,14 +385,9 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
             lines.append(f"| {row} | {preset} | {b['value'] * 1e3:.4g} | yes | "
                          f"{b['cost_after_1s'] * 1e3:.4g} | {b['chattering']:.3g} | "
                          f"{b['number']} | {len(r.trials)} |")
-    (out / "tuning.md").write_text(
+    path.write_text(
         "Objective (1e-3 SI): mean whole-run Jc over exp1, exp2 x payload 0, 1, 2 kg, "
         "paper F_d, small noise; infeasible if a run stops or chattering > 1 N/step.\n\n"
         + "\n".join(lines) + "\n")
-    summary["tuned_rows"] = rows
-    summary["tuned_claims"] = check_claims(rows, TUNED_FAMILIES, "aftsmco")
-    summary["tuned_claims_no_ks"] = check_claims(rows, TUNED_FAMILIES, "aftsmco_no_ks")
-    summary["tuning"] = tuning
-    summary["budget"] = budget
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
-    return summary
+    return tuning
+

@@ -9,7 +9,7 @@ from ._simulator import PlantConfig as PlantConfig
 from ._simulator import RunResult as RunResult
 from ._simulator import SimConfig as SimConfig
 from ._simulator import Simulator as Simulator
-from ._simulator import StopReason as StopReason
+from ._stops import StopReason as StopReason
 from ._trajectory import TRAJECTORIES as TRAJECTORIES
 from ._trajectory import TRAJECTORY_NAMES as TRAJECTORY_NAMES
 from ._trajectory import Circle as Circle

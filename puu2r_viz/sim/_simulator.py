@@ -9,7 +9,8 @@ or meets a singular pose is frozen with a reason and the time, the others go on.
 Two paths, equal where both apply (``tests/test_engine.py``): every built-in controller
 runs inside the compiled loop (``_loop.run_chunk``, up to ``CHUNK`` periods per call); a
 controller without a compiled law (a user's own, ``Controller.loop_spec() is None``) is
-stepped from Python each period. Each scenario's noise comes from its own seed
+stepped from Python each period (``_python_path``). Stop reasons and their messages are in
+``_stops``. Each scenario's noise comes from its own seed
 (``PlantConfig.seed``), so a scenario does not depend on its neighbours.
 """
 
@@ -24,21 +25,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control import Controller, Gains, LoopSpec, Reference, source_of
-from ..model import MechanismParams, WorkspaceError, describe_status, inverse_kinematics
+from ..control import Controller, Gains, LoopSpec
+from ..model import MechanismParams, WorkspaceError, inverse_kinematics
 from ..model._layout import P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W
-from ..model._status import (
-    ST_CONTROLLER,
-    ST_DIVERGED,
-    ST_MEASURED_OUTSIDE,
-    ST_NONFINITE_FORCE,
-    ST_OK,
-    ST_SINGULAR,
-)
+from ..model._status import ST_CONTROLLER, ST_OK
 from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
 from ._loop import PARALLEL_FROM, run_chunk, run_chunk_parallel
-from ._plant import plant_step
+from ._python_path import python_period
+from ._stops import StopReason, stop_reason
 from ._trajectory import Trajectory, check_trajectory
 
 Array = NDArray[np.float64]
@@ -119,16 +114,6 @@ class SimConfig(Validated):
             raise ValueError(f"dt: must be in [1e-5, 0.02] s, got {self.dt!r}")
 
 
-@dataclass(frozen=True)
-class StopReason:
-    """Why and when a scenario stopped: kind in {'workspace', 'stroke', 'singular', 'diverged',
-    'nonfinite', 'controller'}; time in s; message for people."""
-
-    kind: str
-    time: float
-    message: str
-
-
 GEOMETRY = (P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W)
 """Entries of the parameter vector the kinematics read (``model._kernels.kin_one``)."""
 
@@ -139,12 +124,6 @@ disturbance and the noise of a chunk at once)."""
 _NO_MEAS = np.zeros((0, 1, 2, 4))
 _NO_DIST = np.zeros((0, 1, 4))
 """Placeholders for the noise draws of a chunk without noise."""
-
-
-def _source_of(controller: Controller) -> str:
-    """' (path/to/file.py)' for a controller class defined outside the package, else ''."""
-    cls = type(controller)
-    return "" if cls.__module__.startswith("puu2r_viz.") else f" ({source_of(cls)})"
 
 
 MAX_HISTORY_BYTES = 4 * 2**30
@@ -424,7 +403,7 @@ class Simulator:
             K = min(steps - done, CHUNK)
             spec = self.controller.loop_spec()
             if spec is None:
-                self._python_step()
+                python_period(self)
                 done += 1
             else:
                 done += self._compiled_chunk(K, spec)
@@ -472,69 +451,6 @@ class Simulator:
             self._n_stopped = int(np.count_nonzero(self.status))
         return n
 
-    def _python_step(self) -> None:
-        """One period with the controller stepped from Python (user controllers)."""
-        nsub = int(self.config.substeps)
-        Fd = self.disturbance.values(self.t + self.config.dt / nsub * self._stage_offsets)
-        self._advance(self.trajectory.sample(self.t), Fd.reshape(nsub, 3, Fd.shape[1], 4))
-
-    def _advance(self, sample: tuple[Array, Array, Array], Fd: Array) -> None:
-        """The step body, given the reference sample at t and F_d (S, 3, B or 1, 4)."""
-        cfg = self.config
-        dt, t = cfg.dt, self.t
-        B = self.batch
-        Xr, Xrd, Xrdd = sample
-        ref = Reference(*(np.broadcast_to(a, (B, 4)) if B > 1 else a.reshape(1, 4)
-                          for a in (Xr, Xrd, Xrdd)))
-        Xm, Xdm = self.X, self.Xdot
-        if self._noisy:
-            rn = self._measurement_draws(1)[:, 0]
-            Xm = Xm + self._noise_pos * rn[:, 0]
-            Xdm = Xdm + self._noise_vel * rn[:, 1]
-        name = getattr(self.controller, "name", type(self.controller).__name__)
-        try:
-            F = np.asarray(self.controller.step(t, Xm.copy(), Xdm.copy(), ref, dt), dtype=float)
-            if F.shape != (B, 4):
-                raise ValueError(f"step returned shape {F.shape}, expected ({B}, 4)")
-        except Exception as exc:  # noqa: BLE001  a controller failure stops the run, not the thread
-            where = _source_of(self.controller)
-            self._stop_all(f"controller {name}{where} failed at t = {t:.3f} s: "
-                           f"{type(exc).__name__}: {exc}", "controller")
-            return
-        h = dt / int(cfg.substeps)
-        tau, F_app, q = np.zeros((B, 4)), np.zeros((B, 4)), np.empty((B, 4))
-        X_new, Xd_new, err = np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
-        sat = np.zeros((B, 4), dtype=bool)
-        plant_step(self._P, np.ascontiguousarray(Xm), np.ascontiguousarray(F), self.X, self.Xdot,
-                   Fd, self._visc, self._coul, h, self._limit, np.ascontiguousarray(ref.X),
-                   cfg.max_position_error, cfg.max_angle_error, tau, F_app, q, X_new, Xd_new,
-                   err, sat, self.status, self._detail)
-        try:
-            self.controller.applied(F_app)
-            diag = self.controller.diagnostics()
-        except Exception as exc:  # noqa: BLE001
-            self._stop_all(f"controller {name}{_source_of(self.controller)} failed at "
-                           f"t = {t:.3f} s: {type(exc).__name__}: {exc}", "controller")
-            return
-        self.disturbance.advance()
-        dhat, switching = diag.get("dhat", 0.0), diag.get("switching", 0.0)
-        stopped_now = self._n_stopped != np.count_nonzero(self.status)
-        if stopped_now:  # a controller that blew up (e.g. on absurd noise) may report NaN:
-            # the recorded history stays finite (the stop reason says what happened)
-            dhat, switching = (np.nan_to_num(np.asarray(a, dtype=float), nan=0.0, posinf=0.0,
-                                             neginf=0.0) for a in (dhat, switching))
-        self.history.append(t, sat, ref=ref.X, X=self.X, Xdot=self.Xdot, error=err, q=self.q,
-                            tau=tau, F=F_app, F_d=Fd[0, 0], dhat=dhat, switching=switching)
-        self.X, self.Xdot, self.q = X_new, Xd_new, q
-        self.tau, self.F, self.saturated = tau, F_app, sat
-        self.step_count += 1
-        self.t = self.step_count * dt  # a product, not a running sum: chunks precompute times
-        if stopped_now:
-            for b in np.flatnonzero(self.status):
-                if self.stops[b] is None:
-                    self._record_stop(b, t, err[b])
-            self._n_stopped = int(np.count_nonzero(self.status))
-
     def _stop_all(self, message: str, kind: str) -> None:
         for b in np.flatnonzero(self.status == ST_OK):
             self.status[b] = ST_CONTROLLER
@@ -543,31 +459,8 @@ class Simulator:
 
     def _record_stop(self, b: int, t: float, err: Array) -> None:
         """The reason of scenario b, stopped in the step taken at time t with error err (4,)."""
-        cfg = self.config
-        st = int(self.status[b])
-        name = getattr(self.controller, "name", type(self.controller).__name__)
-        if st == ST_DIVERGED:
-            kind, msg = "diverged", (
-                f"diverged at t = {t:.3f} s: tracking error "
-                f"{np.abs(err[:3]).max() * 1e3:.1f} mm, {abs(err[3]) * 1e3:.0f} mrad "
-                f"(limits {cfg.max_position_error * 1e3:.0f} mm, "
-                f"{cfg.max_angle_error * 1e3:.0f} mrad)")
-        elif st == ST_NONFINITE_FORCE:
-            kind, msg = "nonfinite", (f"stopped at t = {t:.3f} s: controller "
-                                      f"{name}{_source_of(self.controller)} gave a non-finite "
-                                      "force")
-        elif st == ST_SINGULAR:
-            kind, msg = "singular", (f"stopped at t = {t:.3f} s: singular pose (mass matrix "
-                                     "or Jacobian not invertible)")
-        elif st == ST_MEASURED_OUTSIDE:
-            kind, msg = "controller", (f"stopped at t = {t:.3f} s: the measured pose is outside "
-                                       f"the workspace, controller {name} cannot evaluate its "
-                                       "model there")
-        else:
-            _, k, why = describe_status(self.nominal, st, float(self._detail[b]))
-            kind, msg = ("workspace" if k == "discriminant" else k), (
-                f"stopped at t = {t:.3f} s: {why}")
-        self.stops[b] = StopReason(kind, t, msg)
+        self.stops[b] = stop_reason(int(self.status[b]), float(self._detail[b]), t, err,
+                                    self.config, self.nominal, self.controller)
 
     def run(self, duration: float | None = None,
             progress: Callable[[float, float], None] | None = None) -> RunResult:
