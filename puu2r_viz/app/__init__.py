@@ -79,7 +79,7 @@ def runner_kwargs_from_config(path: str | Path) -> dict[str, Any]:
 
     cfg = load_config(path)
     family, gains = cfg.resolve_controller()  # a preset runs as its family with its gains
-    table = {k: g for k, g in cfg.gains.items() if k in CONTROLLERS}
+    table = {k: g for k, g in dict(cfg.gains).items() if k in CONTROLLERS}
     table[family] = gains
     return dict(params=cfg.mechanism, plant=cfg.plant, disturbance=cfg.disturbance,
                 gains=table, controller=family, trajectory=cfg.experiment, sim_config=cfg.sim)
