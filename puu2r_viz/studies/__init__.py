@@ -6,6 +6,9 @@ their histories; each takes an optional ``executor`` (in-process by default, or 
 pieces of simulated time), so that a GUI can run them from a background thread.
 """
 
+from ._background import BackgroundStudies as BackgroundStudies
+from ._background import StudyBusy as StudyBusy
+from ._background import StudyEvent as StudyEvent
 from ._batch import Cancelled as Cancelled
 from ._batch import Chunk as Chunk
 from ._batch import InProcess as InProcess

@@ -60,26 +60,35 @@ class TuneResult:
     seed: int
     labels: list[str] = field(default_factory=list)
 
-    def best_config(self):  # noqa: ANN201
-        """A puu2r_viz.config.Config with the best gains (what best.toml holds)."""
+    def best_config(self, base=None):  # noqa: ANN001, ANN201
+        """A puu2r_viz.config.Config with the best gains (what best.toml holds): ``base``
+        (default ``Config()``) with the tuned controller selected and its gains replaced."""
         from ..config import Config
-        return dataclasses.replace(Config().with_gains(self.controller, self.best_gains),
+        base = base if base is not None else Config()
+        return dataclasses.replace(base.with_gains(self.controller, self.best_gains),
                                    controller=self.controller)
 
-    def write(self, out: str | Path) -> None:
-        """best.toml, trials.csv, convergence.png into ``out``."""
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        head = (f"# tuned by: python -m puu2r_viz tune --controller {self.preset} --budget "
-                f"{self.budget} (seed {self.seed})\n# objective: {OBJECTIVE_ID}\n")
+    def best_toml(self, base=None, how: str | None = None) -> str:  # noqa: ANN001
+        """best.toml's text: comment lines (``how`` it was tuned, the objective, the best
+        trial) and ``best_config(base)``, which ``run --config`` and ``app.py --config``
+        accept as is."""
+        how = how or (f"python -m puu2r_viz tune --controller {self.preset} --budget "
+                      f"{self.budget} (seed {self.seed})")
+        head = f"# tuned by: {how}\n# objective: {OBJECTIVE_ID}\n"
         if self.best is not None:
             b = self.best
             head += (f"# best trial {b['number']} of {len(self.trials)}: objective "
                      f"{b['value']:.6g}, Jc after 1 s {b['cost_after_1s']:.6g}, chattering "
                      f"{b['chattering']:.4g} N/step\n")
         else:
-            head += "# no feasible trial: these are the preset's own gains\n"
-        _atomic_write(out / "best.toml", head + self.best_config().to_toml())
+            head += "# no feasible trial: these are the gains it started from (trial 0)\n"
+        return head + self.best_config(base).to_toml()
+
+    def write(self, out: str | Path) -> None:
+        """best.toml, trials.csv, convergence.png into ``out``."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        _atomic_write(out / "best.toml", self.best_toml())
         _write_trials(out / "trials.csv", self.trials, self.labels)
         from ._plots import plot_convergence
         plot_convergence(self, out / "convergence.png")

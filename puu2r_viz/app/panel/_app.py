@@ -30,6 +30,7 @@ from ._export import ExportTab
 from ._plant import PlantTab
 from ._plots import PlotsTab
 from ._run import RunTab
+from ._study import StudyTab
 
 log = logging.getLogger("puu2r_viz.app")
 ERROR_SECONDS = 30.0
@@ -41,9 +42,9 @@ ComponentFactory = Callable[[PanelContext], Component]
 
 
 def default_components(export_dir: str | Path = "exports") -> tuple[ComponentFactory, ...]:
-    """The app's tabs, in order: Run, Controller, Plant, Plots, Export."""
+    """The app's tabs, in order: Run, Controller, Plant, Plots, Export, Study."""
     return (RunTab, ControllerTab, PlantTab, PlotsTab,
-            functools.partial(ExportTab, export_dir=export_dir))
+            functools.partial(ExportTab, export_dir=export_dir), StudyTab)
 
 
 class AppPanel:
