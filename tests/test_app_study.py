@@ -76,7 +76,7 @@ def test_tune_progress_plot_apply_and_save(app, tab, tmp_path) -> None:
     r = app.runner
     _select_controller(app, "pid")
     r.play()
-    budget = 5  # trial 0 and one generation of 4
+    budget = 9  # trial 0 and two generations of 4
     _start_tune(tab, budget)
     times, last = [], None
     while tab.background.busy:  # the live run goes on meanwhile
@@ -91,7 +91,7 @@ def test_tune_progress_plot_apply_and_save(app, tab, tmp_path) -> None:
     # progress reached the budget; the plot's last point is the last finished evaluation
     assert tab.progress.value == 100.0 and "finished" in tab.status.content
     xs = [x for x, _ in tab.best_trace]
-    assert xs[-1] == budget and xs == sorted(xs)
+    assert set(xs) <= {1, 5, 9} and xs[-1] == budget and xs == sorted(xs)  # generations
     # every plotted point is the best feasible value of the trials finished by then
     for n, best in tab.best_trace:
         feasible = [t["value"] for t in res.trials if t["number"] < n and t["feasible"]]

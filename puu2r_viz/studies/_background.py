@@ -53,6 +53,8 @@ class StudyEvent:
         done, total: work done and asked for ('tune': evaluations, fractional while a
             generation runs; 'map': fraction of the grid's simulated steps, total 1).
         best: 'tune': the best feasible objective so far (nan while none is feasible).
+        whole: 'tune': ``done`` evaluations are finished and ``best`` counts them (sent
+            after each generation; the other progress events are fractional).
         result: 'done': a TuneResult, or for 'map' a dict with 'result' (MapResult),
             'png' (bytes) and 'image' ((H, W, 3) uint8); 'cancelled' of 'tune': the
             TuneResult of the trials finished before the cancel (None if none).
@@ -65,6 +67,7 @@ class StudyEvent:
     done: float = 0.0
     total: float = 0.0
     best: float = math.nan
+    whole: bool = False
     result: Any = None
     text: str = ""
 
@@ -79,7 +82,7 @@ def _tune_job(kwargs: dict[str, Any], emit: Callable[..., None],
     storage = optuna.storages.InMemoryStorage()
 
     def progress(done: float, budget: int, best: float) -> None:
-        emit(done, budget, best)
+        emit(done, budget, best, isinstance(done, int))  # int: after a generation's tell
 
     try:
         return tune(storage=storage, progress=progress, cancel=cancel, threads=1, **kwargs)
@@ -120,10 +123,10 @@ def _worker_main(jobs: Any, events: Any, cancel: Any, nice: int) -> None:
             return
         job, study, kwargs = item
 
-        def emit(done: float, total: float, best: float, _job: int = job,
-                 _study: str = study) -> None:
+        def emit(done: float, total: float, best: float, whole: bool = False,
+                 _job: int = job, _study: str = study) -> None:
             events.put(StudyEvent("progress", _job, _study, float(done), float(total),
-                                  float(best)))
+                                  float(best), bool(whole)))
         try:
             fn = _tune_job if study == "tune" else _map_job
             result = fn(kwargs, emit, cancel.is_set)

@@ -34,7 +34,9 @@ class StudyError(ValueError):
 
 
 TuneProgress = Callable[[float, int, float], None]
-"""progress(trials done (fractional), budget, best feasible value so far or nan)."""
+"""progress(trials done, budget, best feasible value so far or nan). ``done`` is an int
+(finished evaluations, ``best`` counting them) after each generation is told, and a float
+(fractional, ``best`` of the generations before) while one runs."""
 
 
 @dataclass

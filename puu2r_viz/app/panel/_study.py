@@ -72,7 +72,8 @@ class StudyTab(Component):
         best objective so far against finished evaluations), apply_button, save_button;
         map_points, map_payload, map_amplitude, map_duration (sliders), map_button,
         map_image. result: the last TuneResult (finished, or the trials finished before a
-        cancel). best_trace: (evaluations, best objective) points of the current tuning.
+        cancel). best_trace: (evaluations finished, best feasible objective) after each
+        generation of the current tuning (none until a trial is feasible).
         map_result: the last MapResult. last_saved: the last TOML text saved.
     """
 
@@ -115,7 +116,7 @@ class StudyTab(Component):
             self.tune_button.on_click(self.callback(self._on_tune))
             self.best_plot = gui.add_uplot(
                 (np.zeros(0), np.zeros(0)), self._series(name),
-                title="Best objective so far (1e-3 SI, log)", aspect=1.6,
+                title="Best objective after each generation (1e-3 SI, log)", aspect=1.6,
                 scales={"x": {"time": False, "auto": True}, "y": {"distr": 3, "auto": True}},
                 legend={"show": False}, cursor={"show": False})
             self.apply_button = gui.add_button("Apply best gains", icon=viser.Icon.CHECK,
@@ -289,8 +290,7 @@ class StudyTab(Component):
             self.status.content = f"Map of {name} ({st.get('grid')}): {100 * ev.done:.0f} %"
             return
         st["done"], st["best"] = ev.done, ev.best
-        whole = ev.done == int(ev.done)
-        if whole and math.isfinite(ev.best) and (not self.best_trace
+        if ev.whole and math.isfinite(ev.best) and (not self.best_trace
                                                  or ev.done > self.best_trace[-1][0]):
             self.best_trace.append((ev.done, ev.best))
             x, y = np.array(self.best_trace, dtype=np.float64).T
