@@ -27,6 +27,7 @@ import math
 import multiprocessing as mp
 import os
 import queue
+import signal
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -112,7 +113,11 @@ def _map_job(kwargs: dict[str, Any], emit: Callable[..., None],
 
 
 def _worker_main(jobs: Any, events: Any, cancel: Any, nice: int) -> None:
-    """The worker process: studies from ``jobs`` one after the other, events to ``events``."""
+    """The worker process: studies from ``jobs`` one after the other, events to ``events``.
+
+    Ctrl-C is the parent's to handle (it cancels, then stops this process): ignored here,
+    so a terminal's Ctrl-C does not print a traceback from the worker."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         os.nice(nice)
     except (AttributeError, OSError):  # not on this platform: run at normal priority
