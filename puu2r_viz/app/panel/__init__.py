@@ -22,7 +22,8 @@ from ._export import ExportTab as ExportTab
 from ._plant import PlantTab as PlantTab
 from ._plots import PlotsTab as PlotsTab
 from ._run import RunTab as RunTab
+from ._study import StudyTab as StudyTab
 
 __all__ = ["AXES", "AppPanel", "Component", "ControllerTab", "ExportTab", "Field",
-           "PanelContext", "PlantTab", "PlotsTab", "RunTab", "SliderSpec", "checked_value",
-           "default_components", "field_docs", "slider_spec"]
+           "PanelContext", "PlantTab", "PlotsTab", "RunTab", "SliderSpec", "StudyTab",
+           "checked_value", "default_components", "field_docs", "slider_spec"]

@@ -179,6 +179,7 @@ class StudyTab(Component):
         centre = self.runner.gains(name)
         search_space(name, centre)  # refused here (a message) if it cannot be tuned
         with self._lock:
+            cold = self.background.worker_pid is None
             self.background.submit(
                 "tune", preset=name, budget=int(budget), centre=centre, seed=self.seed,
                 mechanism=self.runner.params, sim=self.runner.sim_config,
@@ -189,8 +190,7 @@ class StudyTab(Component):
             self.best_trace = []
             self.best_plot.series = self._series(name)
             self.best_plot.data = (np.zeros(0), np.zeros(0))
-            self._start_widgets(name, f"Tuning {md_text(_label(name))}: starting the study "
-                                      "worker...")
+            self._start_widgets(name, f"Tuning {md_text(_label(name))}", cold)
 
     def _on_map(self, event: Any) -> None:
         n = self.read(self.map_points, MAP_POINTS)
@@ -203,16 +203,17 @@ class StudyTab(Component):
         gains = self.runner.gains(name)
         payloads, amps = np.linspace(0.0, pmax, int(n)), np.linspace(0.0, amax, int(n))
         with self._lock:
+            cold = self.background.worker_pid is None
             self.background.submit(
                 "map", controllers=[(name, gains)], payloads=payloads, amplitudes=amps,
                 experiment="experiment1", duration=float(duration),
                 mechanism=self.runner.params, sim=self.runner.sim_config)
             self._study = {"kind": "map", "controller": name, "t0": time.monotonic(),
                            "grid": f"{int(n)} x {int(n)}", "duration": float(duration)}
-            self._start_widgets(name, f"Map of {md_text(_label(name))}: starting the study "
-                                      "worker...")
+            self._start_widgets(name, f"Map of {md_text(_label(name))}", cold)
 
-    def _start_widgets(self, name: str, text: str) -> None:
+    def _start_widgets(self, name: str, text: str, cold: bool) -> None:
+        text += (": starting the study worker (a few seconds)..." if cold else ": started")
         self.progress.value = 0.0
         self.progress.color = controller_color(name)
         self.progress.animated = True
