@@ -68,6 +68,15 @@ def png(fig: Any, dpi: float | None = None) -> bytes:
     return buf.getvalue()
 
 
+def rgb(fig: Any) -> NDArray[np.uint8]:
+    """The figure rendered as an RGB image (H, W, 3) uint8 (e.g. for ``gui.add_image``)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
 def save(fig: Any, path: Path, dpi: float = 110) -> Path:
     path.write_bytes(png(fig, dpi))
     return path

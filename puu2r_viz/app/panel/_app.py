@@ -31,6 +31,7 @@ from ._geometry import GeometryTab
 from ._plant import PlantTab
 from ._plots import PlotsTab
 from ._run import RunTab
+from ._study import StudyTab
 from ._view import ViewTab
 
 log = logging.getLogger("puu2r_viz.app")
@@ -43,9 +44,10 @@ ComponentFactory = Callable[[PanelContext], Component]
 
 
 def default_components(export_dir: str | Path = "exports") -> tuple[ComponentFactory, ...]:
-    """The app's tabs, in order: Run, Controller, Plant, Plots, View, Geometry, Export."""
+    """The app's tabs, in order: Run, Controller, Plant, Plots, View, Geometry, Export,
+    Study."""
     return (RunTab, ControllerTab, PlantTab, PlotsTab, ViewTab, GeometryTab,
-            functools.partial(ExportTab, export_dir=export_dir))
+            functools.partial(ExportTab, export_dir=export_dir), StudyTab)
 
 
 class AppPanel:
