@@ -262,10 +262,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.no_figures:  # matplotlib only when figures are drawn (start-up time)
         from .experiments import write_figures
         write_figures(out, {(cfg.experiment, "paper", name): res}, [name])
-    print(json.dumps(m.as_dict(), indent=2))
+    if not args.quiet:  # --quiet: the files only (a stop is still said, on stderr)
+        print(json.dumps(m.as_dict(), indent=2))
     if stop is not None:
         print(f"run stopped: {stop.message}", file=sys.stderr)
-    print(f"wrote {out}")
+    if not args.quiet:
+        print(f"wrote {out}")
     return 0
 
 
@@ -318,10 +320,11 @@ def _add_studies(sub: Any) -> None:
     _study_flags(t)
     t.set_defaults(func=_cmd_tune)
     w = sub.add_parser("sweep", help="cost against one gain (the others fixed): sweep.csv/.png")
-    w.add_argument("--controller", required=True, choices=sorted(PRESETS), metavar="NAME")
+    w.add_argument("--controller", required=True, choices=sorted(PRESETS), metavar="NAME",
+                   help="controller id or preset whose gains are swept around")
     w.add_argument("--gain", required=True, help="gain field, e.g. kp, lam, lambda_o")
     w.add_argument("--points", type=int, default=13, help="grid points (default 13)")
-    w.add_argument("--out", required=True)
+    w.add_argument("--out", required=True, help="output folder: sweep.csv, sweep.png")
     _study_flags(w, tune_like=False)
     w.set_defaults(func=_cmd_sweep)
     m = sub.add_parser("map", help="payload x disturbance-amplitude robustness map: "
@@ -330,8 +333,9 @@ def _add_studies(sub: Any) -> None:
     m.add_argument("--payload", default="0:3:16", help="START:STOP:COUNT in kg (0:3:16)")
     m.add_argument("--amplitude", default="0:20:16",
                    help="START:STOP:COUNT, factors on the paper's F_d (0:20:16)")
-    m.add_argument("--experiment", default="experiment1", choices=list(TRAJECTORIES))
-    m.add_argument("--out", required=True)
+    m.add_argument("--experiment", default="experiment1", choices=list(TRAJECTORIES),
+                   help="the reference of every cell (default experiment1)")
+    m.add_argument("--out", required=True, help="output folder: map.csv, map.png")
     _study_flags(m, tune_like=False)
     m.set_defaults(func=_cmd_map)
 
@@ -347,8 +351,10 @@ def _add_run(sub: Any) -> None:
     s.add_argument("--config", help="TOML file (see README)")
     s.add_argument("--duration", type=float, help="seconds (default: the experiment's)")
     s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--no-figures", action="store_true")
-    s.add_argument("--quiet", action="store_true")
+    s.add_argument("--no-figures", action="store_true",
+                   help="skip the PNG figures (faster: matplotlib is not loaded)")
+    s.add_argument("--quiet", action="store_true",
+                   help="print nothing but errors and a stop reason (the files are written)")
     s.set_defaults(func=_cmd_run)
 
 

@@ -141,3 +141,27 @@ def test_shipped_example_config_loads():
     from pathlib import Path
     cfg = load_config(Path(__file__).parent.parent / "examples" / "run.toml")
     assert cfg.controller == "aftsmco" and cfg.plant.payload == 1.0 and cfg.duration == 10.0
+
+
+def test_every_flag_has_help_text() -> None:
+    import argparse
+
+    from puu2r_viz.cli import build_parser
+
+    missing = []
+    for group in build_parser()._subparsers._group_actions:
+        for name, sub in group.choices.items():
+            missing += [f"{name} {a.option_strings or a.dest}" for a in sub._actions
+                        if not a.help and not isinstance(a, argparse._HelpAction)]
+    assert not missing, missing
+
+
+def test_run_quiet_prints_nothing(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "puu2r_viz", "run", "--duration", "0.05",
+                          "--no-figures", "--quiet", "--out", str(tmp_path / "q")],
+                         capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == "" and (tmp_path / "q" / "metrics.json").is_file()
