@@ -33,12 +33,13 @@ def test_bundle_files_and_content(compare_run, tmp_path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["snap", "snap.zip"]
 
     header = (b.folder / "history_pid.csv").read_text().splitlines()[0].split(",")
-    assert header[:3] == ["t", "ref_x", "ref_y"] and "tau_4" in header and "dhat_alpha" in header
+    assert header[:3] == ["t_s", "ref_x_m", "ref_y_m"] and "tau_4_N" in header
+    assert "dhat_alpha_Nm" in header and "Xdot_alpha_rad_s" in header and "q_1_m" in header
     data = np.loadtxt(b.folder / "history_pid.csv", delimiter=",", skiprows=1)
     assert data.shape == (800, len(header))
     np.testing.assert_allclose(data[:, 0], np.arange(800) * 1e-3, atol=1e-9)
     res = r.results()[1]
-    np.testing.assert_allclose(data[:, header.index("X_x")], res["X"][:, 0, 0], rtol=1e-8,
+    np.testing.assert_allclose(data[:, header.index("X_x_m")], res["X"][:, 0, 0], rtol=1e-8,
                                atol=1e-12)
 
     s = json.loads((b.folder / "settings.json").read_text())

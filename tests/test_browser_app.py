@@ -209,7 +209,7 @@ def test_export_from_the_page(page, app, tmp_path) -> None:
         view = png_to_array(zf.read(f"{folder}/view.png"))
         csv_head = zf.read(f"{folder}/history.csv")[:200].decode()
     assert view.shape[0] >= 300 and view[..., :3].std() > 0.05, "3-D view PNG looks blank"
-    assert csv_head.startswith("t,ref_x")
+    assert csv_head.startswith("t_s,ref_x_m")
     _tab(page, "Run")
 
 

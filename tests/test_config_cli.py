@@ -95,10 +95,11 @@ def test_cli_run_writes_history_consistent_with_metrics(tmp_path, capsys):
     assert main(["run", "--config", str(f), "--out", str(out), "--quiet"]) == 0
     rows = list(csv.DictReader(open(out / "history.csv")))
     assert len(rows) == 300
-    t = np.array([float(r["t"]) for r in rows])
-    err = np.array([[float(r[f"error_{a}"]) for a in ("x", "y", "z", "alpha")] for r in rows])
-    ref = np.array([[float(r[f"ref_{a}"]) for a in ("x", "y", "z", "alpha")] for r in rows])
-    X = np.array([[float(r[f"X_{a}"]) for a in ("x", "y", "z", "alpha")] for r in rows])
+    t = np.array([float(r["t_s"]) for r in rows])
+    axes = ("x_m", "y_m", "z_m", "alpha_rad")  # the columns carry their units
+    err = np.array([[float(r[f"error_{a}"]) for a in axes] for r in rows])
+    ref = np.array([[float(r[f"ref_{a}"]) for a in axes] for r in rows])
+    X = np.array([[float(r[f"X_{a}"]) for a in axes] for r in rows])
     np.testing.assert_allclose(err, ref - X, atol=1e-8)
     # the reference is the experiment's circle (independent formula)
     np.testing.assert_allclose(ref[:, 0], 0.05 * np.sin(np.pi * t), atol=1e-8)

@@ -211,19 +211,33 @@ class RunResult:
                          [self.stops[b]], self.settings)
 
     def save_csv(self, path: str, scenario: int = 0) -> None:
-        """Write one scenario's history as CSV, one row per control step, SI units."""
-        axes = ("x", "y", "z", "alpha")
-        cols = ["t"]
+        """Write one scenario's history as CSV, one row per control step, SI units; each
+        column is named with its unit (``t_s``, ``X_x_m``, ``X_alpha_rad``, ``tau_1_N``,
+        ``Xdot_x_m_s``; ``saturated_i`` is a 0/1 flag)."""
+        cols = ["t_s"]
         data = [self.t[:, None]]
         for name in HISTORY_FIELDS + ("saturated",):
             sig = self.signals[name][:, scenario].astype(float)
-            if name in ("q", "tau", "saturated"):
-                cols += [f"{name}_{i + 1}" for i in range(4)]
-            else:
-                cols += [f"{name}_{a}" for a in axes]
+            cols += csv_columns(name)
             data.append(sig)
         np.savetxt(path, np.concatenate(data, 1), delimiter=",", header=",".join(cols),
                    comments="", fmt="%.9g")
+
+
+CSV_UNITS: dict[str, tuple[str, str]] = {
+    "ref": ("m", "rad"), "X": ("m", "rad"), "error": ("m", "rad"), "Xdot": ("m_s", "rad_s"),
+    "F": ("N", "Nm"), "F_d": ("N", "Nm"), "dhat": ("N", "Nm"), "switching": ("N", "Nm"),
+}
+"""Units of the task-space signals in CSV column names: (x, y, z; alpha)."""
+
+
+def csv_columns(name: str) -> list[str]:
+    """The four CSV column names of history signal ``name``, with units."""
+    if name in ("q", "tau", "saturated"):
+        unit = {"q": "_m", "tau": "_N", "saturated": ""}[name]
+        return [f"{name}_{i + 1}{unit}" for i in range(4)]
+    lin, ang = CSV_UNITS[name]
+    return [f"{name}_{a}_{lin}" for a in ("x", "y", "z")] + [f"{name}_alpha_{ang}"]
 
 
 def _broadcast_configs(cfg: Any, batch: int, name: str) -> list[Any]:
