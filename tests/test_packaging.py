@@ -77,3 +77,16 @@ def test_app_main_reports_a_missing_mesh_not_a_network_error(tmp_path, monkeypat
     assert main(["--port", "0", "--run-for", "0"]) == 1
     err = capsys.readouterr().err
     assert "arm.stl is missing" in err and "cannot serve" not in err
+
+
+def test_constraints_pin_versions_but_not_the_project() -> None:
+    """constraints.txt (pip-compile) pins every package with == and never the project
+    itself (a pin like 'puu2r-viz @ file:///...' makes a clone elsewhere unresolvable)."""
+    lines = [ln.split("#")[0].strip() for ln in (ROOT / "constraints.txt").read_text()
+             .splitlines()]
+    pins = [ln for ln in lines if ln]
+    assert pins and all("==" in p and "@" not in p for p in pins), pins
+    names = {p.split("==")[0].lower() for p in pins}
+    assert "puu2r-viz" not in names
+    for dep in ("numpy", "numba", "viser", "optuna", "pytest", "ruff", "dask"):
+        assert dep in names, dep
