@@ -31,11 +31,8 @@ def _span(node: ast.AST) -> int:
     return node.end_lineno - node.lineno + 1  # type: ignore[attr-defined]
 
 
-IN_FLIGHT = {
-    "app/_scene.py:__init__": "MechanismView.__init__, 87 lines: the app helper's file",
-}
-"""Over the limit in files other branches are rewriting now (split there, then drop the
-entry; the lead's merge). Nothing else may be added here."""
+IN_FLIGHT: dict[str, str] = {}
+"""Known exceptions to the size limits: none (keep it so)."""
 
 
 def test_no_class_over_300_and_no_function_over_60_lines():
