@@ -9,18 +9,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..model import MechanismParams
+from ..sim import TRAJECTORIES as SIM_TRAJECTORIES
 from ..sim import Hold, Trajectory, Waypoints, check_trajectory, named_trajectory, point_to_point
 
 Array = NDArray[np.float64]
 
-TRAJECTORIES: dict[str, str] = {
-    "experiment1": "Experiment 1 (circle, pi rad/s)",
-    "experiment2": "Experiment 2 (circle, 4 pi rad/s)",
-    "pick_and_place": "Pick and place (loop)",
-    "hold": "Hold the current pose",
-    "target": "Drag a target",
-}
-"""Trajectory ids the app offers, with labels."""
+TRAJECTORIES: dict[str, str] = {**{name: e.label for name, e in SIM_TRAJECTORIES.items()},
+                                 "target": "Drag a target"}
+"""Trajectory ids the app offers, with labels: the sim registry's (one home for the names
+and labels; those registered before the app is imported) and the app's own dragged target."""
 
 
 def _hold(pose: Array) -> Trajectory:
