@@ -22,7 +22,9 @@ def _open(chromium, app):
 
 
 def test_tune_from_the_page_then_apply(chromium, app_server, tmp_path) -> None:  # noqa: F811
-    app = app_server(fps=20)
+    # an endless reference: finite runs end (looping is off by default), and the study may
+    # outlast Experiment 1's 10 s on a loaded machine; the live run must still be running
+    app = app_server(fps=20, trajectory="pick_and_place")
     r, tab = app.runner, app.panel["study"]
     h = app.panel["controller"].controller
     h.value = next(o for o in h.options if o.endswith("(pid)"))
