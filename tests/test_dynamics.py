@@ -30,6 +30,21 @@ def test_mass_matrix_spd_and_matches_kinetic_energy():
         assert 0.5 * Xd @ Mi @ Xd == pytest.approx(kinetic_energy_points(P1, X, Xd), rel=1e-8)
 
 
+def test_closed_form_terms_equal_the_body_row_sums():
+    """The kernels' closed-form M, C, G against their definition over the 38 body rows
+    (M = A^T W A, C = A^T W Adot, G = g * the vertical COM rows), a second formulation."""
+    rng = np.random.default_rng(8)
+    Xd = rng.normal(size=POSES.shape) * [0.3, 0.3, 0.3, 2.0]
+    A, Ad, w = pv.body_rows(P1, POSES, Xd)
+    M, C, G, _ = pv.dynamics_terms(P1, POSES, Xd)
+    np.testing.assert_allclose(M, np.einsum("nri,r,nrj->nij", A, w, A), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(C, np.einsum("nri,r,nrj->nij", A, w, Ad), rtol=0, atol=1e-12)
+    vertical = [2, 6, 9, 16, 19, 22, 25]  # the COM rows' z of platform, bars, arms
+    np.testing.assert_allclose(G, P1.gravity * np.einsum("nri,r->ni", A[:, vertical],
+                                                          w[vertical]), atol=1e-12)
+    assert np.abs(C).max() > 1e-2
+
+
 def test_mdot_minus_2c_is_skew():
     w, h = 4 * np.pi, 1e-6
     t = np.linspace(0.0, 0.5, 9)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..model._kernels import N_ROWS, kin_one, mcg_one, rows_one, solve4
+from ..model._kernels import cv_one, gravity_one, kin_lite, mass_one, solve4
 
 N_SETS = 7
 """Fuzzy sets per axis."""
@@ -36,33 +36,40 @@ FAM_PID, FAM_CTC, FAM_SMC, FAM_TERMINAL = 0, 1, 2, 3
 
 @njit(cache=True)
 def model_scratch():
-    """Work arrays of ``nominal_one``: J, H, q, B, A, R points, rows A, Ad, w."""
+    """Work arrays of ``nominal_one``: the kinematics J, H (unused), q, B, A, R points."""
     return (np.empty((4, 4)), np.empty((4, 4, 4)), np.empty(4), np.empty((4, 3)),
-            np.empty((4, 3)), np.empty((2, 3)), np.empty((N_ROWS, 4)), np.empty((N_ROWS, 4)),
-            np.empty(N_ROWS))
+            np.empty((4, 3)), np.empty((2, 3)))
 
 
 @njit(cache=True)
-def nominal_one(P, X, Xd, M, C, G, ws):
-    """Nominal M^ (4, 4), C^ (4, 4), G^ (4,) at one measured X, Xd (4,); (status, detail)."""
-    J, H, q, Bp, Ap, Rp, A, Ad, w = ws
-    st, de = kin_one(P, X, q, J, H, Bp, Ap, Rp)
+def nominal_one(P, X, Xd, V, M, CV, G, ws):
+    """Nominal M^ (4, 4), C^(X, Xd) V (4,) and G^ (4,) at one measured X, Xd (4,) (V is
+    Xd for every law but SMC's); returns (status, detail). ws keeps the kinematics of X."""
+    J, H, q, Bp, Ap, Rp = ws
+    st, de = kin_lite(P, X, q, J, H, Bp, Ap, Rp)
     if st != 0:
         return st, de
-    rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
-    mcg_one(P, A, Ad, w, M, C, G)
+    nominal_known(P, X, Xd, V, M, CV, G, ws)
     return 0, 0.0
 
 
 @njit(cache=True)
-def _nominal(P, X, Xd, M, C, G):
-    """Nominal M^ (B, 4, 4), C^ (B, 4, 4), G^ (B, 4) at the measured X, Xd (B, 4).
+def nominal_known(P, X, Xd, V, M, CV, G, ws):
+    """``nominal_one`` when ws already holds the kinematics of X (the compiled loop's)."""
+    mass_one(P, X, ws[0], ws[3], ws[4], M)
+    cv_one(P, X, Xd, V, ws[2], ws[0], ws[3], ws[4], CV)
+    gravity_one(P, G)
+
+
+@njit(cache=True)
+def _nominal(P, X, Xd, V, M, CV, G):
+    """Nominal M^ (B, 4, 4), C^ V (B, 4), G^ (B, 4) at the measured X, Xd and V (B, 4).
 
     Returns (bad, status, detail) as described in the module docstring.
     """
     ws = model_scratch()
     for b in range(X.shape[0]):
-        st, de = nominal_one(P, X[b], Xd[b], M[b], C[b], G[b], ws)
+        st, de = nominal_one(P, X[b], Xd[b], V[b], M[b], CV[b], G[b], ws)
         if st != 0:
             return b, st, de
     return -1, 0, 0.0
@@ -75,13 +82,14 @@ def _sig(x, g):
 
 
 @njit(cache=True)
-def _force(M, a, v, C, G, F):
-    """F = M a + C v + G (4,), the computed-torque form shared by the model-based laws."""
+def _force(M, a, CV, G, F):
+    """F = M a + C v + G (4,) with CV = C v, the computed-torque form of the model-based
+    laws."""
     for i in range(4):
         acc = 0.0
         for j in range(4):
-            acc += M[i, j] * a[j] + C[i, j] * v[j]
-        F[i] = acc + G[i]
+            acc += M[i, j] * a[j]
+        F[i] = acc + CV[i] + G[i]
 
 
 # ---------------------------------------------------------------- PID, CTC, SMC
@@ -111,33 +119,41 @@ def pid_step(gk, X, Xd, rX, rXd, dt, integral, out):
 
 
 @njit(cache=True)
-def ctc_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, a, F, E):
-    """Computed torque for scenario b on its nominal M, C, G; a (4,) work."""
+def ctc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, a, F, E):
+    """Computed torque for scenario b on its nominal M, C Xd (CV), G; a (4,) work."""
     for i in range(4):
         e = rX[i] - X[i]
         a[i] = rXdd[i] + gk[1, b, i] * (rXd[i] - Xd[i]) + gk[0, b, i] * e
         E[i] = e
-    _force(M, a, Xd, C, G, F)
+    _force(M, a, CV, G, F)
 
 
 @njit(cache=True)
 def ctc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
     """Computed torque. gk (2, B, 4): kp, kd. out (2, B, 4): F, e."""
     B = X.shape[0]
-    M, C, G = np.empty((B, 4, 4)), np.empty((B, 4, 4)), np.empty((B, 4))
-    res = _nominal(P, X, Xd, M, C, G)
+    M, CV, G = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4))
+    res = _nominal(P, X, Xd, Xd, M, CV, G)
     if res[0] >= 0:
         return res
     a = np.empty(4)
     for b in range(B):
-        ctc_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a, out[0, b],
+        ctc_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a, out[0, b],
                 out[1, b])
     return res
 
 
 @njit(cache=True)
-def smc_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, a, v, F, E, S, SW):
-    """Classical SMC for scenario b on its nominal M, C, G; a, v (4,) work."""
+def smc_v(gk, b, X, rX, rXd, v):
+    """v = rXd + lam e (4,), the velocity SMC's C^ multiplies (for ``smc_law``'s CV)."""
+    for i in range(4):
+        v[i] = rXd[i] + gk[0, b, i] * (rX[i] - X[i])
+
+
+@njit(cache=True)
+def smc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, a, F, E, S, SW):
+    """Classical SMC for scenario b on its nominal M, CV = C^(X, Xd) v with v of
+    ``smc_v``, G; a (4,) work."""
     for i in range(4):
         lam, k, width = gk[0, b, i], gk[1, b, i], gk[2, b, i]
         e = rX[i] - X[i]
@@ -145,11 +161,10 @@ def smc_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, a, v, F, E, S, SW):
         s = ed + lam * e
         sw = min(max(s / width, -1.0), 1.0) if width > 0.0 else np.sign(s)
         a[i] = rXdd[i] + lam * ed
-        v[i] = rXd[i] + lam * e
         E[i] = e
         S[i] = s
         SW[i] = k * sw
-    _force(M, a, v, C, G, F)
+    _force(M, a, CV, G, F)
     for i in range(4):
         F[i] += SW[i]
 
@@ -158,14 +173,15 @@ def smc_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, a, v, F, E, S, SW):
 def smc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
     """Classical SMC. gk (3, B, 4): lam, k, boundary. out (4, B, 4): F, e, s, switching."""
     B = X.shape[0]
-    M, C, G = np.empty((B, 4, 4)), np.empty((B, 4, 4)), np.empty((B, 4))
-    res = _nominal(P, X, Xd, M, C, G)
+    M, CV, G, V = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
+    for b in range(B):
+        smc_v(gk, b, X[b], rX[b], rXd[b], V[b])
+    res = _nominal(P, X, Xd, V, M, CV, G)
     if res[0] >= 0:
         return res
     a = np.empty(4)
-    v = np.empty(4)
     for b in range(B):
-        smc_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a, v,
+        smc_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a,
                 out[0, b], out[1, b], out[2, b], out[3, b])
     return res
 
@@ -280,9 +296,10 @@ def observer_update(z, c, M_p, r_p, F, dt):
 # ---------------------------------------------------------------- terminal sliding family
 
 @njit(cache=True)
-def terminal_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
+def terminal_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
                  z, c, M_p, r_p, Xd_last, xi, a, CXd_G, F, E, S, F_sw, U, D):
-    """TSM, TSMO, AFTSMCO for scenario b on its nominal M, C, G (see ``terminal_step``).
+    """TSM, TSMO, AFTSMCO for scenario b on its nominal M, CV = C Xd, G (see
+    ``terminal_step``).
 
     Rows (4,) and this scenario's state: theta (4, N_SETS), z (4,), c, M_p (4, 4), r_p,
     Xd_last (4,); xi (N_SETS,), a, CXd_G (4,) work.
@@ -316,11 +333,10 @@ def terminal_law(gk, b, M, C, G, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuz
     for i in range(4):
         sw = 0.0
         acc = 0.0
-        cxg = G[i]
+        cxg = G[i] + CV[i]
         for j in range(4):
             sw += M[i, j] * U[j]
             acc += M[i, j] * a[j]
-            cxg += C[i, j] * Xd[j]
         CXd_G[i] = cxg
         F_sw[i] = sw
         F[i] = acc + sw + cxg - D[i]
@@ -341,8 +357,8 @@ def terminal_step(P, gk, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, thet
     Xd_last (B, 4) receives Xd. out (6, B, 4): F, e, s, switching = M^ u_f, u_f, dhat.
     """
     B = X.shape[0]
-    M, C, G = np.empty((B, 4, 4)), np.empty((B, 4, 4)), np.empty((B, 4))
-    res = _nominal(P, X, Xd, M, C, G)
+    M, CV, G = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4))
+    res = _nominal(P, X, Xd, Xd, M, CV, G)
     if res[0] >= 0:
         return res
     xi = np.empty(N_SETS)
@@ -354,12 +370,12 @@ def terminal_step(P, gk, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, thet
     for b in range(B):
         th = theta[b] if use_fuzzy else no_theta
         if use_observer:
-            terminal_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
+            terminal_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
                          use_observer, use_fuzzy, th, z[b], c[b], M_p[b], r_p[b],
                          Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
                          out[4, b], out[5, b])
         else:
-            terminal_law(gk, b, M[b], C[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
+            terminal_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
                          use_observer, use_fuzzy, th, no_vec, no_mat, no_mat, no_vec,
                          Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
                          out[4, b], out[5, b])

@@ -47,15 +47,14 @@ def dynamics_terms(params: MechanismParams, X: ArrayLike, Xdot: ArrayLike | None
     """
     Xa, Xd = _batch(X, Xdot)
     shp = Xa.shape[:-1]
-    flat = np.ascontiguousarray(Xa.reshape(-1, 4))
-    flatd = np.ascontiguousarray(Xd.reshape(-1, 4))
+    # writeable copies: the compiled kernels then share the simulator's argument types
+    flat = np.array(Xa.reshape(-1, 4), dtype=np.float64, order="C")
+    flatd = np.array(Xd.reshape(-1, 4), dtype=np.float64, order="C")
     n = flat.shape[0]
     J, M, C = np.empty((n, 4, 4)), np.empty((n, 4, 4)), np.empty((n, 4, 4))
     G = np.empty((n, 4))
-    A, Ad = np.empty((n, K.N_ROWS, 4)), np.empty((n, K.N_ROWS, 4))
-    w = np.empty(K.N_ROWS)
     status, detail = np.zeros(n, dtype=np.int64), np.zeros(n)
-    K.dyn_batch(params.vector, flat, flatd, J, M, C, G, A, Ad, w, status, detail)
+    K.dyn_batch(params.vector, flat, flatd, J, M, C, G, status, detail)
     raise_on_status(params, status, detail, Xa)
     return DynamicsTerms(M.reshape(shp + (4, 4)), C.reshape(shp + (4, 4)),
                          G.reshape(shp + (4,)), J.reshape(shp + (4, 4)))

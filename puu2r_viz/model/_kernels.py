@@ -33,6 +33,14 @@ STROKE_NEG = np.array([True, False, False, True])
 
 
 @njit(cache=True)
+def copy1(dst, src):
+    """dst[:] = src for 1-D arrays, as a loop: numba's slice copy compiles a shape check
+    whose error message costs seconds of first-run compile time."""
+    for k in range(dst.shape[0]):
+        dst[k] = src[k]
+
+
+@njit(cache=True)
 def broken(st):
     """True for a status that leaves no valid state (a broken chain or a singular M)."""
     return (st >= ST_DISCRIMINANT and st < ST_STROKE) or st == ST_SINGULAR
@@ -70,33 +78,41 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
 
     Returns (status, detail). On status != 0 the outputs are partly filled.
     """
-    W = P[P_W]
-    L = P[P_L]
-    R = np.empty((2, 3))
-    dR = np.empty((2, 3))
-    ddR = np.empty((2, 3))
-    d = np.empty(3)
-    gX = np.empty(4)
-    DX = np.empty(4)
-    _bar_offsets(P, X[3], R, dR, ddR)
+    return _kin(P, X, q, J, H, Bpts, Apts, Rpts, True)
+
+
+@njit(cache=True)
+def kin_lite(P, X, q, J, H, Bpts, Apts, Rpts):
+    """``kin_one`` without the Hessian (H is not written): all the dynamics need."""
+    return _kin(P, X, q, J, H, Bpts, Apts, Rpts, False)
+
+
+@njit(cache=True)
+def _kin(P, X, q, J, H, Bpts, Apts, Rpts, with_H):
+    """``kin_one``; H is left untouched unless with_H. Scalars only on the way (no
+    temporaries: an allocation costs as much as the arithmetic of a chain)."""
+    W, L, e = P[P_W], P[P_L], P[P_E]
+    sa, ca = np.sin(X[3]), np.cos(X[3])
     for bar in range(2):
-        for k in range(3):
-            Rpts[bar, k] = X[k] + R[bar, k]
+        sgn = 1.0 if bar == 0 else -1.0
+        Rpts[bar, 0] = X[0] - sgn * e * sa
+        Rpts[bar, 1] = X[1] + sgn * e * ca
+        Rpts[bar, 2] = X[2]
     status = 0
     detail = 0.0
     for i in range(4):
         bar = BAR_OF_CHAIN[i]
-        dr = dR[bar]
-        ddr = ddR[bar]
+        sgn = 1.0 if bar == 0 else -1.0
+        drx, dry = -sgn * e * ca, -sgn * e * sa  # d(R_bar - p)/d alpha
         Bpts[i, 0] = Rpts[bar, 0] + OFF_SIGN[i, 0] * P[P_R]
         Bpts[i, 1] = Rpts[bar, 1] + OFF_SIGN[i, 1] * P[P_S]
         Bpts[i, 2] = Rpts[bar, 2]
-        for k in range(3):
-            d[k] = Bpts[i, k] - W * RAIL_ZERO[i, k]
+        dx = Bpts[i, 0] - W * RAIL_ZERO[i, 0]
+        dy = Bpts[i, 1] - W * RAIL_ZERO[i, 1]
+        dz = Bpts[i, 2]
         ua = U_AXIS[i]
-        g = d[ua]
-        dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-        D = g * g - dd + L * L
+        g = dx if ua == 0 else dy
+        D = g * g - (dx * dx + dy * dy + dz * dz) + L * L
         if not D > 0.0:  # also NaN, from overflow at absurd poses
             if status == ST_OK or status >= ST_STROKE:  # a broken chain outranks a stroke
                 status = ST_DISCRIMINANT + i
@@ -110,34 +126,15 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
         for k in range(3):
             Apts[i, k] = W * RAIL_ZERO[i, k]
         Apts[i, ua] += qi
-        # g = u.d, d_X = [I3 | dr]; d_XX only (alpha, alpha) = ddr
-        for k in range(3):
-            gX[k] = 1.0 if k == ua else 0.0
-        gX[3] = dr[ua]
-        ddr_u = ddr[ua]
-        for k in range(3):
-            DX[k] = 2.0 * g * gX[k] - 2.0 * d[k]
-        DX[3] = 2.0 * g * gX[3] - 2.0 * (d[0] * dr[0] + d[1] * dr[1] + d[2] * dr[2])
-        for j in range(4):
-            J[i, j] = gX[j] + sg * DX[j] / (2.0 * sq)
-        # D_XX = 2 gX gX^T + 2 g g_XX - 2 d_X^T d_X - 2 (d . ddr) e_a e_a^T
-        for j in range(4):
-            for k in range(4):
-                dxdx = 0.0
-                if j < 3 and k < 3:
-                    dxdx = 1.0 if j == k else 0.0
-                elif j < 3:
-                    dxdx = dr[j]
-                elif k < 3:
-                    dxdx = dr[k]
-                else:
-                    dxdx = dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]
-                Dxx = 2.0 * gX[j] * gX[k] - 2.0 * dxdx
-                gxx = 0.0
-                if j == 3 and k == 3:
-                    gxx = ddr_u
-                    Dxx += 2.0 * g * ddr_u - 2.0 * (d[0] * ddr[0] + d[1] * ddr[1] + d[2] * ddr[2])
-                H[i, j, k] = gxx + sg * (Dxx / (2.0 * sq) - DX[j] * DX[k] / (4.0 * D * sq))
+        # g = u.d, d_X = [I3 | dr], DX = 2 g gX - 2 d_X^T d; J = gX + sg DX / (2 sq)
+        gX3 = drx if ua == 0 else dry
+        c = sg / (2.0 * sq)
+        J[i, 0] = (1.0 - ua) + c * (2.0 * g * (1.0 - ua) - 2.0 * dx)
+        J[i, 1] = ua + c * (2.0 * g * ua - 2.0 * dy)
+        J[i, 2] = c * (-2.0 * dz)
+        J[i, 3] = gX3 + c * (2.0 * g * gX3 - 2.0 * (dx * drx + dy * dry))
+        if with_H:
+            _hessian_row(i, sa, ca, e, dx, dy, dz, g, D, sq, sg, H)
         if status == 0:
             if STROKE_NEG[i]:
                 lo = -P[P_QMAX]
@@ -152,6 +149,164 @@ def kin_one(P, X, q, J, H, Bpts, Apts, Rpts):
                 status = ST_STROKE + i
                 detail = qi - hi
     return status, detail
+
+
+@njit(cache=True)
+def _hessian_row(i, sa, ca, e, dx, dy, dz, g, D, sq, sg, H):
+    """H[i] (4, 4) of chain i from the IK's intermediate terms (see ``_kin``)."""
+    ua = U_AXIS[i]
+    sgn = 1.0 if BAR_OF_CHAIN[i] == 0 else -1.0
+    dr = np.array([-sgn * e * ca, -sgn * e * sa, 0.0])
+    ddr = np.array([sgn * e * sa, -sgn * e * ca, 0.0])
+    d = np.array([dx, dy, dz])
+    gX = np.array([1.0 - ua, float(ua), 0.0, dr[ua]])
+    DX = np.empty(4)
+    for k in range(3):
+        DX[k] = 2.0 * g * gX[k] - 2.0 * d[k]
+    DX[3] = 2.0 * g * gX[3] - 2.0 * (d[0] * dr[0] + d[1] * dr[1])
+    ddr_u = ddr[ua]
+    # D_XX = 2 gX gX^T + 2 g g_XX - 2 d_X^T d_X - 2 (d . ddr) e_a e_a^T
+    for j in range(4):
+        for k in range(4):
+            dxdx = 0.0
+            if j < 3 and k < 3:
+                dxdx = 1.0 if j == k else 0.0
+            elif j < 3:
+                dxdx = dr[j]
+            elif k < 3:
+                dxdx = dr[k]
+            else:
+                dxdx = dr[0] * dr[0] + dr[1] * dr[1] + dr[2] * dr[2]
+            Dxx = 2.0 * gX[j] * gX[k] - 2.0 * dxdx
+            gxx = 0.0
+            if j == 3 and k == 3:
+                gxx = ddr_u
+                Dxx += 2.0 * g * ddr_u - 2.0 * (d[0] * ddr[0] + d[1] * ddr[1] + d[2] * ddr[2])
+            H[i, j, k] = gxx + sg * (Dxx / (2.0 * sq) - DX[j] * DX[k] / (4.0 * D * sq))
+
+
+# ---------------------------------------------------------------- structured dynamics
+# M = A^T W A and C v = A^T W (Adot v) of ``rows_one``'s 38 body rows, summed body by body
+# in closed form: the bars' and the arms' common terms cancel between the two bars
+# (R2 - p = -(R1 - p)), so M is a constant diagonal plus, per chain i, four rank-one terms
+# in J_i; and the arm's angular row w = n x N Xdot gives J_w^T J_w = N^T (I - n n^T) N.
+# About a tenth of the arithmetic of the row sums; ``tests/test_dynamics.py`` checks both
+# against each other.
+
+@njit(cache=True)
+def mass_one(P, X, J, Bpts, Apts, M):
+    """Task mass matrix M (4, 4) at X from its kinematics (``kin_lite``: J, points)."""
+    e, L, m3, m4 = P[P_E], P[P_L], P[P_M3], P[P_M4]
+    mt = P[P_M1] + 2.0 * P[P_M2] + 4.0 * m3 / 3.0
+    for j in range(4):
+        for k in range(4):
+            M[j, k] = 0.0
+    for k in range(3):
+        M[k, k] = mt
+    M[3, 3] = P[P_IZZ] + (2.0 * P[P_M2] + 4.0 * m3 / 3.0) * e * e
+    sa, ca = np.sin(X[3]), np.cos(X[3])
+    for i in range(4):
+        sgn = 1.0 if BAR_OF_CHAIN[i] == 0 else -1.0
+        drx, dry = -sgn * e * ca, -sgn * e * sa
+        ua = U_AXIS[i]
+        nx = (Bpts[i, 0] - Apts[i, 0]) / L
+        ny = (Bpts[i, 1] - Apts[i, 1]) / L
+        nz = (Bpts[i, 2] - Apts[i, 2]) / L
+        n_ua = nx if ua == 0 else ny
+        # r: row ua of [I3 | dr]; w = [I3 | dr]^T n - n_ua J_i
+        r = (1.0 - ua, float(ua), 0.0, drx if ua == 0 else dry)
+        w = (nx - n_ua * J[i, 0], ny - n_ua * J[i, 1], nz - n_ua * J[i, 2],
+             drx * nx + dry * ny - n_ua * J[i, 3])
+        for j in range(4):
+            for k in range(j, 4):
+                M[j, k] += (m3 / 6.0 * (r[j] * J[i, k] + J[i, j] * r[k])
+                            + (m4 + m3 / 3.0) * J[i, j] * J[i, k] - m3 / 12.0 * w[j] * w[k])
+    for j in range(4):
+        for k in range(j):
+            M[j, k] = M[k, j]
+
+
+@njit(cache=True)
+def gravity_one(P, G):
+    """G (4): gravity on the platform, the bars and half of each arm (the rest rides the
+    sliders, which move horizontally), all along z."""
+    G[0], G[1], G[3] = 0.0, 0.0, 0.0
+    G[2] = P[P_G] * (P[P_M1] + 2.0 * P[P_M2] + 2.0 * P[P_M3])
+
+
+@njit(cache=True)
+def _jdot_v(P, i, X, Xd, v, q, J, Bpts, drx, dry, ddrx, ddry):
+    """Xd^T H_i v = (d/dt J_i) . v of chain i, without H (the terms of ``_kin``)."""
+    W, ua, sg = P[P_W], U_AXIS[i], SIGMA[i]
+    dx = Bpts[i, 0] - W * RAIL_ZERO[i, 0]
+    dy = Bpts[i, 1] - W * RAIL_ZERO[i, 1]
+    dz = Bpts[i, 2]
+    g = dx if ua == 0 else dy
+    sq = sg * (q[i] - g)
+    gX3 = drx if ua == 0 else dry
+    ddr_u = ddrx if ua == 0 else ddry
+    # DX = 2 g gX - 2 d_X^T d; Ddot = DX . Xd; dDX . v as in the module's derivation
+    DX0 = 2.0 * g * (1.0 - ua) - 2.0 * dx
+    DX1 = 2.0 * g * ua - 2.0 * dy
+    DX2 = -2.0 * dz
+    DX3 = 2.0 * g * gX3 - 2.0 * (dx * drx + dy * dry)
+    DXv = DX0 * v[0] + DX1 * v[1] + DX2 * v[2] + DX3 * v[3]
+    DXxd = DX0 * Xd[0] + DX1 * Xd[1] + DX2 * Xd[2] + DX3 * Xd[3]
+    gdot = (Xd[0] if ua == 0 else Xd[1]) + gX3 * Xd[3]
+    gXv = (v[0] if ua == 0 else v[1]) + gX3 * v[3]
+    ddx, ddy, ddz = Xd[0] + drx * Xd[3], Xd[1] + dry * Xd[3], Xd[2]
+    ww = Xd[3] * v[3]
+    dDXv = (2.0 * gdot * gXv + 2.0 * g * ddr_u * ww
+            - 2.0 * (ddx * (v[0] + drx * v[3]) + ddy * (v[1] + dry * v[3]) + ddz * v[2])
+            - 2.0 * (dx * ddrx + dy * ddry) * ww)
+    return ddr_u * ww + sg * (dDXv / (2.0 * sq) - DXv * DXxd / (4.0 * sq * sq * sq))
+
+
+@njit(cache=True)
+def cv_one(P, X, Xd, v, q, J, Bpts, Apts, out):
+    """out (4) = C(X, Xd) v, the virtual-work Coriolis matrix of ``rows_one`` times v, from
+    the kinematics of X (``kin_lite``). Bars and platform contribute nothing (their rows'
+    Adot v cancel between the two bars); per chain, with jdv = (d/dt J_i) . v:
+    slider m4 J_i jdv; arm COM (m3 / 4) (JB + e_ua J_i)^T y with y = ddr Xd3 v3 + e_ua jdv;
+    arm rotation (m3 L / 12) (JB - e_ua J_i)^T z with z = (I - n n^T) Ndot v - nd (n . N v),
+    N = (JB - e_ua J_i) / L, nd = N Xd (w = n x nd, so d/dt w . v needs no nd x nd)."""
+    e, L, m3, m4 = P[P_E], P[P_L], P[P_M3], P[P_M4]
+    sa, ca = np.sin(X[3]), np.cos(X[3])
+    ia = m3 * L / 12.0
+    for k in range(4):
+        out[k] = 0.0
+    ww = Xd[3] * v[3]
+    for i in range(4):
+        sgn = 1.0 if BAR_OF_CHAIN[i] == 0 else -1.0
+        drx, dry, ddrx, ddry = -sgn * e * ca, -sgn * e * sa, sgn * e * sa, -sgn * e * ca
+        ua = U_AXIS[i]
+        jdv = _jdot_v(P, i, X, Xd, v, q, J, Bpts, drx, dry, ddrx, ddry)
+        jv = J[i, 0] * v[0] + J[i, 1] * v[1] + J[i, 2] * v[2] + J[i, 3] * v[3]
+        jx = J[i, 0] * Xd[0] + J[i, 1] * Xd[1] + J[i, 2] * Xd[2] + J[i, 3] * Xd[3]
+        nx = (Bpts[i, 0] - Apts[i, 0]) / L
+        ny = (Bpts[i, 1] - Apts[i, 1]) / L
+        nz = (Bpts[i, 2] - Apts[i, 2]) / L
+        ex, ey = 1.0 - ua, float(ua)  # e_ua
+        yx, yy, yz = ddrx * ww + ex * jdv, ddry * ww + ey * jdv, 0.0
+        # L N v, L nd, L Ndot v
+        nvx, nvy, nvz = v[0] + drx * v[3] - ex * jv, v[1] + dry * v[3] - ey * jv, v[2]
+        ndx = (Xd[0] + drx * Xd[3] - ex * jx) / L
+        ndy = (Xd[1] + dry * Xd[3] - ey * jx) / L
+        ndz = Xd[2] / L
+        zx, zy, zz = (yx - 2.0 * ex * jdv) / L, (yy - 2.0 * ey * jdv) / L, 0.0
+        nNv = (nx * nvx + ny * nvy + nz * nvz) / L
+        nNdv = nx * zx + ny * zy + nz * zz
+        zx -= nx * nNdv + ndx * nNv
+        zy -= ny * nNdv + ndy * nNv
+        zz -= nz * nNdv + ndz * nNv
+        y_ua = yx if ua == 0 else yy
+        z_ua = zx if ua == 0 else zy
+        qm = 0.25 * m3
+        out[0] += m4 * J[i, 0] * jdv + qm * (yx + J[i, 0] * y_ua) + ia * (zx - J[i, 0] * z_ua)
+        out[1] += m4 * J[i, 1] * jdv + qm * (yy + J[i, 1] * y_ua) + ia * (zy - J[i, 1] * z_ua)
+        out[2] += m4 * J[i, 2] * jdv + qm * (yz + J[i, 2] * y_ua) + ia * (zz - J[i, 2] * z_ua)
+        out[3] += (m4 * J[i, 3] * jdv + qm * (drx * yx + dry * yy + J[i, 3] * y_ua)
+                   + ia * (drx * zx + dry * zy - J[i, 3] * z_ua))
 
 
 @njit(cache=True)
@@ -240,45 +395,14 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
 
 
 @njit(cache=True)
-def weights_one(P, w):
-    """The row weights w (38) of ``rows_one`` alone (they depend on the masses only)."""
-    L = P[P_L]
-    for k in range(3):
-        w[k] = P[P_M1]
-    w[3] = P[P_IZZ]
-    for bar in range(2):
-        for k in range(3):
-            w[4 + 3 * bar + k] = P[P_M2]
-    for i in range(4):
-        w[10 + i] = P[P_M4]
-        for k in range(3):
-            w[14 + 3 * i + k] = P[P_M3]
-            w[26 + 3 * i + k] = P[P_M3] * L * L / 12.0
-
-
-@njit(cache=True)
-def mcg_one(P, A, Ad, w, M, C, G):
-    """M = A^T W A, C = A^T W Ad, G = g sum over vertical COM rows of w A (task space)."""
-    for j in range(4):
-        for k in range(4):
-            m = 0.0
-            c = 0.0
-            for r_ in range(N_ROWS):
-                m += w[r_] * A[r_, j] * A[r_, k]
-                c += w[r_] * A[r_, j] * Ad[r_, k]
-            M[j, k] = m
-            C[j, k] = c
-    g = P[P_G]
-    for k in range(4):
-        G[k] = g * (w[2] * A[2, k] + w[6] * A[6, k] + w[9] * A[9, k]
-                    + w[16] * A[16, k] + w[19] * A[19, k] + w[22] * A[22, k] + w[25] * A[25, k])
-
-
-@njit(cache=True)
 def solve4(Ain, b, x):
     """Solve the 4x4 system Ain x = b (partial pivoting); returns False if singular."""
-    a = Ain.copy()
-    y = b.copy()
+    return solve4_inplace(Ain.copy(), b.copy(), x)
+
+
+@njit(cache=True)
+def solve4_inplace(a, y, x):
+    """``solve4`` that overwrites a (4, 4) and y (4) (no copies: the dynamics' hot path)."""
     for col in range(4):
         piv = col
         best = abs(a[col, col])
@@ -319,29 +443,47 @@ def kin_batch(P, X, q, J, H, Bp, Ap, Rp, status, detail):
 
 
 @njit(cache=True)
-def dyn_batch(P, X, Xd, J, M, C, G, A, Ad, w, status, detail):
-    """Kinematics and M (N,4,4), C (N,4,4), G (N,4), body rows A, Ad (N,38,4), w (38,)."""
-    q = np.empty(4)
-    H = np.empty((4, 4, 4))
-    Bp = np.empty((4, 3))
-    Ap = np.empty((4, 3))
-    Rp = np.empty((2, 3))
+def dyn_batch(P, X, Xd, J, M, C, G, status, detail):
+    """Kinematics and M (N,4,4), C (N,4,4) (column k: ``cv_one`` of the unit vector k),
+    G (N,4) at a flat batch X, Xd (N, 4)."""
+    q, H, Bp, Ap, Rp = np.empty(4), np.empty((4, 4, 4)), np.empty((4, 3)), np.empty((4, 3)), \
+        np.empty((2, 3))
+    unit, col = np.zeros(4), np.empty(4)
     for n in range(X.shape[0]):
-        st, de = kin_one(P, X[n], q, J[n], H, Bp, Ap, Rp)
+        st, de = kin_lite(P, X[n], q, J[n], H, Bp, Ap, Rp)
         status[n] = st
         detail[n] = de
         if broken_chain(st):
             continue
-        rows_one(P, X[n], Xd[n], J[n], H, Bp, Ap, A[n], Ad[n], w)
-        mcg_one(P, A[n], Ad[n], w, M[n], C[n], G[n])
+        mass_one(P, X[n], J[n], Bp, Ap, M[n])
+        gravity_one(P, G[n])
+        for k in range(4):
+            unit[:] = 0.0
+            unit[k] = 1.0
+            cv_one(P, X[n], Xd[n], unit, q, J[n], Bp, Ap, col)
+            for j in range(4):
+                C[n, j, k] = col[j]
+
+
+@njit(cache=True)
+def rows_batch(P, X, Xd, A, Ad, w, status, detail):
+    """Body rows A, Ad (N, 38, 4) and weights w (38) of ``rows_one`` over a flat batch."""
+    q, J, H = np.empty(4), np.empty((4, 4)), np.empty((4, 4, 4))
+    Bp, Ap, Rp = np.empty((4, 3)), np.empty((4, 3)), np.empty((2, 3))
+    for n in range(X.shape[0]):
+        st, de = kin_one(P, X[n], q, J, H, Bp, Ap, Rp)
+        status[n] = st
+        detail[n] = de
+        if not broken_chain(st):
+            rows_one(P, X[n], Xd[n], J, H, Bp, Ap, A[n], Ad[n], w)
 
 
 @njit(cache=True)
 def scratch():
-    """Work arrays for ``xdd_one``: J, H, q, B, A points, R points, rows, Ad, w, M, C, G, rhs."""
+    """Work arrays for ``xdd_one``: J, H (unused), q, B, A, R points, M, C Xd, G, rhs."""
     return (np.empty((4, 4)), np.empty((4, 4, 4)), np.empty(4), np.empty((4, 3)),
-            np.empty((4, 3)), np.empty((2, 3)), np.empty((N_ROWS, 4)), np.empty((N_ROWS, 4)),
-            np.empty(N_ROWS), np.empty((4, 4)), np.empty((4, 4)), np.empty(4), np.empty(4))
+            np.empty((4, 3)), np.empty((2, 3)), np.empty((4, 4)), np.empty(4), np.empty(4),
+            np.empty(4))
 
 
 @njit(cache=True)
@@ -352,29 +494,24 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
     each actuator force (the true plant's option; 0 for the paper's frictionless model).
     ws is the tuple of work arrays from ``scratch()``.
     """
-    J, H, q, Bp, Ap, Rp = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
-    st, de = kin_one(P, X, q, J, H, Bp, Ap, Rp)
+    st, de = kin_lite(P, X, ws[2], ws[0], ws[1], ws[3], ws[4], ws[5])
     if broken_chain(st):
         return st
-    if xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws, False) == ST_SINGULAR:
+    if xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws) == ST_SINGULAR:
         return ST_SINGULAR
     return st
 
 
 @njit(cache=True)
-def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws, rows_known):
-    """``xdd_one`` when ws already holds the kinematics (J, H, points) of X: the compiled
-    loop reuses those of the end of the previous step; with rows_known also the body rows
-    A, Ad of (X, Xd) and P's weights w. Returns ST_OK or ST_SINGULAR."""
-    J, H, q, Bp, Ap, Rp, A, Ad, w, M, C, G, rhs = ws
-    if not rows_known:
-        rows_one(P, X, Xd, J, H, Bp, Ap, A, Ad, w)
-    mcg_one(P, A, Ad, w, M, C, G)
+def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws):
+    """``xdd_one`` when ws already holds the kinematics (J, q, points) of X (the compiled
+    loop reuses those of the end of the previous step). Returns ST_OK or ST_SINGULAR."""
+    J, H, q, Bp, Ap, Rp, M, CV, G, rhs = ws
+    mass_one(P, X, J, Bp, Ap, M)
+    cv_one(P, X, Xd, Xd, q, J, Bp, Ap, CV)
+    gravity_one(P, G)
     for j in range(4):
-        acc = Fd[j] - G[j]
-        for k in range(4):
-            acc -= C[j, k] * Xd[k]
-        rhs[j] = acc
+        rhs[j] = Fd[j] - G[j] - CV[j]
     for i in range(4):
         ti = tau[i]
         if visc != 0.0 or coul != 0.0:
@@ -384,7 +521,7 @@ def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws, rows_known):
             ti -= visc * qd + coul * np.tanh(qd / 1e-3)
         for j in range(4):
             rhs[j] += J[i, j] * ti
-    if not solve4(M, rhs, out):
+    if not solve4_inplace(M, rhs, out):  # both are scratch
         return ST_SINGULAR
     return ST_OK
 
@@ -417,17 +554,16 @@ def rk4_one(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks):
     integration; a ``broken`` status does and leaves X_out unset). ws, ks: the work
     arrays of ``rk4_scratch()``.
     """
-    return rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, -1, False)
+    return rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, -1)
 
 
 @njit(cache=True)
-def rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, known, rows_known):
+def rk4_from(P, X, Xd, tau, Fd, visc, coul, h, X_out, Xd_out, ws, ks, known):
     """``rk4_one``; known >= 0 says ws already holds the kinematics of X, of that status
-    (the first stage then skips them; rows_known: the body rows too), -1 that it does
-    not."""
+    (the first stage then skips them), -1 that it does not."""
     k1, k2, k3, k4, Xs, Vs = ks
     if known >= 0:
-        worst = xdd_known(P, X, Xd, tau, Fd[0], visc, coul, k1, ws, rows_known)
+        worst = xdd_known(P, X, Xd, tau, Fd[0], visc, coul, k1, ws)
         if worst == ST_OK:
             worst = known
     else:

@@ -310,21 +310,18 @@ def body_rows(params: MechanismParams, X: ArrayLike, Xdot: ArrayLike) -> tuple[A
     """The stacked body Jacobian the dynamics sums over: (A, Adot, w).
 
     A, Adot: (..., 38, 4), w: (38,) row weights (kg or kg m^2); see ``_kernels.rows_one``.
-    M = A^T diag(w) A and C = A^T diag(w) Adot.
+    M = A^T diag(w) A and C = A^T diag(w) Adot: the definition the dynamics kernels sum in
+    closed form (``_kernels.mass_one``, ``cv_one``), kept as their independent check.
     """
     Xa = as_poses(X)
     Xd = np.broadcast_to(as_poses(Xdot, "Xdot"), Xa.shape)
     shp = Xa.shape[:-1]
     flat, flatd = Xa.reshape(-1, 4), np.ascontiguousarray(Xd.reshape(-1, 4))
     nb = flat.shape[0]
-    J = np.empty((nb, 4, 4))
-    M, C = np.empty((nb, 4, 4)), np.empty((nb, 4, 4))
-    G = np.empty((nb, 4))
     A, Ad = np.empty((nb, K.N_ROWS, 4)), np.empty((nb, K.N_ROWS, 4))
     w = np.empty(K.N_ROWS)
     status, detail = np.zeros(nb, dtype=np.int64), np.zeros(nb)
-    K.dyn_batch(params.vector, np.ascontiguousarray(flat), flatd, J, M, C, G, A, Ad, w,
-                status, detail)
+    K.rows_batch(params.vector, np.ascontiguousarray(flat), flatd, A, Ad, w, status, detail)
     raise_on_status(params, status, detail, Xa)
     return A.reshape(shp + (K.N_ROWS, 4)), Ad.reshape(shp + (K.N_ROWS, 4)), w
 

@@ -65,7 +65,7 @@ def as_poses(X: ArrayLike, name: str = "X") -> Array:
 
 def kinematics_batch(params: MechanismParams, X: Array) -> KinematicsBatch:
     """The kernel's kinematics of poses X (..., 4), flattened to N poses (no checks)."""
-    flat = np.ascontiguousarray(X.reshape(-1, 4))
+    flat = np.array(X.reshape(-1, 4), dtype=np.float64, order="C")  # writeable: one kernel type
     n = flat.shape[0]
     out = KinematicsBatch(np.empty((n, 4)), np.empty((n, 4, 4)), np.empty((n, 4, 4, 4)),
                np.empty((n, 4, 3)), np.empty((n, 4, 3)), np.empty((n, 2, 3)),

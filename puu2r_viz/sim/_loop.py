@@ -29,13 +29,15 @@ from ..control._kernels import (
     N_SETS,
     ctc_law,
     model_scratch,
+    nominal_known,
     nominal_one,
     observer_update_one,
     pid_law,
     smc_law,
+    smc_v,
     terminal_law,
 )
-from ..model._kernels import kin_one, mcg_one, rows_one, weights_one
+from ..model._kernels import copy1, kin_lite
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
 from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
@@ -58,7 +60,7 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
     dist_noisy = dist_rn.shape[0] > 0
     ws = model_scratch()
     ps = plant_scratch()
-    M, C, G = np.empty((4, 4)), np.empty((4, 4)), np.empty(4)
+    M, CV, G, V = np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4)
     Xm, Xdm = np.empty(4), np.empty(4)
     Fc, E, Sv, SW, U, D = (np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4),
                            np.empty(4))
@@ -73,9 +75,7 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
         if status[b] != ST_OK:
             return j
         if known < 0:
-            known, _ = kin_one(P[b], X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
-            weights_one(P[b], kin[8])  # the plant's row weights; rows_one keeps them there
-        rows_known = False
+            known, _ = kin_lite(P[b], X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
         for k in range(4):
             if meas_noisy:
                 Xm[k] = X[b, k] + noise_pos[b, k] * meas_rn[b, j, 0, k]
@@ -96,24 +96,26 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
         if fam == FAM_PID:
             pid_law(gk, b, Xm, Xdm, rX[j], rXd[j], dt, integral[b], Fc, E, integral[b])
         else:
+            if fam == FAM_SMC:
+                smc_v(gk, b, Xm, rX[j], rXd[j], V)
+            else:
+                copy1(V, Xdm)
             if share:
                 st, de = known, 0.0
-                if st == ST_OK:  # the rows of (X, Xd) go where the first RK4 stage finds them
-                    rows_one(Pn, Xm, Xdm, kin[0], kin[1], kin[3], kin[4], kin[6], kin[7], ws[8])
-                    mcg_one(Pn, kin[6], kin[7], ws[8], M, C, G)
-                    rows_known = True
+                if st == ST_OK:
+                    nominal_known(Pn, Xm, Xdm, V, M, CV, G, kin)
             else:
-                st, de = nominal_one(Pn, Xm, Xdm, M, C, G, ws)
+                st, de = nominal_one(Pn, Xm, Xdm, V, M, CV, G, ws)
             if st != ST_OK:
                 status[b] = ST_MEASURED_OUTSIDE
                 detail[b] = de
                 ok = False
             elif fam == FAM_CTC:
-                ctc_law(gk, b, M, C, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], a, Fc, E)
+                ctc_law(gk, b, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], a, Fc, E)
             elif fam == FAM_SMC:
-                smc_law(gk, b, M, C, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], a, v, Fc, E, Sv, SW)
+                smc_law(gk, b, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], a, Fc, E, Sv, SW)
             else:
-                terminal_law(gk, b, M, C, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], dt, use_obs,
+                terminal_law(gk, b, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], dt, use_obs,
                              use_fuzzy, theta[b], z[b], c[b], M_p[b], r_p[b], Xd_last[b], xi, a,
                              CXd_G, Fc, E, Sv, SW, U, D)
         tau[b, :] = 0.0
@@ -121,7 +123,7 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
         sat[b, :] = False
         plant_one(P[b], Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
                   max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
-                  b, ps, known, not meas_noisy, rows_known)
+                  b, ps, known, not meas_noisy)
         known = ST_OK
         if ok and use_obs:
             observer_update_one(z[b], c[b], M_p[b], r_p[b], Fapp[b], dt, v, y)

@@ -10,7 +10,15 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..model._kernels import broken, broken_chain, kin_one, rk4_from, rk4_scratch, solve4
+from ..model._kernels import (
+    broken,
+    broken_chain,
+    copy1,
+    kin_lite,
+    rk4_from,
+    rk4_scratch,
+    solve4,
+)
 from ..model._status import ST_DIVERGED, ST_NONFINITE_FORCE, ST_OK
 
 
@@ -25,23 +33,21 @@ def plant_scratch():
 
 @njit(cache=True)
 def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, tau, F_app, q,
-              X_out, Xd_out, err, sat, status, detail, n, ps, known, measured_is_true,
-              rows_known):
+              X_out, Xd_out, err, sat, status, detail, n, ps, known, measured_is_true):
     """One control period of scenario n (``plant_step``'s body); rows (4,) except Fd
     (S, 3, 4) and status, detail (B,) (entry n read and written); ps from ``plant_scratch``.
 
     tau, F_app, sat must be zero on entry (they stay so for a scenario that does not act).
     known >= 0: the model scratch of ps (``ps[2][0]``) holds the kinematics of X, of that
     status (the end of the previous step left them there); -1: it does not. With
-    measured_is_true (Xm is X, no noise) they also give J at Xm; rows_known: the scratch
-    also holds the body rows of (X, Xd) and P's weights. On return the scratch holds the
+    measured_is_true (Xm is X, no noise) they also give J at Xm. On return the scratch holds the
     kinematics of X_out, of status 0 unless the scenario stopped.
     """
     (J, H, qq, Bp, Ap, Rp, JT, t_cmd), (Xa, Xda, Xo, Xdo), (ws, ks) = ps
     if known >= 0 and measured_is_true:
         J = ws[0]
-    X_out[:] = X
-    Xd_out[:] = Xd
+    copy1(X_out, X)
+    copy1(Xd_out, Xd)
     pos_err = 0.0
     for k in range(4):
         err[k] = Xr[k] - X[k]
@@ -54,7 +60,7 @@ def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, t
         if known >= 0 and measured_is_true:
             st, de = known, 0.0
         else:
-            st, de = kin_one(P, Xm, qq, J, H, Bp, Ap, Rp)
+            st, de = kin_lite(P, Xm, qq, J, H, Bp, Ap, Rp)
         if broken_chain(st):
             status[n] = st
             detail[n] = de
@@ -84,29 +90,29 @@ def plant_one(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, t
                         acc += J[i, j] * tau[i]
                     F_app[j] = acc
     if status[n] == ST_OK:
-        Xa[:] = X
-        Xda[:] = Xd
+        copy1(Xa, X)
+        copy1(Xda, Xd)
         for s in range(Fd.shape[0]):
             st = rk4_from(P, Xa, Xda, tau, Fd[s], visc, coul, h, Xo, Xdo, ws, ks,
-                          known if s == 0 else -1, rows_known and s == 0)
+                          known if s == 0 else -1)
             if broken(st):
                 status[n] = st
                 break
-            Xa[:] = Xo
-            Xda[:] = Xdo
+            copy1(Xa, Xo)
+            copy1(Xda, Xdo)
         if status[n] == ST_OK:
-            st, de = kin_one(P, Xa, ws[2], ws[0], ws[1], ws[3], ws[4], ws[5])
+            st, de = kin_lite(P, Xa, ws[2], ws[0], ws[1], ws[3], ws[4], ws[5])
             if st != ST_OK:
                 status[n] = st
                 detail[n] = de
             else:
-                X_out[:] = Xa
-                Xd_out[:] = Xda
-                q[:] = ws[2]
+                copy1(X_out, Xa)
+                copy1(Xd_out, Xda)
+                copy1(q, ws[2])
                 return
     # q of the state kept (the last valid one for a stopped scenario)
-    kin_one(P, X_out, ws[2], ws[0], ws[1], ws[3], ws[4], ws[5])
-    q[:] = ws[2]
+    kin_lite(P, X_out, ws[2], ws[0], ws[1], ws[3], ws[4], ws[5])
+    copy1(q, ws[2])
 
 
 @njit(cache=True)
@@ -119,7 +125,7 @@ def _plant_range(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang
         Fn[:] = Fd[:, :, n]
         plant_one(P[n], Xm[n], F[n], X[n], Xd[n], Fn, visc[n], coul[n], h, limit[n], Xr[n],
                   max_pos, max_ang, tau[n], F_app[n], q[n], X_out[n], Xd_out[n], err[n], sat[n],
-                  status, detail, n, ps, -1, False, False)
+                  status, detail, n, ps, -1, False)
 
 
 @njit(cache=True)

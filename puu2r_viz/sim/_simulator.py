@@ -288,6 +288,7 @@ class Simulator:
     def _set_plant_arrays(self) -> None:
         trues = [p.true_params(self.nominal) for p in self._plants]
         self._P = np.ascontiguousarray(np.stack([t.vector for t in trues]))
+        self._P.flags.writeable = False  # read-only like the nominal vector: one compiled type
         self._visc = np.array([p.viscous for p in self._plants])
         self._coul = np.array([p.coulomb for p in self._plants])
         self._limit = np.array([t.force_limit for t in trues])
