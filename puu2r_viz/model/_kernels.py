@@ -87,7 +87,7 @@ def kin_lite(P, X, q, J, H, Bpts, Apts, Rpts):
     return _kin(P, X, q, J, H, Bpts, Apts, Rpts, False)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _kin(P, X, q, J, H, Bpts, Apts, Rpts, with_H):
     """``kin_one``; H is left untouched unless with_H. Scalars only on the way (no
     temporaries: an allocation costs as much as the arithmetic of a chain)."""
@@ -234,7 +234,7 @@ def gravity_one(P, G):
     G[2] = P[P_G] * (P[P_M1] + 2.0 * P[P_M2] + 2.0 * P[P_M3])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _jdot_v(P, i, X, Xd, v, q, J, Bpts, drx, dry, ddrx, ddry):
     """Xd^T H_i v = (d/dt J_i) . v of chain i, without H (the terms of ``_kin``)."""
     W, ua, sg = P[P_W], U_AXIS[i], SIGMA[i]
