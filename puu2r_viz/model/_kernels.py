@@ -486,7 +486,7 @@ def scratch():
             np.empty(4))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
     """Task acceleration (4) for actuator forces tau and disturbance Fd; returns the status.
 
@@ -502,7 +502,7 @@ def xdd_one(P, X, Xd, tau, Fd, visc, coul, out, ws):
     return st
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws):
     """``xdd_one`` when ws already holds the kinematics (J, q, points) of X (the compiled
     loop reuses those of the end of the previous step). Returns ST_OK or ST_SINGULAR."""
