@@ -443,6 +443,16 @@ def kin_batch(P, X, q, J, H, Bp, Ap, Rp, status, detail):
 
 
 @njit(cache=True)
+def kin_batch_lite(P, X, q, J, Bp, Ap, Rp, status, detail):
+    """``kin_batch`` without H (``kin_lite``: the Hessian code is not even compiled)."""
+    H = np.empty((4, 4, 4))
+    for n in range(X.shape[0]):
+        st, de = kin_lite(P, X[n], q[n], J[n], H, Bp[n], Ap[n], Rp[n])
+        status[n] = st
+        detail[n] = de
+
+
+@njit(cache=True)
 def dyn_batch(P, X, Xd, J, M, C, G, status, detail):
     """Kinematics and M (N,4,4), C (N,4,4) (column k: ``cv_one`` of the unit vector k),
     G (N,4) at a flat batch X, Xd (N, 4)."""

@@ -34,9 +34,10 @@ class ForwardKinematicsError(WorkspaceError):
     """Forward kinematics found no pose in the working mode for the given q."""
 
 
-def _checked(params: MechanismParams, X: ArrayLike) -> tuple[Array, _Kin]:
+def _checked(params: MechanismParams, X: ArrayLike, hessian: bool = False
+             ) -> tuple[Array, _Kin]:
     Xa = as_poses(X)
-    kin = _kin(params, Xa)
+    kin = _kin(params, Xa, hessian)
     raise_on_status(params, kin.status, kin.detail, Xa)
     return Xa, kin
 
@@ -59,7 +60,7 @@ def jacobian(params: MechanismParams, X: ArrayLike) -> Array:
 
 def hessian(params: MechanismParams, X: ArrayLike) -> Array:
     """H[..., i, j, k] = d2 q_i / dX_j dX_k (..., 4, 4, 4), so that Jdot = H . Xdot."""
-    Xa, kin = _checked(params, X)
+    Xa, kin = _checked(params, X, hessian=True)
     return kin.H.reshape(Xa.shape[:-1] + (4, 4, 4))
 
 
@@ -76,7 +77,7 @@ def joint_velocity(params: MechanismParams, X: ArrayLike, Xdot: ArrayLike) -> Ar
 def joint_acceleration(params: MechanismParams, X: ArrayLike, Xdot: ArrayLike,
                        Xddot: ArrayLike) -> Array:
     """qddot = J Xddot + Xdot^T H Xdot (..., 4) (m/s^2)."""
-    Xa, kin = _checked(params, X)
+    Xa, kin = _checked(params, X, hessian=True)
     shp = Xa.shape[:-1]
     J = kin.J.reshape(shp + (4, 4))
     H = kin.H.reshape(shp + (4, 4, 4))
@@ -93,7 +94,7 @@ def task_velocity(params: MechanismParams, X: ArrayLike, qdot: ArrayLike) -> Arr
 def task_acceleration(params: MechanismParams, X: ArrayLike, Xdot: ArrayLike,
                       qddot: ArrayLike) -> Array:
     """Xddot = J^-1 (qddot - Xdot^T H Xdot) (..., 4): the forward acceleration solution."""
-    Xa, kin = _checked(params, X)
+    Xa, kin = _checked(params, X, hessian=True)
     shp = Xa.shape[:-1]
     J = kin.J.reshape(shp + (4, 4))
     H = kin.H.reshape(shp + (4, 4, 4))

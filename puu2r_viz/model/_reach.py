@@ -63,14 +63,23 @@ def as_poses(X: ArrayLike, name: str = "X") -> Array:
     return arr
 
 
-def kinematics_batch(params: MechanismParams, X: Array) -> KinematicsBatch:
-    """The kernel's kinematics of poses X (..., 4), flattened to N poses (no checks)."""
+def kinematics_batch(params: MechanismParams, X: Array, hessian: bool = False
+                     ) -> KinematicsBatch:
+    """The kernel's kinematics of poses X (..., 4), flattened to N poses (no checks).
+
+    H is (N, 4, 4, 4) with ``hessian``, else empty (N, 0, 0, 0): most callers need q and J
+    only, and a run that never asks for H never compiles its kernel.
+    """
     flat = np.array(X.reshape(-1, 4), dtype=np.float64, order="C")  # writeable: one kernel type
     n = flat.shape[0]
-    out = KinematicsBatch(np.empty((n, 4)), np.empty((n, 4, 4)), np.empty((n, 4, 4, 4)),
-               np.empty((n, 4, 3)), np.empty((n, 4, 3)), np.empty((n, 2, 3)),
-               np.zeros(n, dtype=np.int64), np.zeros(n))
-    K.kin_batch(params.vector, flat, *out)
+    out = KinematicsBatch(np.empty((n, 4)), np.empty((n, 4, 4)),
+                          np.empty((n, 4, 4, 4) if hessian else (n, 0, 0, 0)),
+                          np.empty((n, 4, 3)), np.empty((n, 4, 3)), np.empty((n, 2, 3)),
+                          np.zeros(n, dtype=np.int64), np.zeros(n))
+    if hessian:
+        K.kin_batch(params.vector, flat, *out)
+    else:
+        K.kin_batch_lite(params.vector, flat, out.q, out.J, *out[3:])
     return out
 
 
