@@ -11,8 +11,9 @@ turns new stops into reasons. Scenarios are independent within a chunk, so the l
 scenario by scenario (over both cores with ``prange`` for large batches); a scenario that
 stops early has its remaining rows of the chunk filled with its frozen state.
 
-History rows go into the simulator's ring buffer ``hist`` (N_FIELDS, capacity, B, 4) in the
-order of ``HISTORY_FIELDS``.
+History rows go into the simulator's ring buffer ``hist`` (N_FIELDS, B, capacity, 4) in the
+order of ``HISTORY_FIELDS`` (each scenario's steps contiguous: a batch writes streams, not
+scattered lines).
 """
 
 from __future__ import annotations
@@ -129,20 +130,20 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
             observer_update_one(z[b], c[b], M_p[b], r_p[b], Fapp[b], dt, v, y)
         row = (pos0 + j) % cap
         for k in range(4):
-            hist[H_REF, row, b, k] = rX[j, k]
-            hist[H_X, row, b, k] = X[b, k]
-            hist[H_XDOT, row, b, k] = Xd[b, k]
-            hist[H_ERR, row, b, k] = err[k]
-            hist[H_Q, row, b, k] = q[b, k]
-            hist[H_TAU, row, b, k] = tau[b, k]
-            hist[H_F, row, b, k] = Fapp[b, k]
-            hist[H_FD, row, b, k] = Fdb[0, 0, k]
+            hist[H_REF, b, row, k] = rX[j, k]
+            hist[H_X, b, row, k] = X[b, k]
+            hist[H_XDOT, b, row, k] = Xd[b, k]
+            hist[H_ERR, b, row, k] = err[k]
+            hist[H_Q, b, row, k] = q[b, k]
+            hist[H_TAU, b, row, k] = tau[b, k]
+            hist[H_F, b, row, k] = Fapp[b, k]
+            hist[H_FD, b, row, k] = Fdb[0, 0, k]
             d_, s_ = D[k], SW[k]
             if status[b] != ST_OK and not (np.isfinite(d_) and np.isfinite(s_)):
                 d_, s_ = 0.0, 0.0  # a controller that blew up: the history stays finite
-            hist[H_DHAT, row, b, k] = d_
-            hist[H_SW, row, b, k] = s_
-            hsat[row, b, k] = sat[b, k]
+            hist[H_DHAT, b, row, k] = d_
+            hist[H_SW, b, row, k] = s_
+            hsat[b, row, k] = sat[b, k]
             X[b, k] = Xo[k]
             Xd[b, k] = Xdo[k]
             q[b, k] = qn[k]
@@ -160,18 +161,18 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, his
     for j in range(j0, n):
         row = (pos0 + j) % cap
         for k in range(4):
-            hist[H_REF, row, b, k] = rX[j, k]
-            hist[H_X, row, b, k] = X[b, k]
-            hist[H_XDOT, row, b, k] = Xd[b, k]
-            hist[H_ERR, row, b, k] = rX[j, k] - X[b, k]
-            hist[H_Q, row, b, k] = q[b, k]
-            hist[H_TAU, row, b, k] = 0.0
-            hist[H_F, row, b, k] = 0.0
-            hist[H_FD, row, b, k] = Fd_det[j, 0, 0, k] + (dnoise[b, k] * dnstd[k]
+            hist[H_REF, b, row, k] = rX[j, k]
+            hist[H_X, b, row, k] = X[b, k]
+            hist[H_XDOT, b, row, k] = Xd[b, k]
+            hist[H_ERR, b, row, k] = rX[j, k] - X[b, k]
+            hist[H_Q, b, row, k] = q[b, k]
+            hist[H_TAU, b, row, k] = 0.0
+            hist[H_F, b, row, k] = 0.0
+            hist[H_FD, b, row, k] = Fd_det[j, 0, 0, k] + (dnoise[b, k] * dnstd[k]
                                                           if dist_noisy else 0.0)
-            hist[H_DHAT, row, b, k] = 0.0
-            hist[H_SW, row, b, k] = 0.0
-            hsat[row, b, k] = False
+            hist[H_DHAT, b, row, k] = 0.0
+            hist[H_SW, b, row, k] = 0.0
+            hsat[b, row, k] = False
             if dist_noisy:
                 dnoise[b, k] = da * dnoise[b, k] + sq * dist_rn[b, j, k]
 
@@ -203,7 +204,7 @@ def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_p
             filter pole; dist_rn (B, K, 4) the draws (or (0, K, 4) without that noise).
         X, Xd, q, tau, Fapp: (B, 4) state, slider positions, last actuator / task forces;
             sat (B, 4) bool; status (B,) int64; detail (B,).
-        hist: (10, cap, B, 4) ring buffer, hsat (cap, B, 4); row pos0 is this chunk's first.
+        hist: (10, B, cap, 4) ring buffer, hsat (B, cap, 4); row pos0 is this chunk's first.
         steps: (B,) int64 output, the steps each scenario took while running (its stopping
             step included).
     """

@@ -145,10 +145,13 @@ class History:
         self.capacity = int(capacity)
         self.batch = batch
         self.t = np.zeros(self.capacity)
-        self.block = np.zeros((len(HISTORY_FIELDS), self.capacity, batch, 4))
-        """Every signal in one array (field, step, scenario, axis), the compiled loop's view."""
-        self.data = {k: self.block[i] for i, k in enumerate(HISTORY_FIELDS)}
-        self.saturated = np.zeros((self.capacity, batch, 4), dtype=bool)
+        self.block = np.zeros((len(HISTORY_FIELDS), batch, self.capacity, 4))
+        """Every signal in one array (field, scenario, step, axis), the compiled loop's: one
+        scenario's steps are contiguous."""
+        self.data = {k: self.block[i].transpose(1, 0, 2) for i, k in enumerate(HISTORY_FIELDS)}
+        """name -> (step, scenario, axis) views of ``block``."""
+        self.sat_block = np.zeros((batch, self.capacity, 4), dtype=bool)
+        self.saturated = self.sat_block.transpose(1, 0, 2)
         self.count = 0
 
     def append(self, t: float, saturated: Array, **signals: Array) -> None:
@@ -452,7 +455,7 @@ class Simulator:
                       spec.Xd_last, rX, rXd, rXdd, Fd_det, self._noise_pos, self._noise_vel,
                       meas_rn, dist.noise_state, dist.noise_std, dist.pole, dist_rn, self.X,
                       self.Xdot, self.q, self.tau, self.F, self.saturated, self.status,
-                      self._detail, h.block, h.saturated, pos0, h.capacity, steps)
+                      self._detail, h.block, h.sat_block, pos0, h.capacity, steps)
         self.controller.loop_done()
         h.t[(pos0 + np.arange(n)) % h.capacity] = times[:n]
         h.count += n
