@@ -240,11 +240,9 @@ def _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, h
             steps):
     """The steps of the chunk (K unless every scenario stopped); frozen rows of the
     scenarios that stopped before it ends."""
-    n = 0
+    n = steps[0]  # not a literal 0: numba would compile _frozen_rows for it as well
     for b in range(X.shape[0]):
-        if status[b] == ST_OK:
-            n = K
-        n = max(n, steps[b])
+        n = max(n, K if status[b] == ST_OK else steps[b])
     for b in range(X.shape[0]):
         if steps[b] < n:
             _frozen_rows(b, steps[b], n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q,
