@@ -34,7 +34,7 @@ FAM_PID, FAM_CTC, FAM_SMC, FAM_TERMINAL = 0, 1, 2, 3
 
 # ---------------------------------------------------------------- shared helpers
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def model_scratch():
     """Work arrays of ``nominal_one``: the kinematics J, H (unused), q, B, A, R points."""
     return (np.empty((4, 4)), np.empty((4, 4, 4)), np.empty(4), np.empty((4, 3)),

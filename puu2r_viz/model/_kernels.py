@@ -488,7 +488,7 @@ def rows_batch(P, X, Xd, A, Ad, w, status, detail):
             rows_one(P, X[n], Xd[n], J, H, Bp, Ap, A[n], Ad[n], w)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def scratch():
     """Work arrays for ``xdd_one``: J, H (unused), q, B, A, R points, M, C Xd, G, rhs."""
     return (np.empty((4, 4)), np.empty((4, 4, 4)), np.empty(4), np.empty((4, 3)),
@@ -548,7 +548,7 @@ def forward_dynamics_batch(P, X, Xd, tau, Fd, visc, coul, Xdd, status):
                 Xdd[n, k] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rk4_scratch():
     """Work arrays for ``rk4_one``: the model's (``scratch()``) and RK4's stages."""
     return scratch(), (np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4),

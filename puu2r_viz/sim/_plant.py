@@ -22,7 +22,7 @@ from ..model._kernels import (
 from ..model._status import ST_DIVERGED, ST_NONFINITE_FORCE, ST_OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def plant_scratch():
     """Work arrays of ``plant_one``: kinematics (J, H, q, points), J^T, tau command, RK4
     state (Xa, Xda, Xo, Xdo) and RK4's own (``rk4_scratch``)."""
