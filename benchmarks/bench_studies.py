@@ -21,14 +21,33 @@ from puu2r_viz.sim import SimConfig
 from puu2r_viz.studies import InProcess, Job, make_chunks, objective_scenarios, robustness_map
 
 
-def bench_map(controller: str) -> None:
-    t0 = time.perf_counter()
-    m = robustness_map([(controller, None)], np.linspace(0, 3, 16), np.linspace(0, 20, 16))
-    dt = time.perf_counter() - t0
+def bench_map(controller: str, threads: int | None, chunk_size: int) -> None:
+    """The 16 x 16 map of Experiment 1; the compiled loop's own time is measured apart
+    (a wrapper around the loop's entry points) to split engine from overhead."""
+    from puu2r_viz.sim import _simulator
+    engine = [0.0]
+
+    def timed(fn):  # noqa: ANN001, ANN202
+        def wrapper(*args):  # noqa: ANN002, ANN202
+            t = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                engine[0] += time.perf_counter() - t
+        return wrapper
+    _simulator.run_chunk = timed(_simulator.run_chunk)
+    _simulator.run_chunk_parallel = timed(_simulator.run_chunk_parallel)
+    t0, c0 = time.perf_counter(), time.process_time()
+    m = robustness_map([(controller, None)], np.linspace(0, 3, 16), np.linspace(0, 20, 16),
+                       threads=threads, chunk_size=chunk_size)
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    steps = 256 * 10_000
-    print(f"map 16 x 16 {controller} experiment1 in-process: {dt:.1f} s "
-          f"({steps / dt:,.0f} scenario-steps/s), peak RSS {rss:.0f} MB, "
+    T = 10.0
+    steps = sum(round((T if np.isnan(s) else s) / 1e-3) for s in m.stop_times.ravel())
+    print(f"map 16 x 16 {controller} experiment1 in-process, threads {threads or 'all'}, "
+          f"chunks of {chunk_size}: {dt:.1f} s wall, {cpu:.1f} s CPU; {steps:,} "
+          f"scenario-steps: {steps / engine[0]:,.0f} /s inside the compiled loop "
+          f"({engine[0]:.1f} s), overhead {dt - engine[0]:.1f} s; peak RSS {rss:.0f} MB, "
           f"{int(m.stopped_mask().sum())} stopped cells; load {os.getloadavg()[0]:.1f}")
 
 
@@ -76,8 +95,10 @@ if __name__ == "__main__":
     p.add_argument("--map", action="store_true")
     p.add_argument("--dask", action="store_true")
     p.add_argument("--controller", default="aftsmco")
+    p.add_argument("--threads", type=int, default=None, help="default: every core")
+    p.add_argument("--chunk-size", type=int, default=64)
     a = p.parse_args()
     if a.map or not a.dask:
-        bench_map(a.controller)
+        bench_map(a.controller, a.threads, a.chunk_size)
     if a.dask or not a.map:
         bench_ship()

@@ -199,7 +199,8 @@ def _cmd_map(args: argparse.Namespace) -> int:
                              experiment=args.experiment, plant=cfg.plant,
                              disturbance=cfg.disturbance, duration=T, mechanism=cfg.mechanism,
                              sim=cfg.sim, executor=ex, threads=args.threads,
-                             progress=_bar_fraction(args, "map %"))
+                             progress=_bar_fraction(args, "map %"),
+                             keep_history=args.keep_history)
     res.write(args.out)
     print(f"wrote {Path(args.out) / 'map.csv'} and map.png")
     return 0
@@ -210,8 +211,9 @@ def _study_flags(p: argparse.ArgumentParser, tune_like: bool = True) -> None:
                    help="run the chunks on a Dask cluster: a scheduler address, or 'local'")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes of --dask local (default: the CPU count)")
-    p.add_argument("--threads", type=int, default=1,
-                   help="numba threads per chunk in-process (default 1; see README)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="numba threads per chunk (default: every core in-process, 1 per "
+                        "Dask worker; see README)")
     p.add_argument("--duration-scale", type=float, default=1.0,
                    help="shorten every run by this factor (smoke tests); default 1")
     p.add_argument("--config", help="TOML file: [gains.<name>] sets the gains, plus "
@@ -250,14 +252,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     res = sim.run(duration, progress)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    res.save_csv(str(out / "history.csv"))
+    res.save(out, config=cfg.to_dict())
     m = result_metrics(res)
     stop = res.stops[0]
-    report = {"metrics": m.as_dict(), "stopped": None if stop is None else dataclasses.asdict(stop)}
-    (out / "metrics.json").write_text(json.dumps(report, indent=2))
-    (out / "settings.json").write_text(json.dumps({"config": cfg.to_dict(),
-                                                   "run": res.settings}, indent=2))
     (out / "config.toml").write_text(cfg.to_toml())
     if not args.no_figures:  # matplotlib only when figures are drawn (start-up time)
         from .experiments import write_figures
@@ -303,7 +300,8 @@ def _add_reproduce(sub: Any) -> None:
     r.add_argument("--dask", metavar="ADDRESS", help="--tuned on a Dask cluster ('local' or "
                    "a scheduler address)")
     r.add_argument("--workers", type=int, default=None, help="processes of --dask local")
-    r.add_argument("--threads", type=int, default=1, help="numba threads per chunk")
+    r.add_argument("--threads", type=int, default=None,
+                   help="numba threads per chunk (default: every core, 1 per Dask worker)")
     r.set_defaults(func=_cmd_reproduce)
 
 
@@ -336,6 +334,10 @@ def _add_studies(sub: Any) -> None:
     m.add_argument("--experiment", default="experiment1", choices=list(TRAJECTORIES),
                    help="the reference of every cell (default experiment1)")
     m.add_argument("--out", required=True, help="output folder: map.csv, map.png")
+    m.add_argument("--keep-history", type=int, default=0, metavar="N",
+                   help="also write the full runs of each controller's N worst cells (stopped "
+                        "first, then highest cost) to OUT/histories/<cell>/ as `run` writes "
+                        "one (history.csv, metrics.json, settings.json); 0-32, default 0")
     _study_flags(m, tune_like=False)
     m.set_defaults(func=_cmd_map)
 

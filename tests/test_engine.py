@@ -107,6 +107,54 @@ def test_stop_mid_chunk_freezes_only_that_scenario() -> None:
     assert np.all(res["tau"][k + 1:, 1] == 0.0) and len(res.t) == 1000
 
 
+def _scaled_runs(name: str, scales: list[float], python: bool, duration: float = 0.6):
+    """Scenario b with PlantConfig.disturbance_scale = scales[b] in one batch, and each
+    alone with its DisturbanceConfig ``.scaled``: (batch result, [alone results])."""
+    plants = [dataclasses.replace(NOISY, disturbance_scale=a, seed=b)
+              for b, a in enumerate(scales)]
+
+    def run(batch_plants, dist):
+        ctrl = make_controller(name, P, batch=len(batch_plants))
+        if python:
+            _python_path(ctrl)
+        return Simulator(P, ctrl, experiment1(), batch_plants, dist,
+                         SimConfig(max_position_error=0.01)).run(duration)
+    alone = [run([dataclasses.replace(p, disturbance_scale=1.0)], NOISY_DIST.scaled(a))
+             for p, a in zip(plants, scales, strict=True)]
+    return run(plants, NOISY_DIST), alone
+
+
+@pytest.mark.parametrize(("name", "python"), [("aftsmco", False), ("pid", False),
+                                              ("pid", True)])
+def test_disturbance_scale_equals_the_scaled_disturbance(name: str, python: bool) -> None:
+    """A scenario with disturbance_scale = a runs as one whose DisturbanceConfig is
+    ``.scaled(a)`` (sinusoids, noise), alone and in a batch, on both paths; 16 scenarios
+    take the parallel loop, and the 40x one diverges (its frozen rows keep its scaled F_d)."""
+    scales = [0.0, 1.0, 2.5, 40.0] + [0.5 * k for k in range(12 if not python else 0)]
+    batch, alone = _scaled_runs(name, scales, python)
+    assert batch.stops[3] is not None and all(s is None for s in batch.stops[:3])
+    for b, one in enumerate(alone):
+        assert (one.stops[0] is None) == (batch.stops[b] is None)
+        if one.stops[0] is not None:  # a run alone ends at its stop
+            assert one.stops[0].time == batch.stops[b].time
+        n = len(one.t)
+        for key in ("X", "Xdot", "error", "tau", "F_d"):
+            # 1e-12 in SI, of the signal's size for the forces (tens of N): (a A) sin and
+            # (A sin) a round differently
+            tol = 1e-12 * max(1.0, np.abs(one[key]).max())
+            np.testing.assert_allclose(batch[key][:n, b], one[key][:, 0], rtol=0, atol=tol,
+                                       err_msg=f"{key} of scale {scales[b]}")
+    assert np.all(batch["F_d"][:, 0] == 0.0)
+    k = len(alone[3].t)  # the frozen rows after the stop still carry 40 x F_d
+    assert np.abs(batch["F_d"][k:, 3]).max() > 40 * 4.0
+
+
+def test_disturbance_scale_is_validated() -> None:
+    for bad in (-1.0, float("nan"), 1e7, "2"):
+        with pytest.raises(ValueError, match="disturbance_scale"):
+            PlantConfig(disturbance_scale=bad)
+
+
 # --- controllers users write ---------------------------------------------------------------
 
 def _write(tmp_path: Path, body: str, name: str = "ctrl.py") -> Path:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -212,6 +213,74 @@ def test_sweep_and_map_outputs(tmp_path):
     assert (tmp_path / "map" / "map.png").stat().st_size > 10000
 
 
+def test_map_in_one_batch_equals_one_batch_per_amplitude():
+    """The map's grid runs as one disturbance with per-scenario disturbance_scale; its cells
+    equal the old grouping (one chunk per amplitude, the disturbance ``.scaled``), noisy
+    plant included, stopped cells at the same time; and its chunks do not depend on the
+    chunk size or the thread count."""
+    plant = PlantConfig(noise_pos=(1e-5,) * 4, noise_vel=(1e-3,) * 4, seed=5)
+    dist = dataclasses.replace(paper_disturbance(), noise_std=(1.0, 1.0, 1.0, 0.02))
+    P, A, T = [0.0, 1.5, 3.0], [0.0, 4.0, 60.0], 0.4
+    sim = SimConfig(max_position_error=0.01)
+    m = robustness_map([("aftsmco", None)], P, A, plant=plant, disturbance=dist, duration=T,
+                       sim=sim)
+    jobs = [Job("aftsmco", PRESETS["aftsmco"].gains,
+                Scenario("experiment1", dataclasses.replace(plant, payload=p), dist.scaled(a), T))
+            for p in P for a in A]
+    chunks, _ = make_chunks(jobs, MECH, sim)
+    assert len(chunks) == len(A)  # the old grouping: one chunk per amplitude
+    old = evaluate(jobs, sim=sim, threads=1)
+    kinds = [o.stop.kind if o.stop else "" for o in old]
+    assert kinds.count("diverged") >= 1 and kinds.count("") >= 6
+    assert [k for row in m.stop_kinds[0] for k in row] == kinds
+    np.testing.assert_allclose(m.stop_times.ravel(), [o.stop.time if o.stop else np.nan
+                                                      for o in old], rtol=0, atol=1e-12)
+    for f, metric in (("cost", "cost"), ("cost_after_1s", "cost_after_1s"),
+                      ("chattering", "chattering_N")):
+        np.testing.assert_allclose(getattr(m, f).ravel(), [getattr(o.metrics, metric)
+                                                           for o in old], rtol=1e-9, err_msg=f)
+    again = robustness_map([("aftsmco", None)], P, A, plant=plant, disturbance=dist,
+                           duration=T, sim=sim, chunk_size=2, threads=1)
+    np.testing.assert_array_equal(again.cost, m.cost)
+
+
+def test_map_keeps_the_histories_of_its_worst_cells(tmp_path):
+    """``map --keep-history 2``: each controller's two worst cells (a stopped one first,
+    then the highest cost) written as `run` writes a run; the metrics recomputed from each
+    history.csv equal that cell's row of map.csv (kept from running sums)."""
+    out = tmp_path / "map"
+    assert main(["map", "--controller", "pid,smc_disturbance", "--payload", "0:2:2",
+                 "--amplitude", "0:1:2", "--duration-scale", "0.06", "--keep-history", "2",
+                 "--quiet", "--out", str(out)]) == 0
+    with open(out / "map.csv") as f:
+        rows = list(csv.DictReader(f))
+    kept = sorted(p.name for p in (out / "histories").iterdir())
+    want = []
+    for name in ("pid", "smc_disturbance"):
+        mine = [r for r in rows if r["controller"] == name]
+        mine.sort(key=lambda r: (0, float(r["stop_time"])) if r["stopped"]
+                  else (1, -float(r["cost"])))
+        want += [(f"{name}_payload{float(r['payload_kg']):g}kg_amp{float(r['amplitude']):g}", r)
+                 for r in mine[:2]]
+    assert kept == sorted(w for w, _ in want)
+    assert any(r["stopped"] == "diverged" for _, r in want)  # smc at 2 kg
+    for label, row in want:
+        d = out / "histories" / label
+        data = np.genfromtxt(d / "history.csv", delimiter=",", names=True)
+        err = np.stack([data[f"error_{a}_{u}"] for a, u in
+                        (("x", "m"), ("y", "m"), ("z", "m"), ("alpha", "rad"))], 1)
+        tau = np.stack([data[f"tau_{i}_N"] for i in range(1, 5)], 1)
+        m = metrics(data["t_s"], err, tau)
+        assert m.cost == pytest.approx(float(row["cost"]), rel=1e-6), label  # %.9g in CSV
+        assert m.chattering_N == pytest.approx(float(row["chattering_N"]), rel=1e-5), label
+        saved = json.loads((d / "metrics.json").read_text())
+        assert saved["metrics"]["cost"] == pytest.approx(float(row["cost"]), rel=1e-8)
+        assert (saved["stopped"] is None) == (not row["stopped"])
+        plant = json.loads((d / "settings.json").read_text())["run"]["plant"]
+        assert plant[0]["payload"] == float(row["payload_kg"])
+        assert plant[0]["disturbance_scale"] == float(row["amplitude"])
+
+
 def test_presets_named_everywhere(tmp_path):
     assert get_preset("smc_bl").gains.boundary == (0.01, 0.01, 0.01, 0.025)
     assert isinstance(make_controller("smc_robust", MECH).gains, SMCGains)
@@ -256,6 +325,7 @@ def test_claims_judged_against_the_best_surviving_variant():
     (["map", "--controller", "pid", "--amplitude", "0:3:0"], "COUNT"),
     (["map", "--controller", "pid,lqr"], "lqr"),
     (["sweep", "--controller", "pid", "--gain", "kq"], "known: kp, ki, kd"),
+    (["map", "--controller", "pid", "--keep-history", "33"], "keep_history"),
     (["tune", "--controller", "pid", "--budget", "2", "--storage", "nosuch://x"], "storage"),
     (["tune", "--controller", "pid", "--budget", "2", "--storage",
       "sqlite:////nonexistent-dir/a/b.db"], "storage"),

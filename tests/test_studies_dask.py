@@ -16,6 +16,7 @@ from puu2r_viz.studies import (  # noqa: E402
     Job,
     evaluate,
     objective_scenarios,
+    robustness_map,
     tune,
 )
 
@@ -45,6 +46,19 @@ def test_dask_equals_in_process(cluster):
     # every float bit-equal (assert_equal takes nan == nan)
     np.testing.assert_equal([o.metrics.as_dict() for o in a], [o.metrics.as_dict() for o in b])
     assert fracs and fracs[-1] == 1.0
+
+
+def test_map_on_dask_equals_in_process(cluster):
+    """A 4 x 5 map (one disturbance, per-scenario scale) in chunks of 16: in-process on every
+    core and on the cluster's single-threaded workers, every cell bit-equal."""
+    kw = dict(duration=0.3, chunk_size=16)
+    a = robustness_map([("pid", None)], [0.0, 1.0, 2.0, 3.0], [0.0, 5.0, 10.0, 20.0, 40.0],
+                       **kw)
+    b = robustness_map([("pid", None)], [0.0, 1.0, 2.0, 3.0], [0.0, 5.0, 10.0, 20.0, 40.0],
+                       executor=cluster, **kw)
+    for f in ("cost", "cost_after_1s", "chattering", "stop_times"):
+        np.testing.assert_equal(getattr(a, f), getattr(b, f))
+    assert a.stop_kinds == b.stop_kinds
 
 
 def test_tune_on_dask_equals_in_process(tmp_path, cluster):

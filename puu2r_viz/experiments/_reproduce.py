@@ -302,7 +302,7 @@ def tuned_ablations(aftsmco: Gains, smc_k: Sequence[float]) -> list[Variant]:
 
 def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, *,
                     seed: int = 0, duration_scale: float = 1.0, sweeps: bool = True,
-                    figures: bool = True, executor=None, threads: int = 1,  # noqa: ANN001
+                    figures: bool = True, executor=None, threads: int | None = None,  # noqa: ANN001
                     progress: Callable[[str], None] | None = None,
                     tune_progress=None) -> dict[str, Any]:  # noqa: ANN001
     """The default table (``reproduce``) and the fair one: every family of TUNED_PRESETS
@@ -331,7 +331,7 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
     return summary
 
 def _tune_families(out: Path, budget: int, cfg: Config, seed: int, duration_scale: float,
-                   executor, threads: int, say: Callable[[str], None],  # noqa: ANN001
+                   executor, threads: int | None, say: Callable[[str], None],  # noqa: ANN001
                    tune_progress) -> dict[str, Any]:  # noqa: ANN001
     """Every row of TUNED_PRESETS tuned at ``budget`` (out/tune/<row>/): row -> TuneResult."""
     from ..studies import tune

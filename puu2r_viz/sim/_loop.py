@@ -47,7 +47,7 @@ H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
 @njit(cache=True)
 def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
               max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
-              noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn,
+              dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn,
               X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap):
     """Steps 0..K-1 of scenario b while it runs; returns the steps taken (the stopping one
     included). share: the measured pose is the true one and the nominal model has the
@@ -87,9 +87,9 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
             for r in range(3):
                 for k in range(4):
                     if dist_noisy:
-                        Fdb[s, r, k] = Fd_det[j, s, r, k] + dnoise[b, k] * dnstd[k]
+                        Fdb[s, r, k] = (Fd_det[j, s, r, k] + dnoise[b, k] * dnstd[k]) * dscale[b]
                     else:
-                        Fdb[s, r, k] = Fd_det[j, s, r, k]
+                        Fdb[s, r, k] = Fd_det[j, s, r, k] * dscale[b]
         SW[:] = 0.0
         D[:] = 0.0
         ok = True
@@ -150,8 +150,8 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
 
 
 @njit(cache=True)
-def _frozen_rows(b, j0, n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, hist, hsat, pos0,
-                 cap):
+def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, hist, hsat,
+                 pos0, cap):
     """Rows j0..n-1 of a stopped scenario b: its frozen state, no force."""
     dist_noisy = dist_rn.shape[0] > 0
     sq = math.sqrt(1.0 - da * da)
@@ -165,8 +165,8 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, his
             hist[H_Q, row, b, k] = q[b, k]
             hist[H_TAU, row, b, k] = 0.0
             hist[H_F, row, b, k] = 0.0
-            hist[H_FD, row, b, k] = Fd_det[j, 0, 0, k] + (dnoise[b, k] * dnstd[k]
-                                                          if dist_noisy else 0.0)
+            hist[H_FD, row, b, k] = (Fd_det[j, 0, 0, k] + (dnoise[b, k] * dnstd[k]
+                                                           if dist_noisy else 0.0)) * dscale[b]
             hist[H_DHAT, row, b, k] = 0.0
             hist[H_SW, row, b, k] = 0.0
             hsat[row, b, k] = False
@@ -177,7 +177,7 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, his
 @njit(cache=True)
 def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
               max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
-              Fd_det, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
+              Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
               tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
     scenario stopped). Arrays are the simulator's and the controller's state, in place.
@@ -194,7 +194,8 @@ def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_p
         gk, integral, theta, z, c, M_p, r_p, Xd_last: the controller's packed gains and
             state (``Controller.loop_spec``).
         rX, rXd, rXdd: (K, 4) reference of each step. Fd_det: (K, S, 3, 4) the
-            deterministic disturbance at the RK4 stage times of each step.
+            deterministic disturbance at the RK4 stage times of each step; dscale (B,)
+            each scenario's factor on its whole F_d (``PlantConfig.disturbance_scale``).
         noise_pos, noise_vel: (B, 4) measurement noise std; meas_rn (B, K, 2, 4) the
             standard normal draws (or (0, K, 2, 4) without measurement noise).
         dnoise: (B, 4) disturbance noise filter state; dnstd (4,) its std (N, N m); da the
@@ -206,35 +207,35 @@ def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_p
             step included).
     """
     args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
-            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, noise_pos,
-            noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status,
-            detail, hist, hsat, pos0, cap)
+            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, dscale,
+            noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat,
+            status, detail, hist, hsat, pos0, cap)
     for b in range(X.shape[0]):
         steps[b] = _scenario(b, *args)
-    return _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
+    return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 
 
 @njit(cache=True, parallel=True)
 def run_chunk_parallel(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
               max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
-              Fd_det, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
+              Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
               tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
     """``run_chunk`` with the scenarios spread over numba's threads (a separate entry point,
     so that a single run never loads the threading layer)."""
     args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
-            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, noise_pos,
-            noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status,
-            detail, hist, hsat, pos0, cap)
+            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, dscale,
+            noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat,
+            status, detail, hist, hsat, pos0, cap)
     for b in prange(X.shape[0]):
         steps[b] = _scenario(b, *args)
-    return _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
+    return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 
 
 @njit(cache=True)
-def _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat, pos0, cap,
-            steps):
+def _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat, pos0,
+            cap, steps):
     """The steps of the chunk (K unless every scenario stopped); frozen rows of the
     scenarios that stopped before it ends."""
     n = 0
@@ -244,6 +245,6 @@ def _finish(K, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, h
         n = max(n, steps[b])
     for b in range(X.shape[0]):
         if steps[b] < n:
-            _frozen_rows(b, steps[b], n, rX, Fd_det, dnoise, dnstd, da, dist_rn, X, Xd, q,
+            _frozen_rows(b, steps[b], n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q,
                          hist, hsat, pos0, cap)
     return n

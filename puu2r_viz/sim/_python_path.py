@@ -29,7 +29,7 @@ def python_period(sim: Simulator) -> None:
     cfg, B, t = sim.config, sim.batch, sim.t
     nsub = int(cfg.substeps)
     Fd = sim.disturbance.values(t + cfg.dt / nsub * sim._stage_offsets)
-    Fd = Fd.reshape(nsub, 3, Fd.shape[1], 4)
+    Fd = Fd.reshape(nsub, 3, Fd.shape[1], 4) * sim._dscale[:, None]  # per-scenario factor
     ref = Reference(*(np.broadcast_to(a, (B, 4)) if B > 1 else a.reshape(1, 4)
                       for a in sim.trajectory.sample(t)))
     Xm, Xdm = sim.X, sim.Xdot

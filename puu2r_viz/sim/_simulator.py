@@ -20,6 +20,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,10 @@ class PlantConfig(Validated):
         viscous: rail viscous friction (N s/m). coulomb: rail Coulomb friction (N).
         noise_pos: std of the pose measurement noise (m, m, m, rad).
         noise_vel: std of the velocity measurement noise (m/s, ..., rad/s).
+        disturbance_scale: factor (>= 0) on this scenario's whole external force F_d
+            (sinusoids, step, noise, impulses): scale a gives the run of
+            ``DisturbanceConfig.scaled(a)`` (to rounding), so scenarios of different
+            disturbance amplitudes share one batch (a robustness map's grid).
         seed: this scenario's seed: its measurement and disturbance noise come from
             ``SeedSequence([SimConfig.seed, seed])`` alone, so the scenario gives the same
             run alone or anywhere in a batch (give scenarios that should see different
@@ -62,13 +67,18 @@ class PlantConfig(Validated):
     noise_pos: Axis = (0.0, 0.0, 0.0, 0.0)
     noise_vel: Axis = (0.0, 0.0, 0.0, 0.0)
     seed: float = 0
+    disturbance_scale: float = 1.0
 
-    NONNEGATIVE = ("payload", "viscous", "coulomb", "noise_pos", "noise_vel")
+    NONNEGATIVE = ("payload", "viscous", "coulomb", "noise_pos", "noise_vel",
+                   "disturbance_scale")
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.seed != int(self.seed) or not 0 <= self.seed < 2**63:
             raise ValueError(f"seed: must be a whole number >= 0, got {self.seed!r}")
+        if not self.disturbance_scale <= 1e6:
+            raise ValueError(f"disturbance_scale: must be in [0, 1e6], "
+                             f"got {self.disturbance_scale!r}")
         if not -0.9 <= self.mass_mismatch <= 10.0:
             raise ValueError(f"mass_mismatch: must be in [-0.9, 10], got {self.mass_mismatch!r}")
 
@@ -210,6 +220,25 @@ class RunResult:
         return RunResult(self.t, {k: v[:, b:b + 1] for k, v in self.signals.items()},
                          [self.stops[b]], self.settings)
 
+    def save(self, out: str | Path, scenario: int = 0,
+             config: dict[str, Any] | None = None) -> None:
+        """Write one scenario's run to folder ``out`` as ``run`` does: ``history.csv``
+        (``save_csv``), ``metrics.json`` (its metrics and stop reason) and
+        ``settings.json`` (``config``, if given, and this run's settings)."""
+        import json
+
+        from ..metrics import result_metrics
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        self.save_csv(str(out / "history.csv"), scenario)
+        stop = self.stops[scenario]
+        report = {"metrics": result_metrics(self, scenario).as_dict(),
+                  "stopped": None if stop is None else dataclasses.asdict(stop)}
+        (out / "metrics.json").write_text(json.dumps(report, indent=2))
+        settings = {"run": self.settings} if config is None else {"config": config,
+                                                                  "run": self.settings}
+        (out / "settings.json").write_text(json.dumps(settings, indent=2))
+
     def save_csv(self, path: str, scenario: int = 0) -> None:
         """Write one scenario's history as CSV, one row per control step, SI units; each
         column is named with its unit (``t_s``, ``X_x_m``, ``X_alpha_rad``, ``tau_1_N``,
@@ -293,6 +322,7 @@ class Simulator:
         self._limit = np.array([t.force_limit for t in trues])
         self._noise_pos = np.array([p.noise_pos for p in self._plants])
         self._noise_vel = np.array([p.noise_vel for p in self._plants])
+        self._dscale = np.array([p.disturbance_scale for p in self._plants])
         self._noisy = bool(self._noise_pos.any() or self._noise_vel.any())
         geo = list(GEOMETRY)
         self._same_geometry = bool(np.all(self._P[:, geo] == self.nominal.vector[geo]))
@@ -448,7 +478,8 @@ class Simulator:
                       self.nominal.vector, self._P, self._visc, self._coul, self._limit,
                       cfg.max_position_error, cfg.max_angle_error, dt, dt / nsub, spec.gk,
                       spec.integral, spec.theta, spec.z, spec.c, spec.M_p, spec.r_p,
-                      spec.Xd_last, rX, rXd, rXdd, Fd_det, self._noise_pos, self._noise_vel,
+                      spec.Xd_last, rX, rXd, rXdd, Fd_det, self._dscale, self._noise_pos,
+                      self._noise_vel,
                       meas_rn, dist.noise_state, dist.noise_std, dist.pole, dist_rn, self.X,
                       self.Xdot, self.q, self.tau, self.F, self.saturated, self.status,
                       self._detail, h.block, h.saturated, pos0, h.capacity, steps)

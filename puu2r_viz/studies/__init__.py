@@ -16,6 +16,7 @@ from ._batch import Job as Job
 from ._batch import Outcome as Outcome
 from ._batch import Scenario as Scenario
 from ._batch import evaluate as evaluate
+from ._batch import histories as histories
 from ._batch import make_chunks as make_chunks
 from ._batch import run_chunk as run_chunk
 from ._dask import DaskError as DaskError

@@ -7,11 +7,10 @@ family, experiment, disturbance and duration), cuts each group into chunks of at
 ``Outcome`` (metrics and stop reason) per job, in the jobs' order.
 
 The chunks are the unit of work of every executor: in-process they run one after the
-other, on Dask each is a task. The same chunks in the same order give the same numbers
-either way. (Today's simulator draws the measurement noise of a batch from one generator
-seeded by ``SimConfig.seed``, so a noisy scenario's noise depends on its place in its
-chunk; the chunking is deterministic, so results are reproducible and identical across
-executors, but they change if ``chunk_size`` changes.)
+other (each over all cores: numba threads), on Dask each is a task (one thread per worker
+process). Each scenario draws its noise from its own seed (``PlantConfig.seed``) and the
+simulator's scenarios are independent, so a run's numbers do not depend on its chunk, its
+place in it, the chunk size or the thread count.
 
 Memory: a chunk keeps a ring buffer of ``PIECE`` control steps and folds it into running
 sums after each piece, so memory does not grow with the run's length.
@@ -31,7 +30,7 @@ from ..config import make_trajectory
 from ..control import Gains, make_controller
 from ..metrics import Metrics, RunningMetrics
 from ..model import MechanismParams
-from ..sim import DisturbanceConfig, PlantConfig, SimConfig, Simulator, StopReason
+from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator, StopReason
 
 Array = NDArray[np.float64]
 
@@ -138,11 +137,9 @@ def make_chunks(jobs: Sequence[Job], mechanism: MechanismParams, sim: SimConfig,
 
 @contextlib.contextmanager
 def _numba_threads(n: int) -> Iterator[None]:
-    """Run the batch kernels on ``n`` threads (numba's setting is per calling thread).
-
-    One thread is the default: on a shared 2-core machine the per-step barrier of a
-    parallel kernel costs more than it gains (measured: a 256-run batch 2.7x slower on
-    two threads than on one at load 5); use Dask workers to use several cores."""
+    """Run the batch kernels on ``n`` threads (numba's setting is per calling thread;
+    the compiled loop spreads a batch of >= 16 scenarios over them, one barrier per 500
+    steps)."""
     import numba
     old = numba.get_num_threads()
     numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
@@ -152,17 +149,66 @@ def _numba_threads(n: int) -> Iterator[None]:
         numba.set_num_threads(old)
 
 
+def default_threads(executor: object = None) -> int:
+    """Numba threads per chunk when none are asked for: every core in-process, one on
+    another executor (a Dask worker process per core)."""
+    if executor is not None and not isinstance(executor, InProcess):
+        return 1
+    import numba
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def _simulator(chunk: Chunk, capacity: int | None) -> Simulator:
+    """The chunk's batch as one Simulator with a history of ``capacity`` steps (None:
+    the whole run)."""
+    mech = chunk.mechanism
+    ctrl = make_controller(chunk.controller, mech, list(chunk.gains), batch=chunk.size)
+    traj = make_trajectory(chunk.experiment, mech)
+    if capacity is None:
+        capacity = chunk.steps() + 2
+    return Simulator(mech, ctrl, traj, list(chunk.plants), chunk.disturbance, chunk.sim,
+                     capacity=capacity)
+
+
+def histories(jobs: Sequence[Job], mechanism: MechanismParams | None = None,
+              sim: SimConfig | None = None, threads: int | None = None) -> list[RunResult]:
+    """The full history of each job (same order), each a one-scenario ``RunResult``: the
+    jobs batched like ``evaluate``'s, in this process (keep them few: about 3.5 MB per
+    10 s run). Each run is the one ``evaluate`` kept the metrics of (scenarios are
+    independent of their batch)."""
+    if not jobs:
+        return []
+    chunks, index = make_chunks(jobs, mechanism or MechanismParams(), sim or SimConfig(),
+                                64, default_threads() if threads is None else threads)
+    out: list[RunResult | None] = [None] * len(jobs)
+    for chunk, idx in zip(chunks, index, strict=True):
+        with _numba_threads(chunk.threads):
+            s = _simulator(chunk, None)
+            res = s.run(chunk.steps() * chunk.sim.dt)
+        for b, i in enumerate(idx):
+            out[i] = _alone(res, b)
+    return out  # type: ignore[return-value]
+
+
+def _alone(res: RunResult, b: int) -> RunResult:
+    """Scenario b of a batch's run as if run alone: its rows up to its stop (a run alone
+    ends there), its own plant and gains in the settings."""
+    one = res.scenario(b)
+    stop = one.stops[0]
+    keep = one.t <= (math.inf if stop is None else stop.time) + 1e-12
+    st = dict(res.settings, plant=[res.settings["plant"][b]])
+    if isinstance(st["gains"], list):
+        st["gains"] = st["gains"][b]
+    return RunResult(one.t[keep], {k: v[keep] for k, v in one.signals.items()}, one.stops, st)
+
+
 def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
               cancel: Callable[[], bool] | None = None) -> list[Outcome]:
     """Run one chunk; ``on_steps(k)`` is told every k scenario-steps done, ``cancel()``
     is polled between pieces (raises Cancelled). Returns one Outcome per scenario."""
     with _numba_threads(chunk.threads):
-        mech = chunk.mechanism
         B = chunk.size
-        ctrl = make_controller(chunk.controller, mech, list(chunk.gains), batch=B)
-        traj = make_trajectory(chunk.experiment, mech)
-        sim = Simulator(mech, ctrl, traj, list(chunk.plants), chunk.disturbance, chunk.sim,
-                        capacity=PIECE)
+        sim = _simulator(chunk, PIECE)
         n = chunk.steps()
         T = n * chunk.sim.dt
         sums = [RunningMetrics() for _ in range(B)]  # the one metrics definition
@@ -172,7 +218,7 @@ def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
                 raise Cancelled("cancelled")
             k = min(PIECE, n - done)
             before = sim.history.count
-            sim.run(k * chunk.sim.dt)
+            sim.advance(k)  # (not run(): its RunResult would copy the ring buffer)
             new = sim.history.count - before
             h = sim.history
             t = h.times(new)
@@ -213,12 +259,16 @@ class InProcess:
 
 def evaluate(jobs: Sequence[Job], mechanism: MechanismParams | None = None,
              sim: SimConfig | None = None, executor=None, chunk_size: int = 64,  # noqa: ANN001
-             threads: int = 1, progress: ProgressFn | None = None,
+             threads: int | None = None, progress: ProgressFn | None = None,
              cancel: Callable[[], bool] | None = None) -> list[Outcome]:
     """One Outcome per job (same order): the runs batched in chunks on ``executor``
-    (default InProcess). Raises Cancelled when ``cancel()`` becomes true."""
+    (default InProcess), each chunk on ``threads`` numba threads (default: every core
+    in-process, one on another executor, whose workers are the parallelism). Raises
+    Cancelled when ``cancel()`` becomes true."""
     if not jobs:
         return []
+    if threads is None:
+        threads = default_threads(executor)
     chunks, index = make_chunks(jobs, mechanism or MechanismParams(), sim or SimConfig(),
                                 chunk_size, threads)
     results = (executor or InProcess()).run(chunks, progress, cancel)

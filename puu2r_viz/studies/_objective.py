@@ -93,7 +93,7 @@ def score(outcomes: Sequence[Outcome], labels: Sequence[str] = ()) -> Evaluation
 def evaluate_candidates(controller: str, candidates: Sequence[Gains],
                         scenarios: Sequence[Scenario] | None = None,
                         mechanism: MechanismParams | None = None, sim: SimConfig | None = None,
-                        executor=None, chunk_size: int = 64, threads: int = 1,  # noqa: ANN001
+                        executor=None, chunk_size: int = 64, threads: int | None = None,  # noqa: ANN001
                         progress: ProgressFn | None = None,
                         cancel: Callable[[], bool] | None = None) -> list[Evaluation]:
     """Score gain sets of one family on the objective's scenarios, all in one batch."""

@@ -13,8 +13,8 @@ import numpy as np
 
 from ..control import Gains, get_preset
 from ..model import MechanismParams
-from ..sim import DisturbanceConfig, PlantConfig, SimConfig, paper_disturbance
-from ._batch import Job, Outcome, ProgressFn, Scenario, evaluate
+from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, paper_disturbance
+from ._batch import Job, Outcome, ProgressFn, Scenario, evaluate, histories
 from ._objective import Evaluation, evaluate_candidates, objective_scenarios
 from ._space import G1_GAP_RANGE, G2_RANGE, search_space
 
@@ -99,7 +99,7 @@ class SweepResult:
 def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = None,
           mechanism: MechanismParams | None = None, sim: SimConfig | None = None,
           scenarios: Sequence[Scenario] | None = None, duration_scale: float = 1.0,
-          executor=None, chunk_size: int = 64, threads: int = 1,  # noqa: ANN001
+          executor=None, chunk_size: int = 64, threads: int | None = None,  # noqa: ANN001
           progress: ProgressFn | None = None,
           cancel: Callable[[], bool] | None = None) -> SweepResult:
     """The objective's scenarios at ``points`` values of one gain field, the others fixed.
@@ -165,6 +165,27 @@ class MapResult:
     stop_kinds: list[list[list[str]]]
     stop_times: np.ndarray
     stop_messages: list[list[list[str]]]
+    histories: dict[str, RunResult] = dataclasses.field(default_factory=dict)
+    """The full runs kept (``keep_history``), by cell label (``cell_label``)."""
+
+    def cell_label(self, c: int, i: int, j: int) -> str:
+        """A cell's name, e.g. 'aftsmco_payload1.5kg_amp12' (a folder name)."""
+        return f"{self.names[c]}_payload{self.payloads[i]:g}kg_amp{self.amplitudes[j]:g}"
+
+    def worst_cells(self, n: int) -> list[tuple[int, int, int]]:
+        """Per controller, its n worst cells (c, i, j): stopped ones first (earliest stop
+        first), then by whole-run cost, highest first."""
+        def badness(cell: tuple[int, int, int]) -> tuple[int, float]:
+            c, i, j = cell
+            if self.stop_kinds[c][i][j]:
+                return 0, float(self.stop_times[c, i, j])
+            return 1, -float(np.nan_to_num(self.cost[c, i, j], nan=np.inf))
+
+        out: list[tuple[int, int, int]] = []
+        for c in range(len(self.names)):
+            cells = [(c, i, j) for i, j in np.ndindex(len(self.payloads), len(self.amplitudes))]
+            out += sorted(cells, key=badness)[:n]
+        return out
 
     def stopped_mask(self) -> np.ndarray:
         return np.array([[[bool(k) for k in r] for r in c] for c in self.stop_kinds])
@@ -188,8 +209,34 @@ class MapResult:
                                     f"{self.chattering[c, i, j]:.6g}", self.stop_kinds[c][i][j],
                                     "" if np.isnan(st) else f"{st:.3f}",
                                     self.stop_messages[c][i][j]])
+        for label, res in self.histories.items():  # as `run` writes one run
+            res.save(out / "histories" / label)
         from ..plots import map_figure, save
         save(map_figure(self), out / "map.png")
+
+
+def _map_result(names: list[str], experiment: str, P: np.ndarray, A: np.ndarray,
+                outs: list[Outcome]) -> MapResult:
+    """The map of outcomes ordered controller, payload, amplitude."""
+    shape = (len(names), len(P), len(A))
+
+    def arr(f: Callable[[Outcome], float]) -> np.ndarray:
+        return np.array([f(o) for o in outs]).reshape(shape)
+
+    def nested(f: Callable[[Outcome], str]) -> list[Any]:
+        return np.array([f(o) for o in outs], dtype=object).reshape(shape).tolist()
+
+    return MapResult(
+        names, experiment, P, A, arr(lambda o: o.metrics.cost),
+        arr(lambda o: o.metrics.cost_after_1s),
+        arr(lambda o: o.metrics.max_pos_error_after_1s_mm),
+        arr(lambda o: o.metrics.chattering_N), nested(lambda o: o.stop.kind if o.stop else ""),
+        arr(lambda o: o.stop.time if o.stop else np.nan),
+        nested(lambda o: o.stop.message if o.stop else ""))
+
+
+MAX_KEPT = 32
+"""Most full runs a map keeps per controller (about 3.5 MB per 10 s run)."""
 
 
 def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Sequence[float],
@@ -198,15 +245,22 @@ def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Se
                    disturbance: DisturbanceConfig | None = None,
                    duration: float | None = None, mechanism: MechanismParams | None = None,
                    sim: SimConfig | None = None, executor=None,  # noqa: ANN001
-                   chunk_size: int = 64, threads: int = 1, progress: ProgressFn | None = None,
-                   cancel: Callable[[], bool] | None = None) -> MapResult:
+                   chunk_size: int = 64, threads: int | None = None,
+                   progress: ProgressFn | None = None,
+                   cancel: Callable[[], bool] | None = None, keep_history: int = 0) -> MapResult:
     """Cost of each controller over a payload x disturbance-amplitude grid.
 
     Args:
         controllers: (preset or controller name, gains or None for the preset's) pairs.
         payloads: kg (>= 0). amplitudes: factors (>= 0) on ``disturbance`` (default the
             paper's F_d). plant: the rest of the true plant (default: exact, no noise).
+        keep_history: keep the full runs of each controller's this many worst cells
+            (``MapResult.worst_cells``; run again in this process, 0-32), in
+            ``MapResult.histories``.
     """
+    if not 0 <= keep_history <= MAX_KEPT:
+        raise ValueError(f"keep_history: must be a whole number in [0, {MAX_KEPT}], "
+                         f"got {keep_history}")
     base_plant = plant or PlantConfig()
     base_dist = disturbance or paper_disturbance()
     P, A = np.asarray(payloads, dtype=float), np.asarray(amplitudes, dtype=float)
@@ -218,26 +272,18 @@ def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Se
     for name, g in controllers:
         pr = get_preset(name)
         entries.append((name, pr.controller, g if g is not None else pr.gains))
-    plants = [dataclasses.replace(base_plant, payload=float(p)) for p in P]
-    dists = [base_dist.scaled(float(a)) for a in A]
-    jobs = [Job(fam, g, Scenario(experiment, plants[i], dists[j], duration))
+    # the amplitude is each scenario's disturbance_scale, so the whole grid of a controller
+    # shares one disturbance: one batch (cut in chunks), not one batch per amplitude
+    plants = [[dataclasses.replace(base_plant, payload=float(p),
+                                   disturbance_scale=base_plant.disturbance_scale * float(a))
+               for a in A] for p in P]
+    jobs = [Job(fam, g, Scenario(experiment, plants[i][j], base_dist, duration))
             for _, fam, g in entries for i in range(len(P)) for j in range(len(A))]
     outs = evaluate(jobs, mechanism, sim, executor, chunk_size, threads, progress, cancel)
-    shape = (len(entries), len(P), len(A))
-
-    def arr(f: Callable[[Outcome], float]) -> np.ndarray:
-        return np.array([f(o) for o in outs]).reshape(shape)
-
-    def nested(f: Callable[[Outcome], str]) -> list[Any]:
-        flat = [f(o) for o in outs]
-        n = len(P) * len(A)
-        return [[flat[c * n + i * len(A):c * n + (i + 1) * len(A)] for i in range(len(P))]
-                for c in range(len(entries))]
-
-    return MapResult(
-        [e[0] for e in entries], experiment, P, A, arr(lambda o: o.metrics.cost),
-        arr(lambda o: o.metrics.cost_after_1s),
-        arr(lambda o: o.metrics.max_pos_error_after_1s_mm),
-        arr(lambda o: o.metrics.chattering_N), nested(lambda o: o.stop.kind if o.stop else ""),
-        arr(lambda o: o.stop.time if o.stop else np.nan),
-        nested(lambda o: o.stop.message if o.stop else ""))
+    res = _map_result([e[0] for e in entries], experiment, P, A, outs)
+    if keep_history:
+        cells = res.worst_cells(keep_history)
+        runs = histories([jobs[(c * len(P) + i) * len(A) + j] for c, i, j in cells],
+                         mechanism, sim, threads if executor is None else None)
+        res.histories = {res.cell_label(*cell): r for cell, r in zip(cells, runs, strict=True)}
+    return res

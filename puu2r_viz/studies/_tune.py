@@ -173,7 +173,7 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
          centre: Gains | None = None, mechanism: MechanismParams | None = None,
          sim: SimConfig | None = None, scenarios: Sequence[Scenario] | None = None,
          duration_scale: float = 1.0, popsize: int | None = None, executor=None,  # noqa: ANN001
-         chunk_size: int = 64, threads: int = 1, progress: TuneProgress | None = None,
+         chunk_size: int = 64, threads: int | None = None, progress: TuneProgress | None = None,
          cancel: Callable[[], bool] | None = None) -> TuneResult:
     """Tune ``preset``'s gains until ``budget`` evaluations are finished in ``storage``.
 
