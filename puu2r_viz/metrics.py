@@ -22,7 +22,7 @@ A figure over no samples is NaN (chattering over fewer than two steps is 0).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -59,57 +59,79 @@ class Metrics:
 
 @dataclass(frozen=True)
 class _Sums:
-    """Sufficient statistics of a history: what both paths reduce the samples to."""
+    """Sufficient statistics of B histories, per scenario: what both paths reduce the
+    samples to."""
 
-    n: int
-    sum_sq: Array  # (4,) per-axis sum of e^2
-    n_after: int
-    sum_sq_after: float  # sum over t >= settle of |e|^2
-    max_abs: Array  # (4,) per-axis max |e|
-    max_pos: float
-    max_pos_after: float
-    n_chatter: int  # number of actuator-step differences (steps - 1) * 4
-    chatter_sum: float
+    n: NDArray[np.int64]  # (B,) samples
+    sum_sq: Array  # (B, 4) per-axis sum of e^2
+    n_after: NDArray[np.int64]  # (B,) samples at t >= settle
+    sum_sq_after: Array  # (B,) sum over t >= settle of |e|^2
+    max_abs: Array  # (B, 4) per-axis max |e|
+    max_pos: Array  # (B,)
+    max_pos_after: Array  # (B,)
+    n_chatter: NDArray[np.int64]  # (B,) actuator-step differences, (steps - 1) * 4
+    chatter_sum: Array  # (B,)
+
+    def __add__(self, c: _Sums) -> _Sums:
+        """The sums of two consecutive pieces of the same histories."""
+        return _Sums(
+            n=self.n + c.n, sum_sq=self.sum_sq + c.sum_sq, n_after=self.n_after + c.n_after,
+            sum_sq_after=self.sum_sq_after + c.sum_sq_after,
+            max_abs=np.maximum(self.max_abs, c.max_abs),
+            max_pos=np.maximum(self.max_pos, c.max_pos),
+            max_pos_after=np.maximum(self.max_pos_after, c.max_pos_after),
+            n_chatter=self.n_chatter + c.n_chatter, chatter_sum=self.chatter_sum + c.chatter_sum)
 
 
-def _figures(s: _Sums) -> Metrics:
+def _figures(s: _Sums, b: int = 0) -> Metrics:
+    """The figures of scenario b."""
     nan = math.nan
-    rms = np.sqrt(s.sum_sq / s.n) if s.n else np.full(4, nan)
-    mx = s.max_abs if s.n else np.full(4, nan)
+    n, n_after, n_chatter = int(s.n[b]), int(s.n_after[b]), int(s.n_chatter[b])
+    rms = np.sqrt(s.sum_sq[b] / n) if n else np.full(4, nan)
+    mx = s.max_abs[b] if n else np.full(4, nan)
     return Metrics(
-        cost=math.sqrt(float(s.sum_sq.sum()) / s.n) if s.n else nan,
-        cost_after_1s=math.sqrt(s.sum_sq_after / s.n_after) if s.n_after else nan,
+        cost=math.sqrt(float(s.sum_sq[b].sum()) / n) if n else nan,
+        cost_after_1s=math.sqrt(float(s.sum_sq_after[b]) / n_after) if n_after else nan,
         rms_x_mm=float(rms[0] * 1e3), rms_y_mm=float(rms[1] * 1e3),
         rms_z_mm=float(rms[2] * 1e3), rms_alpha_mrad=float(rms[3] * 1e3),
-        max_pos_error_mm=s.max_pos * 1e3 if s.n else nan,
-        max_pos_error_after_1s_mm=s.max_pos_after * 1e3 if s.n_after else nan,
-        chattering_N=s.chatter_sum / s.n_chatter if s.n_chatter else 0.0,
+        max_pos_error_mm=float(s.max_pos[b]) * 1e3 if n else nan,
+        max_pos_error_after_1s_mm=float(s.max_pos_after[b]) * 1e3 if n_after else nan,
+        chattering_N=float(s.chatter_sum[b]) / n_chatter if n_chatter else 0.0,
         max_x_mm=float(mx[0] * 1e3), max_y_mm=float(mx[1] * 1e3),
         max_z_mm=float(mx[2] * 1e3), max_alpha_mrad=float(mx[3] * 1e3))
 
 
-def _chunk(t: Array, error: Array, tau: Array, settle: float,
-           last_tau: Array | None = None) -> _Sums:
-    """The sums of one chunk; ``last_tau`` (4,): the force of the step before it."""
-    late = t >= settle - _T_EPS
+def _chunk(t: Array, error: Array, tau: Array, settle: float, last_tau: Array | None = None,
+           valid: NDArray[np.bool_] | None = None) -> _Sums:
+    """The sums of one piece of B histories: times t (n,), error and tau (n, B, 4);
+    ``valid`` (n, B): the rows that count (default all); ``last_tau`` (B, 4): the force of
+    the step before the piece (NaN where there is none)."""
+    n, B = error.shape[:2]
+    ok = np.ones((n, B), dtype=bool) if valid is None else valid
+    late = ok & (t >= settle - _T_EPS)[:, None]
     sq = error**2
-    pos = np.sqrt(np.sum(sq[:, :3], axis=1))
-    taus = tau if last_tau is None else np.concatenate([last_tau[None], tau])
-    d = np.abs(np.diff(taus, axis=0))
-    n = len(t)
+    pos_sq = sq[..., 0] + sq[..., 1] + sq[..., 2]  # (n, B); sums over the axis of 4 written
+    pos = np.sqrt(pos_sq)                          # out: numpy's are slow on it
+    before = np.full((B, 4), np.nan) if last_tau is None else last_tau
+    taus = np.concatenate([before[None], tau])
+    had = np.concatenate([~np.isnan(before[:, 0])[None], ok])
+    pair = had[1:] & had[:-1]  # (n, B): row k and the one before both count
+    d = np.where(pair[..., None], np.abs(np.diff(taus, axis=0)), 0.0).sum(axis=0)
     return _Sums(
-        n=n, sum_sq=sq.sum(axis=0) if n else np.zeros(4), n_after=int(late.sum()),
-        sum_sq_after=float(sq[late].sum()),
-        max_abs=np.abs(error).max(axis=0) if n else np.zeros(4),
-        max_pos=float(pos.max()) if n else 0.0,
-        max_pos_after=float(pos[late].max()) if late.any() else 0.0,
-        n_chatter=d.size, chatter_sum=float(d.sum()))
+        n=ok.sum(axis=0), sum_sq=np.where(ok[..., None], sq, 0.0).sum(axis=0),
+        n_after=late.sum(axis=0),
+        sum_sq_after=np.where(late, pos_sq + sq[..., 3], 0.0).sum(axis=0),
+        max_abs=np.where(ok[..., None], np.abs(error), 0.0).max(axis=0, initial=0.0),
+        max_pos=np.where(ok, pos, 0.0).max(axis=0, initial=0.0),
+        max_pos_after=np.where(late, pos, 0.0).max(axis=0, initial=0.0),
+        n_chatter=4 * pair.sum(axis=0), chatter_sum=d[:, 0] + d[:, 1] + d[:, 2] + d[:, 3])
 
 
 def metrics(t: Array, error: Array, tau: Array, settle: float = SETTLE_TIME) -> Metrics:
     """Metrics of one scenario from its times t (n,) (s), error (n, 4) (m, rad) and
     actuator forces tau (n, 4) (N)."""
-    return _figures(_chunk(np.asarray(t), np.asarray(error), np.asarray(tau), settle))
+    e, f = np.asarray(error, dtype=float), np.asarray(tau, dtype=float)
+    return _figures(_chunk(np.asarray(t, dtype=float), e[:, None], f[:, None], settle))
 
 
 def result_metrics(result: Any, scenario: int = 0, settle: float = SETTLE_TIME) -> Metrics:
@@ -120,33 +142,48 @@ def result_metrics(result: Any, scenario: int = 0, settle: float = SETTLE_TIME) 
 @dataclass
 class RunningMetrics:
     """The same figures as ``metrics``, accumulated chunk by chunk since a reset (not
-    limited by a ring buffer): ``update`` with consecutive chunks, read ``result()``."""
+    limited by a ring buffer): ``update`` with consecutive chunks, read ``result()``.
+
+    ``batch`` > 1 keeps B scenarios' figures at once (the studies: one vectorised update
+    per piece of a batch, each scenario's rows up to its own stop)."""
 
     settle_time: float = SETTLE_TIME
-    sums: _Sums = field(default_factory=lambda: _chunk(
-        np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4)), SETTLE_TIME))
-    last_tau: Array | None = None
+    batch: int = 1
+    sums: _Sums | None = None
+    last_tau: Array | None = None  # (B, 4), NaN before the first step
+
+    def __post_init__(self) -> None:
+        B = self.batch
+        if self.sums is None:
+            self.sums = _chunk(np.zeros(0), np.zeros((0, B, 4)), np.zeros((0, B, 4)),
+                               self.settle_time)
+        if self.last_tau is None:
+            self.last_tau = np.full((B, 4), np.nan)
 
     @property
     def n(self) -> int:
-        """Steps added so far."""
-        return self.sums.n
+        """Steps added so far (of scenario 0)."""
+        return int(self.sums.n[0])
 
-    def update(self, t: Array, error: Array, tau: Array) -> None:
-        """Add steps at times t (n,) (s) with errors (n, 4) (m, rad) and forces (n, 4) (N)."""
+    def update(self, t: Array, error: Array, tau: Array,
+               valid: NDArray[np.bool_] | None = None) -> None:
+        """Add steps at times t (n,) (s) with errors (n, 4) (m, rad) and forces (n, 4) (N),
+        or (n, B, 4) for a batch, of which ``valid`` (n, B) says which rows count."""
         if len(t) == 0:
             return
-        c, s = _chunk(t, error, tau, self.settle_time, self.last_tau), self.sums
-        self.sums = _Sums(
-            n=s.n + c.n, sum_sq=s.sum_sq + c.sum_sq, n_after=s.n_after + c.n_after,
-            sum_sq_after=s.sum_sq_after + c.sum_sq_after,
-            max_abs=np.maximum(s.max_abs, c.max_abs), max_pos=max(s.max_pos, c.max_pos),
-            max_pos_after=max(s.max_pos_after, c.max_pos_after),
-            n_chatter=s.n_chatter + c.n_chatter, chatter_sum=s.chatter_sum + c.chatter_sum)
-        self.last_tau = np.array(tau[-1], dtype=float)
+        e, f = np.asarray(error, dtype=float), np.asarray(tau, dtype=float)
+        if e.ndim == 2:
+            e, f = e[:, None], f[:, None]
+        self.sums = self.sums + _chunk(np.asarray(t, dtype=float), e, f, self.settle_time,
+                                       self.last_tau, valid)
+        ok = np.ones(e.shape[:2], dtype=bool) if valid is None else valid
+        any_row = ok.any(axis=0)
+        last = len(t) - 1 - np.argmax(ok[::-1], axis=0)  # each scenario's last counted row
+        self.last_tau = np.where(any_row[:, None], f[last, np.arange(f.shape[1])],
+                                 self.last_tau)
 
-    def result(self) -> Metrics:
-        return _figures(self.sums)
+    def result(self, scenario: int = 0) -> Metrics:
+        return _figures(self.sums, scenario)
 
     def figures(self) -> dict[str, Any]:
         """JSON-ready figures for the app (None where a figure has no samples yet): jc,

@@ -72,3 +72,26 @@ def test_no_samples_is_nan_and_none_in_the_figures():
     assert math.isnan(m.cost) and math.isnan(m.max_pos_error_mm) and m.chattering_N == 0.0
     fig = RunningMetrics().figures()
     assert fig["jc"] is None and fig["jc_after_1s"] is None and fig["steps"] == 0
+
+
+def test_batched_accumulator_equals_one_per_scenario(run):
+    """RunningMetrics(batch=B) fed pieces of B histories, each counted up to its own stop,
+    equals B single accumulators fed only their counted rows (the studies' two routes)."""
+    t, e, tau = run.t, run["error"][:, 0], run["tau"][:, 0]
+    n = len(t)
+    E = np.stack([e, 0.5 * e, e[::-1], 2 * e], 1)
+    F = np.stack([tau, tau[::-1], 3 * tau, tau], 1)
+    ends = [n, 700, 1, 0]  # rows counted per scenario: all, a stop mid-run, one row, none
+    acc = RunningMetrics(batch=4)
+    singles = [RunningMetrics() for _ in ends]
+    for k in range(0, n, 137):
+        rows = np.arange(k, min(n, k + 137))
+        valid = rows[:, None] < np.array(ends)[None, :]
+        acc.update(t[rows], E[rows], F[rows], valid)
+        for b, one in enumerate(singles):
+            r = rows[valid[:, b]]
+            one.update(t[r], E[r, b], F[r, b])
+    for b, one in enumerate(singles):
+        assert acc.result(b).as_dict() == pytest.approx(one.result().as_dict(), rel=1e-12,
+                                                        nan_ok=True), b
+    assert math.isnan(acc.result(3).cost) and acc.result(2).chattering_N == 0.0

@@ -211,7 +211,7 @@ def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
         sim = _simulator(chunk, PIECE)
         n = chunk.steps()
         T = n * chunk.sim.dt
-        sums = [RunningMetrics() for _ in range(B)]  # the one metrics definition
+        sums = RunningMetrics(batch=B)  # the one metrics definition, all B at once
         done = 0
         while done < n and sim.alive.any():
             if cancel is not None and cancel():
@@ -223,14 +223,12 @@ def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
             h = sim.history
             t = h.times(new)
             stop_t = np.array([math.inf if s is None else s.time for s in sim.stops])
-            err, tau = h.get("error", new), h.get("tau", new)
-            for b in range(B):  # each scenario's rows up to its stop
-                keep = t <= stop_t[b] + 1e-12
-                sums[b].update(t[keep], err[keep, b], tau[keep, b])
+            keep = t[:, None] <= stop_t[None, :] + 1e-12  # each scenario's rows to its stop
+            sums.update(t, h.get("error", new), h.get("tau", new), keep)
             if on_steps is not None:
                 on_steps((n - done if not sim.alive.any() else k) * B)
             done += k
-        return [Outcome(sums[b].result(), sim.stops[b], T) for b in range(B)]
+        return [Outcome(sums.result(b), sim.stops[b], T) for b in range(B)]
 
 
 ProgressFn = Callable[[float], None]
