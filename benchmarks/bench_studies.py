@@ -25,15 +25,16 @@ def bench_map(controller: str, threads: int | None, chunk_size: int) -> None:
     """The 16 x 16 map of Experiment 1; the compiled loop's own time is measured apart
     (a wrapper around the loop's entry points) to split engine from overhead."""
     from puu2r_viz.sim import _simulator
-    engine = [0.0]
+    engine = [0.0, 0.0]  # wall, CPU (all threads) inside the compiled loop
 
     def timed(fn):  # noqa: ANN001, ANN202
         def wrapper(*args):  # noqa: ANN002, ANN202
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             try:
                 return fn(*args)
             finally:
                 engine[0] += time.perf_counter() - t
+                engine[1] += time.process_time() - c
         return wrapper
     _simulator.run_chunk = timed(_simulator.run_chunk)
     _simulator.run_chunk_parallel = timed(_simulator.run_chunk_parallel)
@@ -47,7 +48,8 @@ def bench_map(controller: str, threads: int | None, chunk_size: int) -> None:
     print(f"map 16 x 16 {controller} experiment1 in-process, threads {threads or 'all'}, "
           f"chunks of {chunk_size}: {dt:.1f} s wall, {cpu:.1f} s CPU; {steps:,} "
           f"scenario-steps: {steps / engine[0]:,.0f} /s inside the compiled loop "
-          f"({engine[0]:.1f} s), overhead {dt - engine[0]:.1f} s; peak RSS {rss:.0f} MB, "
+          f"({engine[0]:.1f} s wall, {engine[1]:.1f} s CPU: {steps / engine[1]:,.0f} per "
+          f"CPU-second), overhead {dt - engine[0]:.1f} s wall; peak RSS {rss:.0f} MB, "
           f"{int(m.stopped_mask().sum())} stopped cells; load {os.getloadavg()[0]:.1f}")
 
 
