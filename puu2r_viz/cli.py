@@ -162,8 +162,29 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _bar_fraction(args: argparse.Namespace, label: str):  # noqa: ANN202
-    show = _tune_bar(args, label)
-    return None if show is None else (lambda f: show(round(f * 100, 1), 100, float("nan")))
+    """A progress callback of the fraction of runs done (0-1): a tqdm bar on a terminal,
+    else a line every 10 %."""
+    if args.quiet:
+        return None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+        bar = tqdm(total=100, desc=label, file=sys.stderr, leave=True, ncols=100,
+                   bar_format="{desc} {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]")
+
+        def show(f: float) -> None:
+            bar.n = round(100 * f, 1)
+            bar.refresh()
+            if f >= 1:
+                bar.close()
+        return show
+    say = _progress(True)
+    last = [-1]
+
+    def line(f: float) -> None:
+        if int(10 * f) != last[0]:
+            last[0] = int(10 * f)
+            say(f"{label}: {10 * last[0]} % of the runs done")
+    return line
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -174,7 +195,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         res = sweep(args.controller, args.gain, args.points, gains=_centre(cfg, args.controller),
                     mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=args.duration_scale,
                     executor=ex, threads=args.threads,
-                    progress=_bar_fraction(args, f"sweep {args.controller}.{args.gain} %"))
+                    progress=_bar_fraction(args, f"sweep {args.controller}.{args.gain}"))
     res.write(args.out)
     print(f"wrote {Path(args.out) / 'sweep.csv'} and sweep.png")
     return 0
@@ -199,7 +220,7 @@ def _cmd_map(args: argparse.Namespace) -> int:
                              experiment=args.experiment, plant=cfg.plant,
                              disturbance=cfg.disturbance, duration=T, mechanism=cfg.mechanism,
                              sim=cfg.sim, executor=ex, threads=args.threads,
-                             progress=_bar_fraction(args, "map %"),
+                             progress=_bar_fraction(args, "map"),
                              keep_history=args.keep_history)
     res.write(args.out)
     print(f"wrote {Path(args.out) / 'map.csv'} and map.png")
