@@ -15,10 +15,12 @@ import pytest
 from app_support import wait_for
 from browser_support import png_to_array
 
-from puu2r_viz.app import _is_loopback, main, start_app
+from puu2r_viz.app import _app_options, _is_loopback, build_parser, main, start_app
 from puu2r_viz.app._state import TRAJECTORIES
 from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
-from puu2r_viz.control import CONTROLLERS, AFTSMCOGains, PIDGains
+from puu2r_viz.app.panel._controller import controller_label
+from puu2r_viz.config import load_config
+from puu2r_viz.control import CONTROLLERS, PRESETS, AFTSMCOGains, PIDGains, SMCGains
 
 
 @pytest.fixture(scope="module")
@@ -49,15 +51,20 @@ def test_field_docs_and_slider_specs() -> None:
 def test_controls_exist(app) -> None:
     p = app.panel
     assert p["run"].run_buttons.options == ("Play", "Pause", "Step", "Reset")
-    assert len(p["controller"].controller.options) == len(CONTROLLERS)
+    # every controller and named gain preset, by the names of run --controller
+    assert {controller_label(n) for n in PRESETS} <= set(p["controller"].controller.options)
+    assert {"smc_robust (smc)", "smc_bl (smc)", "SMC (smc)"} <= set(
+        p["controller"].controller.options)
     assert set(p["run"].trajectory.options) == set(TRAJECTORIES.values())
     fields = {f.name for f in dataclasses.fields(CONTROLLERS[app.runner.controller].gains_type)}
     assert {k[0] for k in p["controller"].gain_inputs} == fields
 
 
 def _select_controller(p, name: str) -> None:
+    """Pick a controller id or a preset in the menu, by its label."""
     h = p["controller"].controller
-    h.value = next(o for o in h.options if o.endswith(f"({name})"))
+    assert controller_label(name) in h.options, h.options
+    h.value = controller_label(name)
 
 
 def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
@@ -344,3 +351,107 @@ def test_status_shows_milliseconds_after_a_step_and_says_a_stop_once(app) -> Non
         "diverged", 1.0, "diverged at t = 1.000 s: tracking error 51 mm"))
     state, head = _headline([sc], RunFlags(True, False, None, 1.0, 1.0))
     assert state == "stopped" and head.count("diverged") == 1, head
+
+
+def test_menu_presets_switch_family_and_gains_live(app) -> None:
+    p, r = app.panel, app.runner
+    c = p["controller"]
+    _select_controller(p, "pid")
+    robust = PRESETS["smc_robust"].gains  # control's definition, not the GUI's
+    _select_controller(p, "smc_robust")
+    assert r.controller == "smc" and r.gains() == robust and r.running_gains() is r.gains()
+    assert r.snapshot().preset == "smc_robust"
+    assert [c.gain_numbers[("k", i)].value for i in range(4)] == list(robust.k)
+    assert c.gain_inputs[("k", 2)].value == pytest.approx(np.log10(robust.k[2]), abs=0.006)
+    assert wait_for(lambda: "SMC (smc_robust)" in p.status.content), p.status.content
+    # a preset of the running family: the same controller object takes the gains, and the
+    # same sliders show them (no rebuild)
+    ctrl = r.call_locked(lambda: r._primary.sim.controller)
+    number = c.gain_numbers[("boundary", 0)]
+    _select_controller(p, "smc_bl")
+    assert r.running_gains().boundary == PRESETS["smc_bl"].gains.boundary != robust.boundary
+    assert r.call_locked(lambda: r._primary.sim.controller) is ctrl
+    assert c.gain_numbers[("boundary", 0)] is number
+    assert number.value == PRESETS["smc_bl"].gains.boundary[0]
+    # a gain changed by hand: no longer the preset, the menu shows the family
+    c.gain_numbers[("k", 0)].value = 30.0
+    assert r.running_gains().k[0] == 30.0 and r.preset == "smc"
+    assert c.controller.value == "SMC (smc)"
+    _select_controller(p, "smc_robust")  # picked again: its gains again
+    assert r.running_gains() == robust and c.gain_numbers[("k", 0)].value == robust.k[0]
+    _select_controller(p, "smc")  # the family keeps the gains in use
+    assert r.running_gains() == robust and r.preset == "smc"
+    c.reset_gains.value = True
+    assert r.gains() == SMCGains() and c.controller.value == "SMC (smc)"
+    # a preset gain outside the default's slider range (ks = 0): fields that hold it
+    _select_controller(p, "aftsmco")
+    _select_controller(p, "aftsmco_no_ks")
+    assert r.running_gains().ks == (0.0,) * 4 == PRESETS["aftsmco_no_ks"].gains.ks
+    assert c.gain_numbers[("ks", 0)].value == 0.0 and c.gain_numbers[("ks", 0)].min == 0.0
+    _select_controller(p, "aftsmco")
+    assert r.snapshot().state in ("running", "paused", "finished")
+
+
+_USER = """
+from dataclasses import dataclass
+from typing import ClassVar
+from puu2r_viz.control import Axis, Controller, Gains
+
+@dataclass(frozen=True)
+class G(Gains):
+    kp: Axis = (9000.0, 9000.0, 9000.0, 50.0)
+    kd: Axis = (300.0, 300.0, 300.0, 1.5)
+
+class Mine(Controller):
+    name: ClassVar[str] = "menu_pd"
+    label: ClassVar[str] = "menu PD"
+    gains_type: ClassVar[type] = G
+
+    def reset(self, X, Xdot):
+        pass
+
+    def step(self, t, X, Xdot, ref, dt):
+        return self._g["kp"] * (ref.X - X) + self._g["kd"] * (ref.Xdot - Xdot)
+"""
+
+
+def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_path) -> None:
+    best = tmp_path / "best.toml"
+    best.write_text("[gains.aftsmco]\nk1 = 250.0\nks = [300.0, 300.0, 300.0, 2.0]\n"
+                    "[run]\ncontroller = 'aftsmco'\n")
+    want = load_config(best).gains_for("aftsmco")  # the config module's reading
+    assert want.k1 == (250.0,) * 4 and want != AFTSMCOGains()
+    user = tmp_path / "mine.py"
+    user.write_text(_USER)
+    # app.py --config best.toml: the file's gains are the preset "best", shown at start
+    a = app_server(config=best, playing=False)
+    menu = a.panel["controller"].controller
+    assert menu.value == "best (aftsmco)" and a.runner.gains() == want
+    # app.py --config best.toml --controller mine.py:Mine (what main() passes on)
+    extra = _app_options(build_parser().parse_args(["--config", str(best), "--controller",
+                                                     f"{user}:Mine"]))
+    assert extra == {"controller": "menu_pd"}
+    b = app_server(config=best, playing=False, **extra)
+    p, r, menu = b.panel, b.runner, b.panel["controller"].controller
+    assert {"best (aftsmco)", "menu PD (menu_pd)", "smc_robust (smc)"} <= set(menu.options)
+    assert menu.value == "menu PD (menu_pd)" and r.controller == "menu_pd"
+    _select_controller(p, "best")
+    assert r.controller == "aftsmco" and r.running_gains() == want
+    assert p["controller"].gain_numbers[("k1", 0)].value == 250.0
+    _select_controller(p, "aftsmco")  # the family: the gains in use (the file's) stay
+    assert r.gains() == want
+    _select_controller(p, "menu_pd")
+    assert r.controller == "menu_pd" and r.gains().kp[0] == 9000.0
+    assert r.step(3) == 3 and r.snapshot().scenarios[0].alive
+
+
+def test_config_naming_a_preset_and_app_controller_option(app_server, tmp_path) -> None:
+    cfg = tmp_path / "robust.toml"
+    cfg.write_text("[run]\ncontroller = 'smc_robust'\n")
+    a = app_server(config=cfg, playing=False)
+    assert a.panel["controller"].controller.value == "smc_robust (smc)"  # its own name
+    assert a.runner.gains("smc") == PRESETS["smc_robust"].gains and "robust" not in PRESETS
+    parse = build_parser().parse_args
+    assert _app_options(parse(["--controller", "SMC_BL"])) == {"controller": "smc_bl"}
+    msg = _app_options(parse(["--controller", "smc_nope"]))
+    assert isinstance(msg, str) and "smc_robust" in msg and msg.startswith("--controller:")

@@ -12,7 +12,7 @@ import pytest
 from app_support import wait_for
 
 from puu2r_viz.app._state import SimulationRunner, replace_gain
-from puu2r_viz.control import PIDGains
+from puu2r_viz.control import PRESETS, PIDGains
 from puu2r_viz.metrics import RunningMetrics as Metrics
 from puu2r_viz.model import WorkspaceError
 from puu2r_viz.sim import DisturbanceConfig, PlantConfig
@@ -352,3 +352,31 @@ def test_held_point_to_point_is_endless_and_checked_from_its_start() -> None:
     far = point_to_point(home, home + [0.3, 0, 0, 0], start_time=100.0, hold=True)
     with pytest.raises(WorkspaceError):
         check_trajectory(p, far)  # before: only t in [0, 10] s was sampled, all at the start
+
+
+def test_presets_by_name_in_and_out_of_compare_mode(paused) -> None:
+    r = paused
+    with pytest.raises(ValueError, match="unknown controller or preset"):
+        r.set_controller("smc_nope")
+    assert r.controller == "pid" and r.preset == "pid"  # nothing changed
+    assert {"smc_robust", "smc_bl", "pid", "aftsmco"} <= set(r.preset_names())
+    r.set_controller("smc_robust")
+    assert (r.controller, r.preset) == ("smc", "smc_robust")
+    assert r.running_gains() == PRESETS["smc_robust"].gains
+    r.set_compare(True)
+    assert r.scenario_names() == ["smc", "pid", "aftsmco"]
+    assert r.running_gains("smc") == PRESETS["smc_robust"].gains  # the compared SMC too
+    r.step(10)
+    r.set_controller("tsm_sized")  # outside the set: joins it with the preset's gains
+    assert r.scenario_names() == ["tsm", "pid", "smc", "aftsmco"] and r.snapshot().t == 0.0
+    assert r.running_gains("tsm") == PRESETS["tsm_sized"].gains and r.preset == "tsm_sized"
+    r.step(10)
+    r.set_controller("smc_bl")  # inside the set: primary, its gains live, no restart
+    assert r.scenario_names()[0] == "smc" and r.snapshot().t == pytest.approx(0.01)
+    assert r.running_gains("smc") == PRESETS["smc_bl"].gains
+    r.set_gains(replace_gain(r.gains(), "k", 0, 30.0))
+    assert r.preset == "smc" and r.settings()["app"]["preset"] == "smc"
+    r.set_compare(False)
+    assert r.scenario_names() == ["smc"]
+    with SimulationRunner(controller="smc_bl", playing=False) as s:
+        assert s.snapshot().preset == "smc_bl" and s.gains() == PRESETS["smc_bl"].gains

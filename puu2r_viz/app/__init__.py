@@ -71,18 +71,23 @@ def runner_kwargs_from_config(path: str | Path) -> dict[str, Any]:
     """SimulationRunner keyword arguments from a TOML file ([mechanism], [plant],
     [disturbance], [gains.<controller>], [run]) via ``puu2r_viz.config``.
 
+    The file's controller becomes a preset of the controller menu (``config_preset``): a
+    preset's own name, or the file's (``best`` for a tuned ``best.toml``) with its gains.
+
     Raises:
         ValueError (the config module's ConfigError): a malformed file, with the message.
     """
     from ..config import load_config
     from ..control import CONTROLLERS
+    from ._gains import config_preset
 
     cfg = load_config(path)
     family, gains = cfg.resolve_controller()  # a preset runs as its family with its gains
     table = {k: g for k, g in dict(cfg.gains).items() if k in CONTROLLERS}
     table[family] = gains
+    preset = config_preset(path, cfg.controller_id, family, gains)
     return dict(params=cfg.mechanism, plant=cfg.plant, disturbance=cfg.disturbance,
-                gains=table, controller=family, trajectory=cfg.experiment, sim_config=cfg.sim)
+                gains=table, controller=preset, trajectory=cfg.experiment, sim_config=cfg.sim)
 
 
 def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path | None = None,
@@ -141,7 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="run configuration: [mechanism], [plant], [disturbance], "
                          "[gains.<controller>], [run]")
     ap.add_argument("--controller", metavar="NAME",
-                    help="start with this controller: a built-in id, or one of your own, "
+                    help="start with this controller: a built-in id, a gain preset (e.g. "
+                         "smc_robust, as in run --controller), or one of your own, "
                          "path/to/file.py:ClassName or module.name:ClassName (it joins the "
                          "controller menu, with sliders for its gains)")
     ap.add_argument("--open", action="store_true", help="open the app in a web browser")
@@ -196,10 +202,13 @@ def _app_options(args: argparse.Namespace) -> dict[str, Any] | str:
             return str(exc)
     extra: dict[str, Any] = {}
     if args.controller is not None:
-        from ..control import resolve_controller
+        from ..control import is_spec, resolve_controller
+        from ._gains import resolve_choice
 
         try:  # registers a user controller before the runner builds its gain table
-            extra["controller"] = resolve_controller(args.controller).name
+            extra["controller"] = (resolve_controller(args.controller).name
+                                   if is_spec(args.controller)
+                                   else resolve_choice(args.controller)[0])
         except ValueError as exc:
             return f"--controller: {exc}"
     return extra

@@ -1,14 +1,21 @@
-"""The runner's gain book (per controller id, the gains in use) and its controller, gain and
-compare-mode commands."""
+"""The runner's gain book (per controller id, the gains in use), its controller, preset, gain
+and compare-mode commands, and the preset a run configuration (``--config best.toml``) makes.
+
+The names are ``puu2r_viz.control.PRESETS``'s, the same as ``run --controller`` and
+``[run] controller``: a controller id switches to that family keeping the gains in use for
+it (its defaults until changed), a named preset (``smc_robust``, a loaded ``best``) switches
+to its family with the preset's gains.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import threading
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
-from ..control import CONTROLLERS, Controller, Gains, make_controller
+from ..control import CONTROLLERS, PRESETS, Controller, Gains, make_controller, register_preset
 from ..model import MechanismParams
 from ._runstate import RunState
 from ._scenarios import Scenario, Scenarios
@@ -23,6 +30,48 @@ def check_name(name: str) -> str:
     if key not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
     return key
+
+
+def resolve_choice(name: str) -> tuple[str, str, Gains | None]:
+    """(preset name, family id, gains to load or None) of a menu choice: a controller id
+    keeps the gains in use (None), a named preset of ``PRESETS`` brings its gains.
+
+    Raises:
+        ValueError: neither a controller id nor a preset (the message lists them).
+    """
+    key = name.strip().lower()
+    if key in CONTROLLERS:
+        return key, key, None
+    pr = PRESETS.get(key)
+    if pr is None or pr.controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller or preset {name!r}; known: {', '.join(PRESETS)}")
+    return pr.name, pr.controller, pr.gains
+
+
+def config_preset(path: str | Path, key: str, family: str, gains: Gains) -> str:
+    """The preset name under which a run configuration's controller shows in the app.
+
+    ``key`` is the file's ``[run] controller`` (a family id or a preset) and ``gains`` the
+    gains it resolves to. When they are that preset's own gains (no ``[gains.<key>]``),
+    the preset keeps its name (``smc_robust``, ``pid``); otherwise the gains are registered
+    as a preset named after the file (``best`` for ``best.toml``), or ``best.toml`` when the
+    stem names a controller or another preset already.
+    """
+    own = PRESETS.get(key)
+    if own is not None and own.controller == family and own.gains == gains:
+        return key
+    stem = Path(path).stem.strip().lower()
+    for name in (stem, f"{stem}.toml"):
+        taken = PRESETS.get(name)
+        if taken is not None and taken.controller == family and taken.gains == gains:
+            return name  # the same file loaded again
+        if name in CONTROLLERS or (taken is not None and name == stem):
+            continue
+        try:
+            return register_preset(name, family, gains, f"{family} gains from {path}").name
+        except ValueError:  # a stem with characters a preset name cannot hold
+            continue
+    return register_preset("config", family, gains, f"{family} gains from {path}").name
 
 
 class GainBook:
@@ -49,6 +98,14 @@ class GainBook:
         self.check(name, gains)
         self._gains[check_name(name)] = gains
 
+    def choose(self, name: str) -> tuple[str, str]:
+        """(preset name, family id) of a controller id or preset; a named preset's gains
+        replace the family's here (ValueError for an unknown name)."""
+        key, family, gains = resolve_choice(name)
+        if gains is not None:
+            self[family] = gains
+        return key, family
+
     def controller(self, name: str) -> Controller:
         """A new controller ``name`` on the nominal model with its gains in use."""
         return make_controller(name, self.params, self[name])
@@ -66,37 +123,71 @@ class ControllerCommands:
     _book: GainBook
     _run: RunState
     _controller: str
+    _preset: str
     _compare: bool
     _new_scenario: Callable[[str], Scenario]
 
     @property
     def controller(self) -> str:
+        """The primary controller's family id."""
         return self._controller
+
+    @property
+    def preset(self) -> str:
+        """The menu's name of what runs: the preset last chosen while the gains in use are
+        still its gains, else the family id."""
+        with self._lock:
+            pr = PRESETS.get(self._preset)
+            if (pr is not None and pr.controller == self._controller
+                    and self._book[self._controller] == pr.gains):
+                return pr.name
+            return self._controller
 
     def controller_names(self) -> list[str]:
         """Every controller id of the registry."""
         return list(CONTROLLERS)
 
+    def preset_names(self) -> list[str]:
+        """Every name ``set_controller`` takes: each family id followed by its presets."""
+        names = []
+        for fam in CONTROLLERS:
+            names += [fam] + [n for n, p in PRESETS.items() if p.controller == fam and n != fam]
+        return names
+
     def set_controller(self, name: str) -> None:
         """Switch the primary controller mid-run; the run goes on from the current state.
 
-        In compare mode a controller of the compared set becomes the primary one; another
-        one joins the comparison, which restarts at t = 0.
+        ``name`` is a controller id (its gains in use are kept) or a preset of ``PRESETS``
+        (its family, with the preset's gains; a preset of the running family only changes
+        the gains, like a slider). In compare mode a controller of the compared set becomes
+        the primary one; another one joins the comparison, which restarts at t = 0.
+
+        Raises:
+            ValueError: an unknown name (nothing changed).
         """
-        name = check_name(name)
+        key, family, gains = resolve_choice(name)
         with self._lock:
-            if self._compare:
-                names = self._sc.names()
-                if name in names:
-                    self._sc.items.insert(0, self._sc.items.pop(names.index(name)))
-                else:
-                    self._controller = name
-                    self._build_compare()
-                    return
+            if gains is not None:
+                self._book.check(family, gains)
+                self._sc.set_gains(family, gains)  # the scenarios running it, if any
+                self._book[family] = gains
+            if gains is None or family != self._controller:
+                self._switch(family)
+            self._preset = key
+
+    def _switch(self, name: str) -> None:
+        if self._compare:
+            names = self._sc.names()
+            if name in names:
+                self._sc.items.insert(0, self._sc.items.pop(names.index(name)))
             else:
-                self._sc.primary.sim.set_controller(self._book.controller(name))
-                self._sc.primary.name = name
-            self._controller = name
+                self._controller = name
+                self._build_compare()
+                return
+        else:
+            self._sc.primary.sim.set_controller(self._book.controller(name))
+            self._sc.primary.name = name
+        self._controller = name
 
     def gains(self, name: str | None = None) -> Gains:
         """The gains in use for a controller (default: the primary one)."""
@@ -172,4 +263,5 @@ def replace_gain(gains: Gains, field_name: str, axis: int | None, value: float) 
     return dataclasses.replace(gains, **{field_name: new})
 
 
-__all__ = ["COMPARE_CONTROLLERS", "ControllerCommands", "GainBook", "check_name", "replace_gain"]
+__all__ = ["COMPARE_CONTROLLERS", "ControllerCommands", "GainBook", "check_name", "config_preset",
+           "replace_gain", "resolve_choice"]

@@ -53,6 +53,8 @@ class Snapshot:
         scenarios: the primary scenario first. speed: asked factor; achieved: measured.
         run_id: changes on every reset (clear traces). traj_id: changes with the reference.
         steps: control steps so far (changes while running). margins: of the primary pose.
+        controller: the primary family id; preset: its name in the controller menu (a
+            preset of ``PRESETS`` while its gains are in use, else the family id).
         loop, plant, disturbance: the settings in use; gains: of the primary controller
             (the frozen objects the runner holds, not copies).
     """
@@ -63,6 +65,7 @@ class Snapshot:
     warnings: tuple[str, ...]
     scenarios: tuple[ScenarioState, ...]
     controller: str
+    preset: str
     trajectory: str
     compare: bool
     speed: float

@@ -31,7 +31,7 @@ from ..sim import (
     check_trajectory,
     paper_disturbance,
 )
-from ._gains import COMPARE_CONTROLLERS, ControllerCommands, GainBook, check_name, replace_gain
+from ._gains import COMPARE_CONTROLLERS, ControllerCommands, GainBook, replace_gain
 from ._geometry import GeometryCommands
 from ._pacing import Pacer
 from ._reference import TRAJECTORIES, Reference
@@ -72,7 +72,8 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
 
     Args:
         params: the nominal mechanism (the controllers' model; the plant adds ``plant``).
-        controller: id in ``CONTROLLERS``. trajectory: id in ``TRAJECTORIES``.
+        controller: id in ``CONTROLLERS`` or a preset of ``PRESETS`` (its family, with the
+            preset's gains over ``gains``). trajectory: id in ``TRAJECTORIES``.
         plant, disturbance: the true plant and the external disturbance.
         gains: per controller id, gains replacing the defaults.
         sim_config: timing, seed, stopping rules. speed: 0.1-4 (simulated s per wall s).
@@ -98,7 +99,7 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         self._pacer = Pacer(self.sim_config.dt, self._runnable, self._advance_chunk,
                             lambda: self._speed, self._thread_failed)
         self._compare = False
-        self._controller = check_name(controller)
+        self._preset, self._controller = self._book.choose(controller)
         self._ref = Reference(self.params, trajectory)
         self._sc = Scenarios(self.params, self.sim_config, self._capacity)
         self._run = RunState(self._sc, self._ref, max(1, min(500, self._capacity // 2)), loop,
@@ -308,10 +309,10 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
             run = self._run
             flags = RunFlags(run.playing, run.finished, run.fault, self._speed,
                              self._pacer.achieved)
-            settings = dict(controller=self._controller, trajectory=self._ref.name,
-                            compare=self._compare, run_id=run.run_id, traj_id=self._ref.id,
-                            steps=self._sc.steps(), loop=self.loop, plant=self._plant,
-                            disturbance=self._disturbance,
+            settings = dict(controller=self._controller, preset=self.preset,
+                            trajectory=self._ref.name, compare=self._compare,
+                            run_id=run.run_id, traj_id=self._ref.id, steps=self._sc.steps(),
+                            loop=self.loop, plant=self._plant, disturbance=self._disturbance,
                             gains=self._book[self._controller])
         return make_snapshot(self.params, scs, flags, **settings)
 
@@ -341,8 +342,8 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
             return {
                 "app": {"speed": self._speed, "loop": self.loop, "compare": self._compare,
                         "trajectory": self._ref.name, "controller": self._controller,
-                        "target": None if self._ref.target is None else self._ref.target.tolist(),
-                        "time": self._time()},
+                        "preset": self.preset, "time": self._time(),
+                        "target": None if self._ref.target is None else self._ref.target.tolist()},
                 "gains": self._book.to_dict(),
                 "scenarios": [sc.sim.settings() for sc in self._sc.items],
                 "figures": {sc.name: sc.metrics.figures() for sc in self._sc.items},

@@ -15,10 +15,10 @@ from ._base import Field as Field
 from ._base import PanelContext as PanelContext
 from ._base import checked_value as checked_value
 from ._controller import ControllerTab as ControllerTab
-from ._controller import SliderSpec as SliderSpec
-from ._controller import field_docs as field_docs
-from ._controller import slider_spec as slider_spec
 from ._export import ExportTab as ExportTab
+from ._gainspec import SliderSpec as SliderSpec
+from ._gainspec import field_docs as field_docs
+from ._gainspec import slider_spec as slider_spec
 from ._plant import PlantTab as PlantTab
 from ._plots import PlotsTab as PlotsTab
 from ._run import RunTab as RunTab

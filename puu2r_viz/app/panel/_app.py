@@ -290,7 +290,8 @@ class AppPanel:
         replay = self.ctx.replay
         when = f"replay t = {replay.time:.2f} s of {t} s" if replay.active else f"t = {t} s"
         line = f"**{badge}**{rest}  \n{when}, speed {snap.speed:g}x, "
-        line += f"{CONTROLLERS[snap.controller].label}, {snap.trajectory}"
+        named = "" if snap.preset == snap.controller else f" ({snap.preset})"
+        line += f"{CONTROLLERS[snap.controller].label}{named}, {snap.trajectory}"
         if warns:
             line += "  \n**Warning:** " + ", ".join(warns)
         err = self.ctx.gui_error

@@ -1,118 +1,28 @@
-"""The Controller tab: the controller dropdown and one slider per gain (made from the
-gains dataclass: its fields, defaults and attribute docstrings)."""
+"""The Controller tab: the controller menu (every controller id and named gain preset of
+``puu2r_viz.control.PRESETS``, the names of ``run --controller``) and one slider per gain
+(made from the gains dataclass: its fields, defaults and attribute docstrings)."""
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 import functools
-import inspect
-import math
-import textwrap
 import threading
-from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 import viser
 
-from ...control import CONTROLLERS, Gains
+from ...control import CONTROLLERS, PRESETS, Gains
 from .._state import Snapshot, replace_gain
 from ._base import AXES, Component, PanelContext
-
-
-@functools.cache
-def field_docs(cls: type) -> dict[str, str]:
-    """The attribute docstrings of a dataclass and its bases (first line each)."""
-    docs: dict[str, str] = {}
-    for klass in reversed(cls.__mro__):
-        if not dataclasses.is_dataclass(klass):
-            continue
-        try:
-            tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
-        except (OSError, TypeError, SyntaxError):
-            continue
-        body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
-        for a, b in zip(body, body[1:], strict=False):
-            if (isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name)
-                    and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant)
-                    and isinstance(b.value.value, str)):
-                docs[a.target.id] = " ".join(b.value.value.split())
-    return docs
-
-
-@dataclass(frozen=True)
-class SliderSpec:
-    """How one gain is shown. kind 'log': the slider moves log10(value) over [lo, hi];
-    'linear': the value itself; 'bool': a checkbox."""
-
-    kind: str
-    lo: float = 0.0
-    hi: float = 1.0
-    step: float = 0.01
-
-    def to_slider(self, value: float) -> float:
-        if self.kind == "log":
-            v = math.log10(max(value, 10**self.lo))
-            return float(min(max(round(v / self.step) * self.step, self.lo), self.hi))
-        return float(min(max(value, self.lo), self.hi))
-
-    def from_slider(self, x: float) -> float:
-        return float(10**x) if self.kind == "log" else float(x)
-
-    @property
-    def value_range(self) -> tuple[float, float]:
-        """The range of the gain itself (its units), for the number field."""
-        if self.kind == "log":
-            return float(10**self.lo), float(10**self.hi)
-        return float(self.lo), float(self.hi)
-
-    def marks(self) -> tuple[tuple[float, str], ...] | None:
-        """A log slider's ticks at whole decades, labelled with the gain (not its log)."""
-        if self.kind != "log":
-            return None
-        decades = range(math.ceil(self.lo), math.floor(self.hi) + 1)
-        return tuple((float(d), f"{10.0**d:g}") for d in decades)
-
-
-# Fields whose range is not "a few decades around the default".
-_LINEAR: dict[str, tuple[float, float, float]] = {
-    "g1": (1.05, 3.0, 0.01),
-    "g2": (1.01, 1.99, 0.01),
-    "boundary": (0.0, 0.1, 0.001),
-    "phi": (0.0, 0.01, 0.0001),
-}
-
-
-def slider_spec(field_name: str, default: Any) -> SliderSpec:
-    """The slider of a gain field from its default: exponents and zero-default fields are
-    linear over fixed ranges; the rest log-scaled over two decades each side."""
-    if isinstance(default, bool):
-        return SliderSpec("bool")
-    if field_name in _LINEAR:
-        lo, hi, step = _LINEAR[field_name]
-        return SliderSpec("linear", lo, hi, step)
-    d = float(np.max(np.abs(default))) if np.ndim(default) else abs(float(default))
-    if d == 0.0:
-        return SliderSpec("linear", 0.0, 1.0, 0.001)
-    c = math.floor(math.log10(d) * 100) / 100
-    return SliderSpec("log", round(c - 2, 2), round(c + 2, 2), 0.01)
-
-
-def _fmt(v: float) -> str:
-    return f"{v:.3g}"
-
-
-def _number_step(spec: SliderSpec) -> float:
-    """The number field's arrow step: about 1 % of the low end of a log range."""
-    if spec.kind == "log":
-        return float(f"{10**spec.lo:.1g}")
-    return spec.step
+from ._gainspec import SliderSpec, field_docs, fmt, number_step, slider_spec
 
 
 def controller_label(name: str) -> str:
-    """The dropdown label of a controller id: 'AFTSMCO (aftsmco)'."""
-    return f"{CONTROLLERS[name].label} ({name})"
+    """The menu label of a controller id, 'AFTSMCO (aftsmco)', or of a named preset with
+    its family, 'smc_robust (smc)'."""
+    if name in CONTROLLERS:
+        return f"{CONTROLLERS[name].label} ({name})"
+    return f"{name} ({PRESETS[name].controller})"
 
 
 GainKey = tuple[str, int | None]
@@ -123,7 +33,8 @@ class ControllerTab(Component):
     """The controller dropdown, 'reset gains' and the gain sliders of the selected one.
 
     Attributes:
-        controller: the dropdown; reset_gains: the button.
+        controller: the menu (controllers and presets, ``controller_label``);
+            reset_gains: the button.
         gain_inputs: per (field, axis) the slider (or checkbox) of the shown controller
             (log10 of the gain for a log-scaled gain, ticks labelled with the gain).
         gain_numbers: per (field, axis) the number field of the gain in its own units.
@@ -145,10 +56,10 @@ class ControllerTab(Component):
 
     def build(self) -> None:
         gui = self.ctx.server.gui
-        labels = {n: controller_label(n) for n in CONTROLLERS}
-        self._ctrl_by_label = {v: k for k, v in labels.items()}
-        self.controller = gui.add_dropdown("Controller", tuple(labels.values()),
-                                           initial_value=labels[self.runner.controller])
+        self.controller = gui.add_dropdown(
+            "Controller", self._options(), initial_value=controller_label(self.runner.preset),
+            hint="A controller (its gains in use) or a named gain preset: its family with "
+                 "the preset's gains (the names of run --controller).")
         self.controller.on_update(self.callback(self._on_controller))
         self.reset_gains = gui.add_button("Reset gains to defaults", icon=viser.Icon.RESTORE)
         self.reset_gains.on_click(self.callback(self._on_reset_gains))
@@ -158,18 +69,35 @@ class ControllerTab(Component):
             "the exponent; ticks show the gain).</small>")
         self._build_gains(enter=False)
 
+    def _options(self) -> tuple[str, ...]:
+        """The menu: each controller followed by its presets (a label per name)."""
+        self._ctrl_by_label = {controller_label(n): n for n in self.runner.preset_names()}
+        return tuple(self._ctrl_by_label)
+
+    def _show_choice(self, name: str) -> None:
+        """The menu shows ``name`` (quietly; a preset registered since is added)."""
+        label = controller_label(name)
+        if label not in self._ctrl_by_label:
+            self.controller.options = self._options()
+        if self.controller.value != label:
+            self.ctx.set_quiet(self.controller, label)
+
     def _on_controller(self, event: Any) -> None:
         name = self._ctrl_by_label.get(self.controller.value)
         if name is None:
             raise ValueError(f"unknown controller {self.controller.value!r}")
         with self._gain_lock:  # no gain change lands between the switch and the new sliders
             self.runner.set_controller(name)
-            self._build_gains()
+            if self.runner.controller != self._gain_name:
+                self._build_gains()
+            else:  # a preset of the shown family: its sliders follow
+                self.show_gains(self.runner.gains())
         self.ctx.redraw()
 
     def _on_reset_gains(self, event: Any) -> None:
         with self._gain_lock:
             self.show_gains(self.runner.reset_gains())
+            self._show_choice(self.runner.preset)
 
     def _on_gain(self, name: str, fname: str, axis: int | None, event: Any) -> None:
         with self._gain_lock:  # read-modify-write of one whole gain set
@@ -191,6 +119,7 @@ class ControllerTab(Component):
             new = replace_gain(old, fname, axis, value)
             self.runner.set_gains(new, name)
             self.show_gains(new)  # the other widget of this gain follows
+            self._show_choice(self.runner.preset)  # a preset's gains changed: its family
 
     # ------------------------------------------------------------------ gain sliders
     def _build_gains(self, enter: bool = True) -> None:
@@ -233,12 +162,12 @@ class ControllerTab(Component):
                         d = default[axis] if per_axis else default
                         v = value[axis] if per_axis else value
                         key = (f.name, axis if per_axis else None)
-                        spec = self._gain_specs[key] = slider_spec(f.name, d)
+                        spec = self._gain_specs[key] = slider_spec(f.name, d, v)
                         cb = self.callback(functools.partial(self._on_gain, name, *key))
-                        lo, hi = spec.value_range
+                        lo, hi = spec.number_range(v)
                         n = gui.add_number(a, float(v), min=lo, max=hi,
-                                           step=_number_step(spec),
-                                           hint=f"{a}: {_fmt(lo)} to {_fmt(hi)} (typed, taken "
+                                           step=number_step(spec),
+                                           hint=f"{a}: {fmt(lo)} to {fmt(hi)} (typed, taken "
                                                 "after a 1 s pause)")
                         n.on_update(cb)
                         self.gain_numbers[key] = n
@@ -252,6 +181,9 @@ class ControllerTab(Component):
         """Every gain slider and number field (quietly) from ``gains``, but those holding a
         value still being typed (it lands after its pause)."""
         ctx = self.ctx
+        if not self._fits(gains):  # e.g. a preset's gain outside these sliders: new ones
+            self._build_gains()
+            return
 
         def show(h: Any, v: Any) -> None:
             if not ctx.pending(h):
@@ -268,9 +200,18 @@ class ControllerTab(Component):
             show(self.gain_numbers[(fname, axis)], float(v))
         self._shown_gains = gains
 
+    def _fits(self, gains: Gains) -> bool:
+        """Whether every gain of ``gains`` is inside its shown number field's range."""
+        for (fname, axis), n in self.gain_numbers.items():
+            v = getattr(gains, fname)
+            v = v[axis] if isinstance(v, tuple) else v
+            if not float(n.min) <= float(v) <= float(n.max):
+                return False
+        return True
+
     # ------------------------------------------------------------------ state
     def sync(self, snap: Snapshot) -> None:
-        self.put(self.controller, controller_label(snap.controller))
+        self.put(self.controller, controller_label(snap.preset))
         with self._gain_lock:
             if (self.gain_inputs and self._gain_name == snap.controller
                     and self.restoring([*self.gain_inputs.values(),
@@ -283,8 +224,8 @@ class ControllerTab(Component):
         a stale snapshot never puts back older gains."""
         with self._gain_lock:
             name = self.runner.controller
+            self._show_choice(self.runner.preset)
             if name != self._gain_name:
-                self.ctx.set_quiet(self.controller, controller_label(name))
                 self._build_gains()
             elif self.runner.gains(name) is not self._shown_gains:
                 self.show_gains(self.runner.gains(name))
