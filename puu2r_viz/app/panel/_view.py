@@ -1,5 +1,9 @@
 """The View tab: camera presets (and following the platform), the plots' time window and
-y scale, the reachable-workspace overlay, and the legend of every colour in the scene."""
+y scale, the reachable-workspace overlay, and the legend of every colour in the scene.
+
+The workspace overlay is one horizontal slice through the current pose (at its z and
+alpha, +-350 mm in x and y, 25 mm apart, small points), not a volume: a cloud filling the
+volume hid the mechanism from every camera. It follows the platform as it moves."""
 
 from __future__ import annotations
 
@@ -41,10 +45,14 @@ WINDOWS = ("5", "10", "30")
 COLOUR_BY = ("cond(J)", "constraint margin")
 HOME_CONSTRAINT = 0.32
 """The constraint-singularity margin at home (MECHANISM.md): the good end of its scale."""
-GRID = (21, 21, 13)
-"""Workspace grid points in x, y, z (at most 5733 points in one point-cloud node)."""
-HALF = np.array([0.35, 0.35, 0.18])
-"""Half size of the workspace grid around the current pose (m)."""
+GRID = (29, 29)
+"""Workspace slice points in x and y (at most 841 points in one point-cloud node, 25 mm
+apart). A slice at the current z, not a volume: the earlier 21 x 21 x 13 cloud (5733
+points) hid the mechanism behind it from every camera preset."""
+HALF = np.array([0.35, 0.35])
+"""Half size of the workspace slice around the current pose in x and y (m)."""
+POINT_SIZE = 0.004
+"""Workspace points' diameter (m): a fifth of their spacing, so the parts show between."""
 
 
 def place_camera(client: Any, preset: str, centre: np.ndarray = CENTRE) -> None:
@@ -72,10 +80,12 @@ def margin_badness(params: Any, X: np.ndarray, by: str) -> tuple[np.ndarray, np.
 
 
 def workspace_grid(pose: np.ndarray) -> np.ndarray:
-    """(N, 4) poses of the grid around ``pose`` (4,), at its alpha."""
-    axes = [np.linspace(c - h, c + h, n) for c, h, n in zip(pose[:3], HALF, GRID, strict=True)]
-    g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    return np.concatenate([g, np.full((len(g), 1), float(pose[3]))], axis=1)
+    """(N, 4) poses of the horizontal slice through ``pose`` (4,): a GRID of x, y around
+    it at its z and alpha."""
+    axes = [np.linspace(c - h, c + h, n) for c, h, n in zip(pose[:2], HALF, GRID, strict=True)]
+    g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+    rest = np.broadcast_to(np.asarray(pose[2:4], float), (len(g), 2))
+    return np.concatenate([g, rest], axis=1)
 
 
 def legend_md() -> str:
@@ -139,15 +149,15 @@ class ViewTab(Component):
         with gui.add_folder("Workspace"):
             self.workspace = gui.add_checkbox(
                 "Show reachable workspace", False,
-                hint="Poses around the current one (at its alpha) that the mechanism can "
-                     "reach, coloured by how well conditioned they are.")
+                hint="A horizontal slice through the platform (at its z and alpha): the "
+                     "x, y it can reach, coloured by how well conditioned they are.")
             self.workspace.on_update(self.callback(self._on_workspace))
             self.colour_by = gui.add_dropdown("Colour by", COLOUR_BY)
             self.colour_by.on_update(self.callback(self._on_workspace))
         with gui.add_folder("Legend"):
             self.legend = gui.add_markdown(legend_md())
         self.cloud = self.ctx.server.scene.add_point_cloud(
-            "/workspace", points=np.zeros((1, 3)), colors=(0, 0, 0), point_size=0.004,
+            "/workspace", points=np.zeros((1, 3)), colors=(0, 0, 0), point_size=POINT_SIZE,
             point_shape="circle", visible=False)
 
     # ------------------------------------------------------------------ camera, plots
