@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,104 @@ def chromium() -> Iterator[Any]:
             yield browser
         finally:
             browser.close()
+
+
+# ---------------------------------------------------------------- the app's page
+SLOW_TYPING_PAUSES = (10.0, 20.0)
+"""(settle, refuse) pauses (s) for apps typed into from Chromium. With software WebGL on a
+loaded 2-core machine the page delivers keys late (gaps of 2.5 s and more were seen at load
+6-13 with a 0.3 s typing delay, and a prefix that stands that long is, by the rule,
+committed): stretched, the tests check what the page sends (every keystroke, the last one
+landing whole); the default 1 s / 3 s are tested over the websocket with controlled timing
+(test_app_robustness_clients)."""
+
+
+def stretch_pauses(app: Any) -> Any:
+    """``app`` with its commit pauses set to ``SLOW_TYPING_PAUSES``."""
+    app.panel.ctx.settle_seconds, app.panel.ctx.refuse_seconds = SLOW_TYPING_PAUSES
+    return app
+
+
+def open_app(browser: Any, url: str, viewport: dict[str, int]) -> Any:
+    """A page on the app, once its canvas and a RUNNING status are shown."""
+    pg = browser.new_page(viewport=viewport, accept_downloads=True)
+    pg.goto(url)
+    pg.wait_for_selector("canvas", timeout=30_000)
+    pg.get_by_text("RUNNING").first.wait_for(timeout=30_000)
+    return pg
+
+
+APP_VIEWPORT = {"width": 1000, "height": 760}
+"""Small: software WebGL on a shared 2-core machine renders every pixel on the CPU."""
+
+
+@pytest.fixture(scope="module", name="app")
+def typing_app(app_server: Any) -> Any:
+    """``app`` of a browser test module: 20 scene updates/s (plenty to test with, and it
+    leaves the CPU to the browser), an endless reference (finite runs end: looping is off
+    by default), the commit pauses stretched (``SLOW_TYPING_PAUSES``)."""
+    return stretch_pauses(app_server(fps=20, trajectory="pick_and_place"))
+
+
+@pytest.fixture(scope="module", name="page")
+def app_page(request: Any, chromium: Any, app: Any) -> Iterator[Any]:
+    """``page`` of a browser test module: one page on ``app`` for the whole module, of the
+    module's ``VIEWPORT`` (default ``APP_VIEWPORT``)."""
+    pg = open_app(chromium, app.url, getattr(request.module, "VIEWPORT", APP_VIEWPORT))
+    yield pg
+    pg.close()
+
+
+def by_handle(page: Any, handle: Any) -> Any:
+    """The DOM element viser made for a GUI handle (its id is the handle's uuid)."""
+    return page.locator(f"[id='{handle._impl.uuid}']")
+
+
+def open_tab(page: Any, name: str) -> None:
+    page.get_by_role("tab", name=name).click()
+
+
+def select(page: Any, handle: Any, option: str, timeout: float = 90.0) -> None:
+    """Pick ``option`` in a viser dropdown, until the page's dropdown shows it (a pick
+    that a page starved of CPU lost is made again, within ``timeout`` s)."""
+    box = by_handle(page, handle)
+    deadline = time.monotonic() + timeout
+    while True:
+        box.click(timeout=30_000)
+        page.get_by_role("option", name=option, exact=True).click(timeout=30_000)
+        shown = time.monotonic() + 10.0
+        while time.monotonic() < min(shown, deadline):
+            if box.input_value() == option:
+                return
+            page.wait_for_timeout(200)
+        assert time.monotonic() < deadline, f"the dropdown shows {box.input_value()!r}"
+
+
+def type_slowly(page: Any, box: Any, text: str) -> None:
+    """Replace a number box's text, one key every 0.3 s (a person's pace)."""
+    box.wait_for(timeout=30_000)
+    box.click()
+    box.press("Control+a")
+    box.press_sequentially(text, delay=300)
+
+
+def slider_box(page: Any, handle: Any) -> Any:
+    """The number box beside a viser slider."""
+    return by_handle(page, handle).locator("xpath=..").locator(
+        "input:not([type=hidden])").first
+
+
+def record_calls(monkeypatch: Any, obj: Any, name: str) -> list:
+    """Record the arguments of every call of ``obj.name`` (still calling it)."""
+    calls: list = []
+    real = getattr(obj, name)
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(obj, name, spy)
+    return calls
 
 
 def png_to_array(png: bytes) -> np.ndarray:

@@ -379,8 +379,9 @@ def test_menu_presets_switch_family_and_gains_live(app) -> None:
     assert c.controller.value == "SMC (smc)"
     _select_controller(p, "smc_robust")  # picked again: its gains again
     assert r.running_gains() == robust and c.gain_numbers[("k", 0)].value == robust.k[0]
-    _select_controller(p, "smc")  # the family keeps the gains in use
+    _select_controller(p, "smc")  # the family keeps the gains in use (and its state)
     assert r.running_gains() == robust and r.preset == "smc"
+    assert r.call_locked(lambda: r._primary.sim.controller) is ctrl
     c.reset_gains.value = True
     assert r.gains() == SMCGains() and c.controller.value == "SMC (smc)"
     # a preset gain outside the default's slider range (ks = 0): fields that hold it

@@ -11,53 +11,22 @@ import zipfile
 
 import pytest
 from app_support import wait_for
-from browser_support import png_to_array
+from browser_support import (  # noqa: F401  (app, page: the module's fixtures)
+    app_page,
+    by_handle,
+    open_tab,
+    png_to_array,
+    record_calls,
+    select,
+    slider_box,
+    type_slowly,
+    typing_app,
+)
 
 pytestmark = pytest.mark.browser
 
 VIEWPORT = {"width": 1000, "height": 680}
 """Small: software WebGL on a shared 2-core machine renders every pixel on the CPU."""
-
-
-
-
-@pytest.fixture(scope="module")
-def app(app_server):
-    # 20 scene updates/s is plenty to test with and leaves the CPU to the browser; an
-    # endless reference: finite runs end (looping is off by default)
-    a = app_server(fps=20, trajectory="pick_and_place")
-    # Chromium with software WebGL on a loaded 2-core machine delivers keys late (gaps of
-    # 2.5 s and more were seen at load 6-13 with a 0.3 s typing delay, and a prefix that
-    # stands that long is, by the rule, committed): here the pauses are stretched so that
-    # these tests check what the page sends (every keystroke, the last one landing whole);
-    # the default 1 s / 3 s are tested over the websocket with controlled timing
-    # (test_app_robustness_clients)
-    a.panel.ctx.settle_seconds, a.panel.ctx.refuse_seconds = 10.0, 20.0
-    return a
-
-
-@pytest.fixture(scope="module")
-def page(chromium, app):  # noqa: F811
-    pg = chromium.new_page(viewport=VIEWPORT, accept_downloads=True)
-    pg.goto(app.url)
-    pg.wait_for_selector("canvas", timeout=30_000)
-    pg.get_by_text("RUNNING").first.wait_for(timeout=30_000)
-    yield pg
-    pg.close()
-
-
-def _by_handle(page, handle):
-    """The DOM element viser made for a GUI handle (its id is the handle's uuid)."""
-    return page.locator(f"[id='{handle._impl.uuid}']")
-
-
-def _tab(page, name: str) -> None:
-    page.get_by_role("tab", name=name).click()
-
-
-def _select(page, handle, option: str) -> None:
-    _by_handle(page, handle).click()
-    page.get_by_role("option", name=option, exact=True).click()
 
 
 def _sim_time(page, timeout: float = 20.0) -> float:
@@ -95,66 +64,39 @@ def test_page_loads_draws_and_has_controls(page, tmp_path) -> None:
     for label in ("Play", "Pause", "Step", "Reset", "Speed (x)", "Compare mode", "Reference",
                   "Figures", "Tracking error", "Controller", "Plant", "Plots", "Export"):
         assert label in text, f"{label!r} missing from the panel"
-    _tab(page, "Plant")
+    open_tab(page, "Plant")
     page.get_by_text("Payload (kg)").wait_for()
     assert "Amplitude x (N)" in page.inner_text("body")
-    _tab(page, "Run")
-
-
-def _type_slowly(page, box, text: str) -> None:
-    """Replace a number box's text, one key every 0.3 s (a person's pace)."""
-    box.wait_for(timeout=30_000)
-    box.click()
-    box.press("Control+a")
-    box.press_sequentially(text, delay=300)
-
-
-def _slider_box(page, handle):
-    """The number box beside a viser slider."""
-    return _by_handle(page, handle).locator("xpath=..").locator(
-        "input:not([type=hidden])").first
-
-
-def _record(monkeypatch, obj, name: str) -> list:
-    """Record the arguments of every call of ``obj.name`` (still calling it)."""
-    calls: list = []
-    real = getattr(obj, name)
-
-    def spy(*args, **kwargs):
-        calls.append(args)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(obj, name, spy)
-    return calls
+    open_tab(page, "Run")
 
 
 def test_typed_speed_lands_whole(page, app, monkeypatch) -> None:
-    _tab(page, "Run")
-    calls = _record(monkeypatch, app.runner, "set_speed")
-    _type_slowly(page, _slider_box(page, app.panel["run"].speed), "0.5")
+    open_tab(page, "Run")
+    calls = record_calls(monkeypatch, app.runner, "set_speed")
+    type_slowly(page, slider_box(page, app.panel["run"].speed), "0.5")
     assert wait_for(lambda: app.runner.speed == pytest.approx(0.5))
     page.get_by_text("speed 0.5x").first.wait_for(timeout=30_000)
     assert [c[0] for c in calls] == [pytest.approx(0.5)], calls  # never 0 or 0.
     assert "Refused" not in page.inner_text("body")
-    _type_slowly(page, _slider_box(page, app.panel["run"].speed), "1")
+    type_slowly(page, slider_box(page, app.panel["run"].speed), "1")
     assert wait_for(lambda: app.runner.speed == 1.0)
 
 
 def test_typed_gain_lands_whole_in_its_units(page, app, monkeypatch) -> None:
-    _tab(page, "Controller")
-    _select(page, app.panel["controller"].controller, "PID (pid)")
+    open_tab(page, "Controller")
+    select(page, app.panel["controller"].controller, "PID (pid)")
     assert wait_for(lambda: app.runner.controller == "pid")
     assert wait_for(lambda: ("kp", 0) in app.panel["controller"].gain_numbers)
-    calls = _record(monkeypatch, app.runner, "set_gains")
+    calls = record_calls(monkeypatch, app.runner, "set_gains")
     number = app.panel["controller"].gain_numbers[("kp", 0)]
     # kp_x = 12000 N/m typed as such: 1, 12, 120 are below the range, 1200 is inside it
-    _type_slowly(page, _by_handle(page, number), "12000")
+    type_slowly(page, by_handle(page, number), "12000")
     assert wait_for(lambda: app.runner.running_gains("pid").kp[0] == 12000.0)
     assert [c[0].kp[0] for c in calls] == [12000.0], calls  # no prefix ever applied
     assert app.runner.running_gains("pid").kp[1:] == app.runner.default_gains("pid").kp[1:]
     slider = app.panel["controller"].gain_inputs[("kp", 0)]
     assert wait_for(lambda: slider.value == pytest.approx(4.08, abs=0.006))  # it follows
-    assert _by_handle(page, number).input_value() == "12000"
+    assert by_handle(page, number).input_value() == "12000"
     assert "Refused" not in page.inner_text("body")
     page.get_by_role("button", name="Reset gains to defaults").click()
     assert wait_for(lambda: app.runner.running_gains("pid") == app.runner.default_gains("pid"))
@@ -163,37 +105,37 @@ def test_typed_gain_lands_whole_in_its_units(page, app, monkeypatch) -> None:
 
 def test_typed_replay_time(page, app) -> None:
     assert wait_for(lambda: app.runner.history_span()[1] > 2.5, timeout=60)
-    _tab(page, "Export")
+    open_tab(page, "Export")
     page.get_by_text("Replay the recorded history").click()
     ex = app.panel["export"]
     assert wait_for(lambda: ex.active and not ex.replay_time.disabled)
     t0, t1 = app.runner.history_span()
     want = round(t0 + 1.25, 2)
-    _type_slowly(page, _slider_box(page, ex.replay_time), f"{want:.2f}")
+    type_slowly(page, slider_box(page, ex.replay_time), f"{want:.2f}")
     assert wait_for(lambda: ex.time == pytest.approx(want))
     page.get_by_text(f"replay t = {want:.2f} s").first.wait_for(timeout=30_000)
     page.get_by_text("Replay the recorded history").click()
     assert wait_for(lambda: not ex.active)
-    _tab(page, "Run")
+    open_tab(page, "Run")
     page.get_by_role("button", name="Play").click()
     assert wait_for(lambda: app.runner.snapshot().state == "running")
 
 
 def test_switching_controller_from_the_page_keeps_running(page, app) -> None:
-    _tab(page, "Controller")
+    open_tab(page, "Controller")
     t0 = app.runner.snapshot().t
-    _select(page, app.panel["controller"].controller, "SMC (smc)")
+    select(page, app.panel["controller"].controller, "SMC (smc)")
     assert wait_for(lambda: app.runner.controller == "smc")
     assert wait_for(lambda: app.runner.snapshot().t > t0 + 0.5)
     snap = app.runner.snapshot()
     assert snap.state == "running" and snap.scenarios[0].alive
     page.get_by_text("Gains of SMC").wait_for(timeout=30_000)
-    _select(page, app.panel["controller"].controller, "AFTSMCO (aftsmco)")
+    select(page, app.panel["controller"].controller, "AFTSMCO (aftsmco)")
     assert wait_for(lambda: app.runner.controller == "aftsmco")
 
 
 def test_export_from_the_page(page, app, tmp_path) -> None:
-    _tab(page, "Export")
+    open_tab(page, "Export")
     s0 = app.runner.snapshot()
     with page.expect_download(timeout=90_000) as dl:
         page.get_by_role("button", name="Export snapshot").click()
@@ -210,7 +152,7 @@ def test_export_from_the_page(page, app, tmp_path) -> None:
         csv_head = zf.read(f"{folder}/history.csv")[:200].decode()
     assert view.shape[0] >= 300 and view[..., :3].std() > 0.05, "3-D view PNG looks blank"
     assert csv_head.startswith("t_s,ref_x_m")
-    _tab(page, "Run")
+    open_tab(page, "Run")
 
 
 def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
@@ -241,7 +183,7 @@ def test_compare_off_from_a_second_tab_leaves_the_first_tabs_console_clean(
     try:
         second.goto(app.url)
         second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
-        box = _by_handle(second, app.panel["run"].compare)
+        box = by_handle(second, app.panel["run"].compare)
         box.click(timeout=90_000)  # a second software-WebGL page: slow on a loaded machine
         assert wait_for(lambda: app.runner.compare)
         assert wait_for(lambda: app.panel["run"].cmp_plot is not None, timeout=60)

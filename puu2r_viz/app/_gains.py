@@ -158,9 +158,10 @@ class ControllerCommands:
         """Switch the primary controller mid-run; the run goes on from the current state.
 
         ``name`` is a controller id (its gains in use are kept) or a preset of ``PRESETS``
-        (its family, with the preset's gains; a preset of the running family only changes
-        the gains, like a slider). In compare mode a controller of the compared set becomes
-        the primary one; another one joins the comparison, which restarts at t = 0.
+        (its family, with the preset's gains). The running family is kept as it is (its
+        state too): its id changes nothing, its presets only the gains, like a slider. In
+        compare mode a controller of the compared set becomes the primary one; another one
+        joins the comparison, which restarts at t = 0.
 
         Raises:
             ValueError: an unknown name (nothing changed).
@@ -171,7 +172,7 @@ class ControllerCommands:
                 self._book.check(family, gains)
                 self._sc.set_gains(family, gains)  # the scenarios running it, if any
                 self._book[family] = gains
-            if gains is None or family != self._controller:
+            if family != self._controller:
                 self._switch(family)
             self._preset = key
 
