@@ -167,10 +167,12 @@ def test_two_tabs_both_get_updates(chromium, app, page) -> None:  # noqa: F811
         assert a1 > a0 and b1 > b0, (a0, a1, b0, b1)
         assert len(app.server.get_clients()) >= 2
         # a change made in one tab shows in the other (one shared panel)
-        second.get_by_role("button", name="Pause").click()
-        page.get_by_text("PAUSED").first.wait_for(timeout=30_000)
-        second.get_by_role("button", name="Play").click()
-        page.get_by_text("RUNNING").first.wait_for(timeout=30_000)
+        # a second software-WebGL page: slow on a loaded machine (a click timed out at 30 s
+        # at load 10)
+        second.get_by_role("button", name="Pause").click(timeout=90_000)
+        page.get_by_text("PAUSED").first.wait_for(timeout=60_000)
+        second.get_by_role("button", name="Play").click(timeout=90_000)
+        page.get_by_text("RUNNING").first.wait_for(timeout=60_000)
     finally:
         second.close()
 
@@ -179,6 +181,7 @@ def test_compare_off_from_a_second_tab_leaves_the_first_tabs_console_clean(
         chromium, app, page) -> None:  # noqa: F811
     logged: list[str] = []
     page.on("console", lambda msg: logged.append(msg.text))
+    app.runner.play()  # the compare plot is drawn while running (whatever ran before)
     second = chromium.new_page(viewport=VIEWPORT)
     try:
         second.goto(app.url)
