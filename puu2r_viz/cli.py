@@ -7,9 +7,12 @@ and exit with status 2; nothing is written.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -18,7 +21,7 @@ from .config import Config, ConfigError, load_config
 from .control import PRESETS, make_controller
 from .model import WorkspaceError
 from .sim import TRAJECTORIES
-from .studies import DaskError
+from .studies import Cancelled, DaskError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,6 +38,31 @@ def _progress(enabled: bool):
     return show
 
 
+@contextlib.contextmanager
+def _ctrl_c_between_runs():  # noqa: ANN202
+    """Ctrl-C during a study: the first one is a request, polled between pieces of runs
+    (``cancel`` of ``studies.tune``), so that no storage call is cut in half (an SQLite
+    transaction interrupted inside Optuna leaves the database locked, and the finished
+    trials could not be kept); a second one interrupts at once. Yields the flag's test."""
+    stop = threading.Event()
+
+    def on_sigint(signum: int, frame: Any) -> None:
+        if stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+        print("stopping after the runs in progress (Ctrl-C again to stop now)",
+              file=sys.stderr)
+    try:
+        old = signal.signal(signal.SIGINT, on_sigint)
+    except ValueError:  # not the main thread: Ctrl-C cannot reach us there anyway
+        yield stop.is_set
+        return
+    try:
+        yield stop.is_set
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments import reproduce, reproduce_tuned
 
@@ -49,12 +77,18 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         if args.budget is None:
             raise ConfigError("--tuned needs --budget N (evaluations per family)")
         _check_budget(args.budget)
-        with _executor(args) as ex:
-            summary = reproduce_tuned(
-                args.out, args.budget, cfg, seed=args.seed, duration_scale=args.duration_scale,
-                sweeps=not args.no_sweeps, figures=not args.no_figures, executor=ex,
-                threads=args.threads, progress=_progress(not args.quiet),
-                tune_progress=lambda row: _tune_bar(args, f"tune {row}"))
+        with _executor(args) as ex, _ctrl_c_between_runs() as cancel:
+            try:
+                summary = reproduce_tuned(
+                    args.out, args.budget, cfg, seed=args.seed,
+                    duration_scale=args.duration_scale, sweeps=not args.no_sweeps,
+                    figures=not args.no_figures, executor=ex, threads=args.threads,
+                    progress=_progress(not args.quiet),
+                    tune_progress=lambda row: _tune_bar(args, f"tune {row}"), cancel=cancel)
+            except Cancelled:
+                print(f"interrupted: the finished trials are kept in {args.out}/tune; the "
+                      "same command continues", file=sys.stderr)
+                return 130
     print(Path(args.out, "table4.md").read_text())
     for claim, value in summary["claims"].items():
         print(f"- {claim}: {value}")
@@ -131,7 +165,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     cfg = _study_config(args)
     name = args.controller
     out = Path(args.out)
-    with _executor(args) as ex:
+    with _executor(args) as ex, _ctrl_c_between_runs() as cancel:
         if args.storage:
             storage = open_storage(args.storage)
             url = args.storage
@@ -143,8 +177,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             res = tune(name, args.budget, storage, seed=args.seed, centre=_centre(cfg, name),
                        mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=args.duration_scale,
                        popsize=args.population, executor=ex, threads=args.threads,
-                       progress=_tune_bar(args, f"tune {name}"))
-        except KeyboardInterrupt:
+                       progress=_tune_bar(args, f"tune {name}"), cancel=cancel)
+        except (KeyboardInterrupt, Cancelled):
             print(f"interrupted: the finished trials are kept in {url}; the same command "
                   "continues the study", file=sys.stderr)
             return 130

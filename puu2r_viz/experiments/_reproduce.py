@@ -304,17 +304,18 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
                     seed: int = 0, duration_scale: float = 1.0, sweeps: bool = True,
                     figures: bool = True, executor=None, threads: int | None = None,  # noqa: ANN001
                     progress: Callable[[str], None] | None = None,
-                    tune_progress=None) -> dict[str, Any]:  # noqa: ANN001
+                    tune_progress=None,  # noqa: ANN001
+                    cancel: Callable[[], bool] | None = None) -> dict[str, Any]:
     """The default table (``reproduce``) and the fair one: every family of TUNED_PRESETS
     tuned at the same ``budget`` (studies in out/tune/<row>/, continued when rerun), then
     run in the paper setting: table4_tuned.csv/.md, tuning.md, summary.json with the claims
-    judged on both tables."""
+    judged on both tables. cancel: polled while tuning (``studies.tune``)."""
     out = Path(out)
     cfg = config or Config()
     say = progress or (lambda msg: None)
     summary = reproduce(out, cfg, duration_scale, sweeps, figures, progress)
     tuned = _tune_families(out, budget, cfg, seed, duration_scale, executor, threads, say,
-                           tune_progress)
+                           tune_progress, cancel)
     variants = [Variant(row, tuned[row].controller, tuned[row].best_gains)
                 for row, _ in TUNED_PRESETS]
     variants += tuned_ablations(tuned["aftsmco"].best_gains, tuned["smc"].best_gains.k)
@@ -332,7 +333,7 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
 
 def _tune_families(out: Path, budget: int, cfg: Config, seed: int, duration_scale: float,
                    executor, threads: int | None, say: Callable[[str], None],  # noqa: ANN001
-                   tune_progress) -> dict[str, Any]:  # noqa: ANN001
+                   tune_progress, cancel: Callable[[], bool] | None) -> dict[str, Any]:  # noqa: ANN001
     """Every row of TUNED_PRESETS tuned at ``budget`` (out/tune/<row>/): row -> TuneResult."""
     from ..studies import tune
     tuned: dict[str, Any] = {}
@@ -343,7 +344,8 @@ def _tune_families(out: Path, budget: int, cfg: Config, seed: int, duration_scal
         res = tune(preset, budget, f"sqlite:///{d / 'study.db'}", seed=seed,
                    mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=duration_scale,
                    executor=executor, threads=threads,
-                   progress=None if tune_progress is None else tune_progress(row))
+                   progress=None if tune_progress is None else tune_progress(row),
+                   cancel=cancel)
         res.write(d)
         tuned[row] = res
     return tuned
