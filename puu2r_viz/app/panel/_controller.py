@@ -92,6 +92,9 @@ class ControllerTab(Component):
                 self._build_gains()
             else:  # a preset of the shown family: its sliders follow
                 self.show_gains(self.runner.gains())
+            # the menu shows what runs now: the render thread's follow may have put the
+            # old choice back while this callback waited for the lock
+            self._show_choice(self.runner.preset)
         self.ctx.redraw()
 
     def _on_reset_gains(self, event: Any) -> None:
