@@ -36,8 +36,8 @@ def bench_map(controller: str, threads: int | None, chunk_size: int) -> None:
                 engine[0] += time.perf_counter() - t
                 engine[1] += time.process_time() - c
         return wrapper
-    _simulator.run_chunk = timed(_simulator.run_chunk)
-    _simulator.run_chunk_parallel = timed(_simulator.run_chunk_parallel)
+    kernels = _simulator.loop_kernels
+    _simulator.loop_kernels = lambda fam: tuple(timed(k) for k in kernels(fam))
     t0, c0 = time.perf_counter(), time.process_time()
     m = robustness_map([(controller, None)], np.linspace(0, 3, 16), np.linspace(0, 20, 16),
                        threads=threads, chunk_size=chunk_size)

@@ -20,7 +20,7 @@ from puu2r_viz.app._state import TRAJECTORIES
 from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.app.panel._controller import controller_label
 from puu2r_viz.config import load_config
-from puu2r_viz.control import CONTROLLERS, PRESETS, AFTSMCOGains, PIDGains, SMCGains
+from puu2r_viz.control import CONTROLLERS, PRESETS, AFTSMCOGains, PIDGains, SMCGains, gain_meta
 
 
 @pytest.fixture(scope="module")
@@ -38,11 +38,11 @@ def test_starts_fast_and_serves(app) -> None:
 def test_field_docs_and_slider_specs() -> None:
     docs = field_docs(AFTSMCOGains)
     assert "terminal" in docs["k2"].lower() and "observer" in docs["lambda_o"].lower()
-    assert slider_spec("g2", 1.5).kind == "linear"
+    assert slider_spec(gain_meta(AFTSMCOGains, "g2"), 1.5).kind == "linear"
     for d in (3100.0, 17.9, 1e-4):
-        spec = slider_spec("kp", d)
+        spec = slider_spec(gain_meta(PIDGains, "kp"), d)
         assert spec.kind == "log" and spec.lo < np.log10(d) - 1.9 and spec.hi > np.log10(d) + 1.9
-    assert slider_spec("preload_gravity", True).kind == "bool"
+    assert slider_spec(gain_meta(PIDGains, "preload_gravity"), True).kind == "bool"
     s = SliderSpec("log", -1, 3, 0.01)
     assert s.from_slider(s.to_slider(250.0)) == pytest.approx(250.0, rel=0.03)
     assert s.to_slider(1e9) == 3 and s.to_slider(0.0) == -1

@@ -20,6 +20,11 @@ from ._base import per_axis as per_axis
 from ._base import stack_gains as stack_gains
 from ._ctc import CTC as CTC
 from ._ctc import CTCGains as CTCGains
+from ._family import Family as Family
+from ._family import GainMeta as GainMeta
+from ._family import StateLayout as StateLayout
+from ._family import gain as gain
+from ._family import gain_meta as gain_meta
 from ._fuzzy import N_SETS as N_SETS
 from ._observer import DisturbanceObserver as DisturbanceObserver
 from ._pid import PID as PID

@@ -30,7 +30,7 @@ Switching term u_f (m/s^2, rad/s^2: it lives in the s dynamics, scaled to force 
     AFTSMCO:   u_f = theta^T xi(s), adaptive fuzzy (see ``_fuzzy``).
 Disturbance estimate dhat: TSM none (0); TSMO, AFTSMCO the nonlinear observer
 (see ``_observer``), integrated with the force actually applied (``applied``).
-The arithmetic of all three is ``_kernels.terminal_step``.
+The arithmetic of all three is ``terminal_step`` below (``terminal_law`` per scenario).
 """
 
 from __future__ import annotations
@@ -40,13 +40,24 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..model import MechanismParams
 from . import _defaults as D
 from . import _fuzzy
-from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
+from ._base import Array, Axis, Controller, Gains, Reference
 from ._common import as_inputs, nominal_terms, raise_if_outside
+from ._family import Family, StateLayout, gain
+from ._kernels import (
+    N_SETS,
+    _firing_one,
+    _nominal,
+    _observer_prepare_one,
+    _output_one,
+    _sig,
+    observer_estimate_one,
+    observer_update_one,
+)
 from ._observer import DisturbanceObserver
 
 _SURFACE_NONNEG = ("k1", "ks")
@@ -64,15 +75,15 @@ class TerminalSurfaceGains(Gains):
     NONNEGATIVE: ClassVar[tuple[str, ...]] = _SURFACE_NONNEG
     POSITIVE: ClassVar[tuple[str, ...]] = _SURFACE_POS
 
-    k1: Axis = D.TSM_K1
+    k1: Axis = gain(D.TSM_K1, "m^(1-g1), rad^(1-g1)")
     """Weight of the fast term k1 sig(e)^g1 (m^(1-g1), rad^(1-g1))."""
-    g1: Axis = D.TSM_G1
+    g1: Axis = gain(D.TSM_G1, "1", "offset", 0.05, 2.0, of="g2", slider=(1.05, 3.0, 0.01))
     """Exponent of the fast term; g1 > g2."""
-    k2: Axis = D.TSM_K2
+    k2: Axis = gain(D.TSM_K2, "s^g2 m^(1-g2)")
     """Weight of the terminal term k2 sig(edot)^g2 (s^g2 m^(1-g2)); > 0."""
-    g2: Axis = D.TSM_G2
+    g2: Axis = gain(D.TSM_G2, "1", "linear", 1.05, 1.95, slider=(1.01, 1.99, 0.01))
     """Exponent of the terminal term; 1 < g2 < 2."""
-    ks: Axis = D.TSM_KS
+    ks: Axis = gain(D.TSM_KS, "1/s^2")
     """Linear reaching gain (1/s^2): the term ks s in the error acceleration."""
 
     def __post_init__(self) -> None:
@@ -91,9 +102,9 @@ class TSMGains(TerminalSurfaceGains):
 
     NONNEGATIVE: ClassVar[tuple[str, ...]] = _SURFACE_NONNEG + ("k_switch", "phi")
 
-    k_switch: Axis = D.TSM_K_SWITCH
+    k_switch: Axis = gain(D.TSM_K_SWITCH, "m/s^2, rad/s^2")
     """Fixed switching gain (m/s^2, rad/s^2), scaled to force by M^."""
-    phi: Axis = D.TSM_PHI
+    phi: Axis = gain(D.TSM_PHI, "m, rad", slider=(0.0, 0.01, 0.0001))
     """0: k_switch sign(s); > 0: k_switch tanh(s / phi), phi in m (rad)."""
 
 
@@ -103,7 +114,7 @@ class TSMOGains(TSMGains):
 
     NONNEGATIVE: ClassVar[tuple[str, ...]] = TSMGains.NONNEGATIVE + ("lambda_o",)
 
-    lambda_o: Axis = D.OBS_LAMBDA
+    lambda_o: Axis = gain(D.OBS_LAMBDA, "1/s")
     """Observer bandwidth (1/s): c = diag(lambda_o) M^(X_home); error ~ exp(-lambda_o t)."""
 
 
@@ -115,15 +126,16 @@ class AFTSMCOGains(TerminalSurfaceGains):
         "lambda_o", "theta0", "theta_max", "gamma")
     POSITIVE: ClassVar[tuple[str, ...]] = _SURFACE_POS + ("fuzzy_range",)
 
-    lambda_o: Axis = D.OBS_LAMBDA
+    lambda_o: Axis = gain(D.OBS_LAMBDA, "1/s")
     """Observer bandwidth (1/s): c = diag(lambda_o) M^(X_home); error ~ exp(-lambda_o t)."""
-    fuzzy_range: Axis = D.FUZZY_RANGE
+    fuzzy_range: Axis = gain(D.FUZZY_RANGE, "m, rad")
     """Half-range of the fuzzy set centres on s (m, rad); width = centre spacing."""
-    theta0: Axis = D.FUZZY_THETA0
+    theta0: Axis = gain(D.FUZZY_THETA0, "m/s^2, rad/s^2")
     """Initial u_f at s = +-fuzzy_range (m/s^2, rad/s^2): theta_j = theta0 a_j / range."""
-    theta_max: Axis = D.FUZZY_THETA_MAX
+    theta_max: Axis = gain(D.FUZZY_THETA_MAX, "m/s^2, rad/s^2", "ratio", 1.0, 100.0,
+                           of="theta0")
     """Projection bound of the adaptive consequents, |theta_j| <= theta_max; >= theta0."""
-    gamma: Axis = D.FUZZY_GAMMA
+    gamma: Axis = gain(D.FUZZY_GAMMA, "m/s^2 per m s")
     """Adaptation rate in thetadot = gamma s xi(s) (1/s^3 for x, y, z)."""
 
     def __post_init__(self) -> None:
@@ -133,6 +145,122 @@ class AFTSMCOGains(TerminalSurfaceGains):
                              f"theta_max={self.theta_max!r}, theta0={self.theta0!r}")
 
 
+@njit(cache=True)
+def terminal_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
+                 z, c, M_p, r_p, Xd_last, xi, a, CXd_G, F, E, S, F_sw, U, D):
+    """TSM, TSMO, AFTSMCO for scenario b on its nominal M, CV = C Xd, G (see
+    ``terminal_step``).
+
+    Rows (4,) and this scenario's state: theta (4, N_SETS), z (4,), c, M_p (4, 4), r_p,
+    Xd_last (4,); xi (N_SETS,), a, CXd_G (4,) work.
+    """
+    if use_observer:
+        observer_estimate_one(z, c, Xd, D)
+    else:
+        D[:] = 0.0
+    for i in range(4):
+        k1, g1, k2, g2, ks = gk[0, b, i], gk[1, b, i], gk[2, b, i], gk[3, b, i], gk[4, b, i]
+        e = rX[i] - X[i]
+        ed = rXd[i] - Xd[i]
+        s = e + k1 * _sig(e, g1) + k2 * _sig(ed, g2)
+        if use_fuzzy:
+            _firing_one(s, gk[7, b, i], xi)
+            u = _output_one(theta[i], xi)
+            step = gk[9, b, i] * s * dt  # thetadot = gamma s xi, projected on |theta| <= max
+            bound = gk[8, b, i]
+            for j in range(N_SETS):
+                theta[i, j] = min(max(theta[i, j] + step * xi[j], -bound), bound)
+        else:
+            phi = gk[6, b, i]
+            u = gk[5, b, i] * (np.tanh(s / phi) if phi > 0.0 else np.sign(s))
+        # equivalent control, nonsingular form: every exponent here is positive
+        gain_e = 1.0 + k1 * g1 * abs(e) ** (g1 - 1.0)
+        a[i] = rXdd[i] + gain_e * _sig(ed, 2.0 - g2) / (k2 * g2) + ks * s
+        E[i] = e
+        S[i] = s
+        U[i] = u
+        Xd_last[i] = Xd[i]
+    for i in range(4):
+        sw = 0.0
+        acc = 0.0
+        cxg = G[i] + CV[i]
+        for j in range(4):
+            sw += M[i, j] * U[j]
+            acc += M[i, j] * a[j]
+        CXd_G[i] = cxg
+        F_sw[i] = sw
+        F[i] = acc + sw + cxg - D[i]
+    if use_observer:
+        _observer_prepare_one(M, CXd_G, D, M_p, r_p)
+
+
+@njit(cache=True)
+def terminal_step(P, gk, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
+                  z, c, M_p, r_p, Xd_last, out):
+    """TSM, TSMO, AFTSMCO (see ``_aftsmco``): F = M^ (Xddot_eq + ks s + u_f) + C^ Xdot + G^ - dhat.
+
+    gk (10, B, 4): k1, g1, k2, g2, ks, k_switch, phi, fuzzy_range, theta_max, gamma.
+    use_fuzzy: u_f from the fuzzy consequents theta (B, 4, N_SETS), adapted in place;
+    else u_f = k_switch sign(s) (tanh(s / phi) for phi > 0). use_observer: dhat from the
+    observer state z (B, 4), c (B, 4, 4), and this step's M^, r kept in M_p, r_p for
+    ``observer_update``; else dhat = 0 (the observer arrays are not read).
+    Xd_last (B, 4) receives Xd. out (6, B, 4): F, e, s, switching = M^ u_f, u_f, dhat.
+    """
+    B = X.shape[0]
+    M, CV, G = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4))
+    res = _nominal(P, X, Xd, Xd, M, CV, G)
+    if res[0] >= 0:
+        return res
+    xi = np.empty(N_SETS)
+    a = np.empty(4)
+    CXd_G = np.empty(4)
+    no_theta = np.zeros((4, N_SETS))
+    no_vec = np.zeros(4)
+    no_mat = np.zeros((4, 4))
+    for b in range(B):
+        th = theta[b] if use_fuzzy else no_theta
+        if use_observer:
+            terminal_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
+                         use_observer, use_fuzzy, th, z[b], c[b], M_p[b], r_p[b],
+                         Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
+                         out[4, b], out[5, b])
+        else:
+            terminal_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
+                         use_observer, use_fuzzy, th, no_vec, no_mat, no_mat, no_vec,
+                         Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
+                         out[4, b], out[5, b])
+    return res
+
+
+@njit
+def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+    """``terminal_law`` in the family contract (``_family``): meta (use_observer,
+    use_fuzzy), st the blocks of ``LAYOUT``, w (31,) its work."""
+    theta = st[_THETA:_THETA + 4 * N_SETS].reshape((4, N_SETS))
+    c = st[_C:_C + 16].reshape((4, 4))
+    M_p = st[_M_P:_M_P + 16].reshape((4, 4))
+    terminal_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, dt, meta[0] != 0, meta[1] != 0,
+                 theta, st[_Z:_Z + 4], c, M_p, st[_R_P:_R_P + 4], st[_XD_LAST:_XD_LAST + 4],
+                 w[0:N_SETS], w[N_SETS:N_SETS + 4], w[N_SETS + 4:N_SETS + 8], F, E,
+                 w[N_SETS + 8:N_SETS + 12], SW, w[N_SETS + 12:N_SETS + 16], D)
+
+
+@njit
+def _loop_applied(gk, b, meta, st, w, F, dt):
+    """The observer's update with the applied force F (4,) (TSMO, AFTSMCO)."""
+    if meta[0] != 0:
+        c = st[_C:_C + 16].reshape((4, 4))
+        M_p = st[_M_P:_M_P + 16].reshape((4, 4))
+        observer_update_one(st[_Z:_Z + 4], c, M_p, st[_R_P:_R_P + 4], F, dt, w[0:4], w[4:8])
+
+
+LAYOUT = StateLayout((("theta", (4, N_SETS)), ("z", (4,)), ("c", (4, 4)), ("M_p", (4, 4)),
+                      ("r_p", (4,)), ("Xd_last", (4,))))
+"""The state row of the terminal family: fuzzy consequents, observer state, last Xdot."""
+_THETA, _Z, _C, _M_P, _R_P, _XD_LAST = LAYOUT.offsets().values()
+FAMILY = Family("terminal", _loop_law, LAYOUT, n_work=N_SETS + 16, applied=_loop_applied)
+
+
 class _TerminalSliding(Controller):
     """Shared implementation; subclasses set ``use_observer`` and ``use_fuzzy``."""
 
@@ -140,6 +268,7 @@ class _TerminalSliding(Controller):
     use_fuzzy: ClassVar[bool]
     KERNEL_GAINS: ClassVar[tuple[str, ...]] = (
         "k1", "g1", "k2", "g2", "ks", "k_switch", "phi", "fuzzy_range", "theta_max", "gamma")
+    FAMILY: ClassVar[Family] = FAMILY
 
     def __init__(self, nominal: MechanismParams, gains: Gains | Sequence[Gains] | None = None,
                  batch: int = 1):
@@ -183,7 +312,7 @@ class _TerminalSliding(Controller):
                 obs.update(self._F_last)
             z, c, M_p, r_p = obs.z, obs.c, obs.M_pending, obs.r_pending
         out = np.empty((6, self.batch, 4))
-        raise_if_outside(self.nominal, X, K.terminal_step(
+        raise_if_outside(self.nominal, X, terminal_step(
             self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, dt, self.use_observer,
             self.use_fuzzy, _NO_THETA if self.theta is None else self.theta, z, c, M_p, r_p,
             self._Xdot_last, out))
@@ -198,19 +327,26 @@ class _TerminalSliding(Controller):
         if self.observer is not None:
             self.observer.update(np.asarray(F, dtype=float))
 
-    def loop_spec(self) -> LoopSpec | None:
+    def loop_state(self) -> dict[str, Array]:
         obs = self.observer
         if obs is not None and obs.pending:  # applied() was not called: F was applied as is
             obs.update(self._F_last)
-        state = {"Xd_last": self._Xdot_last}
+        spare = getattr(self, "_loop_spare", None)
+        if spare is None or spare["z"].shape[0] != self.batch:
+            B = self.batch
+            spare = self._loop_spare = {k: np.zeros((B, *shape)) for k, shape in LAYOUT.blocks}
+        state = dict(spare, Xd_last=self._Xdot_last)
         if obs is not None:
             state.update(z=obs.z, c=obs.c, M_p=obs.M_pending, r_p=obs.r_pending)
         if self.theta is not None:
             state["theta"] = self.theta
-        return self._loop_arrays(K.FAM_TERMINAL, _TerminalSliding, self.use_observer,
-                                 self.use_fuzzy, **state)
+        return state
+
+    def loop_meta(self) -> tuple[int, ...]:
+        return int(self.use_observer), int(self.use_fuzzy)
 
     def loop_done(self) -> None:
+        super().loop_done()
         self._diag = {}
 
     def diagnostics(self) -> dict[str, Array]:

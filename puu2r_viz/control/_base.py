@@ -20,7 +20,7 @@ from ..model import MechanismParams
 from ..validated import Axis as Axis  # re-exported: the controllers type their gains with it
 from ..validated import Validated
 from ..validated import per_axis as per_axis
-from ._kernels import N_SETS
+from ._family import Family, LoopSpec
 
 Array = NDArray[np.float64]
 
@@ -117,50 +117,36 @@ class Controller(ABC):
         """Internal signals of the last step, each (B, 4): e.g. 'dhat', 'switching', 's'."""
         return {}
 
+    FAMILY: ClassVar[Family | None] = None
+    """The compiled family of a built-in controller (``_family.Family``); None: Python only."""
+
     def loop_spec(self) -> LoopSpec | None:
-        """This controller as the simulator's compiled loop sees it, or None (the default,
-        every user controller): the simulator then calls ``step`` from Python each period.
-
-        Built-in controllers return their law family and arrays that the loop updates in
-        place; a subclass that overrides ``step`` gets None (its own law runs).
-        """
-        return None
-
-    def loop_done(self) -> None:  # noqa: B027 (optional hook, default no-op)
-        """Told that the compiled loop advanced the state arrays of ``loop_spec``."""
-
-    def _loop_arrays(self, family: int, base: type[Controller], use_observer: bool = False,
-                     use_fuzzy: bool = False, **state: Array) -> LoopSpec | None:
-        """A LoopSpec with zero placeholders for the state the family does not use, or None
-        when ``type(self).step`` is not ``base.step`` (a subclass with its own law) or the
-        instance's ``step`` was replaced (a wrapper): that law then runs from Python."""
-        if type(self).step is not base.step or "step" in vars(self):
+        """This controller as the simulator's compiled loop sees it, or None: a controller
+        without a ``FAMILY`` (every user controller), a subclass that overrides ``step`` (its
+        own law runs) or an instance whose ``step`` was replaced (a wrapper). The simulator
+        then calls ``step`` from Python each period."""
+        owner = next(k for k in type(self).__mro__ if "step" in vars(k))
+        fam = self.FAMILY
+        if fam is None or "FAMILY" not in vars(owner) or "step" in vars(self):
             return None
         B = self.batch
-        shapes = {"integral": (B, 4), "theta": (B, 4, N_SETS), "z": (B, 4), "c": (B, 4, 4),
-                  "M_p": (B, 4, 4), "r_p": (B, 4), "Xd_last": (B, 4)}
-        spare = getattr(self, "_loop_spare", None)
-        if spare is None or spare["z"].shape[0] != B:
-            spare = self._loop_spare = {k: np.zeros(v) for k, v in shapes.items()}
-        arrays = {k: state.get(k, spare[k]) for k in shapes}
-        return LoopSpec(family, use_observer, use_fuzzy, self._gk, **arrays)
+        buf = getattr(self, "_loop_buf", None)
+        if buf is None or buf.shape != (B, max(fam.layout.size, 1)):
+            buf = self._loop_buf = np.zeros((B, max(fam.layout.size, 1)))
+        fam.layout.pack(B, self.loop_state(), buf)
+        return LoopSpec(fam, self._gk, np.asarray(self.loop_meta(), dtype=np.int64), buf)
 
+    def loop_state(self) -> dict[str, Array]:
+        """The state arrays of ``FAMILY.layout``'s blocks, name -> (B, *shape), which
+        ``loop_done`` updates in place."""
+        return {}
 
-@dataclass(frozen=True)
-class LoopSpec:
-    """What the compiled loop needs of a built-in controller: its law family
-    (``_kernels.FAM_*``), flags, packed gains ``gk`` (n, B, 4) and state arrays (updated in
-    place): integral (B, 4), theta (B, 4, N_SETS), observer z (B, 4), c, M_p (B, 4, 4),
-    r_p, Xd_last (B, 4). Unused ones are zero placeholders."""
+    def loop_meta(self) -> tuple[int, ...]:
+        """The family's int flags for its compiled law (e.g. observer on/off)."""
+        return (0,)
 
-    family: int
-    use_observer: bool
-    use_fuzzy: bool
-    gk: Array
-    integral: Array
-    theta: Array
-    z: Array
-    c: Array
-    M_p: Array
-    r_p: Array
-    Xd_last: Array
+    def loop_done(self) -> None:
+        """Told that the compiled loop advanced the state of ``loop_spec``: copies it back."""
+        fam, buf = self.FAMILY, getattr(self, "_loop_buf", None)
+        if fam is not None and buf is not None:
+            fam.layout.unpack(buf, self.loop_state())

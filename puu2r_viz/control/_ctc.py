@@ -6,11 +6,13 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from . import _defaults as D
-from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
+from ._base import Array, Axis, Controller, Gains, Reference
 from ._common import as_inputs, raise_if_outside
+from ._family import Family, StateLayout, gain
+from ._kernels import _force, _nominal
 
 
 @dataclass(frozen=True)
@@ -19,10 +21,44 @@ class CTCGains(Gains):
 
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ("kp", "kd")
 
-    kp: Axis = D.CTC_KP
+    kp: Axis = gain(D.CTC_KP, "1/s^2")
     """Stiffness of the error dynamics (1/s^2); wn^2."""
-    kd: Axis = D.CTC_KD
+    kd: Axis = gain(D.CTC_KD, "1/s")
     """Damping of the error dynamics (1/s); 2 zeta wn."""
+
+
+@njit(cache=True)
+def ctc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, a, F, E):
+    """Computed torque for scenario b on its nominal M, C Xd (CV), G; a (4,) work."""
+    for i in range(4):
+        e = rX[i] - X[i]
+        a[i] = rXdd[i] + gk[1, b, i] * (rXd[i] - Xd[i]) + gk[0, b, i] * e
+        E[i] = e
+    _force(M, a, CV, G, F)
+
+
+@njit(cache=True)
+def ctc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
+    """Computed torque. gk (2, B, 4): kp, kd. out (2, B, 4): F, e."""
+    B = X.shape[0]
+    M, CV, G = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4))
+    res = _nominal(P, X, Xd, Xd, M, CV, G)
+    if res[0] >= 0:
+        return res
+    a = np.empty(4)
+    for b in range(B):
+        ctc_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a, out[0, b],
+                out[1, b])
+    return res
+
+
+@njit
+def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+    """``ctc_law`` in the family contract (``_family``); stateless, w (4,) its work."""
+    ctc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, w[0:4], F, E)
+
+
+FAMILY = Family("ctc", _loop_law, StateLayout(), n_work=4)
 
 
 class CTC(Controller):
@@ -36,6 +72,7 @@ class CTC(Controller):
     label: ClassVar[str] = "Computed torque"
     gains_type: ClassVar[type[Gains]] = CTCGains
     KERNEL_GAINS: ClassVar[tuple[str, ...]] = ("kp", "kd")
+    FAMILY: ClassVar[Family] = FAMILY
 
     def reset(self, X: Array, Xdot: Array) -> None:
         self._diag: dict[str, Array] = {}
@@ -44,7 +81,7 @@ class CTC(Controller):
         X, Xdot, rX, rXd, rXdd = as_inputs(self.batch, X, Xdot, ref)
         out = np.empty((2, self.batch, 4))
         raise_if_outside(self.nominal, X,
-                         K.ctc_step(self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, out))
+                         ctc_step(self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, out))
         F, e = out
         self._diag = {"e": e}
         return F
@@ -52,5 +89,3 @@ class CTC(Controller):
     def diagnostics(self) -> dict[str, Array]:
         return dict(self._diag)
 
-    def loop_spec(self) -> LoopSpec | None:
-        return self._loop_arrays(K.FAM_CTC, CTC)

@@ -1,18 +1,17 @@
-"""Numba kernels of every control law: the only implementation of the laws' arithmetic.
+"""Numba helpers the control laws share: the nominal model at the measured state, the
+computed-torque force, sig(x)^g, the fuzzy firing strengths, the disturbance observer.
 
-One kernel per controller family (PID, CTC, SMC, the terminal sliding family) loops over
-the batch of B scenarios, evaluates the nominal model in-kernel (``model._kernels``) and
-writes the force and the diagnostics into ``out`` (n, B, 4), a block the Python class
-allocates once per step (so nothing it hands out is ever overwritten later). Gains come
-packed as ``gk`` (n_fields, B, 4), in the order of the class's ``KERNEL_GAINS``. The laws
-are derived in the docstrings of ``_pid``, ``_ctc``, ``_smc``, ``_aftsmco``, ``_fuzzy``
-and ``_observer``; units are SI throughout (m, rad, s, N, N m).
+Each family's own law lives in its module (``_pid``, ``_ctc``, ``_smc``, ``_aftsmco``,
+``_sta``, ``_adrc``): a batch kernel ``*_step`` over the B scenarios (the Python path)
+and a per-scenario law in the family contract (``_family``, the compiled loop). Gains come
+packed as ``gk`` (n_fields, B, 4), in the order of the class's ``KERNEL_GAINS``; units are
+SI throughout (m, rad, s, N, N m).
 
 Model kernels return ``(bad, status, detail)``: bad is the first scenario whose measured
 pose is outside the workspace (kernel status != 0), or -1; the state is then untouched.
-
-All helpers live in this one file on purpose: numba's on-disk cache of a function is
-invalidated by a change of that function's own file only.
+numba's on-disk cache of a function is invalidated by a change of that function's own file
+only: the compiled loop's name carries a hash of this file and the family's
+(``Family.version``), so a change here recompiles it.
 """
 
 from __future__ import annotations
@@ -27,10 +26,6 @@ N_SETS = 7
 
 UNIT = np.linspace(-1.0, 1.0, N_SETS)
 """Fuzzy set centres for a unit range: a_j = range * UNIT[j]."""
-
-FAM_PID, FAM_CTC, FAM_SMC, FAM_TERMINAL = 0, 1, 2, 3
-"""Control-law families of the compiled loop (``sim._loop``): which ``*_law`` a step calls."""
-
 
 # ---------------------------------------------------------------- shared helpers
 
@@ -90,100 +85,6 @@ def _force(M, a, CV, G, F):
         for j in range(4):
             acc += M[i, j] * a[j]
         F[i] = acc + CV[i] + G[i]
-
-
-# ---------------------------------------------------------------- PID, CTC, SMC
-# Each law exists once, for one scenario b (``*_law``); the batch kernels loop over it and
-# the simulator's compiled loop (``sim._loop``) calls it inside its step.
-
-@njit(cache=True)
-def pid_law(gk, b, X, Xd, rX, rXd, dt, integral, F, E, integral_out):
-    """PID for scenario b: gk (3, B, 4) kp, ki, kd; rows (4,); integral_out may be integral."""
-    for i in range(4):
-        e = rX[i] - X[i]
-        integ = integral[i] + gk[1, b, i] * e * dt
-        F[i] = gk[0, b, i] * e + integ + gk[2, b, i] * (rXd[i] - Xd[i])
-        E[i] = e
-        integral_out[i] = integ
-
-
-@njit(cache=True)
-def pid_step(gk, X, Xd, rX, rXd, dt, integral, out):
-    """PID. gk (3, B, 4): kp, ki, kd. integral (B, 4) the state before the step (N, N m).
-
-    out (3, B, 4): F, e, the integral after the step (F uses the latter: forward Euler).
-    """
-    for b in range(X.shape[0]):
-        pid_law(gk, b, X[b], Xd[b], rX[b], rXd[b], dt, integral[b], out[0, b], out[1, b],
-                out[2, b])
-
-
-@njit(cache=True)
-def ctc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, a, F, E):
-    """Computed torque for scenario b on its nominal M, C Xd (CV), G; a (4,) work."""
-    for i in range(4):
-        e = rX[i] - X[i]
-        a[i] = rXdd[i] + gk[1, b, i] * (rXd[i] - Xd[i]) + gk[0, b, i] * e
-        E[i] = e
-    _force(M, a, CV, G, F)
-
-
-@njit(cache=True)
-def ctc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
-    """Computed torque. gk (2, B, 4): kp, kd. out (2, B, 4): F, e."""
-    B = X.shape[0]
-    M, CV, G = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4))
-    res = _nominal(P, X, Xd, Xd, M, CV, G)
-    if res[0] >= 0:
-        return res
-    a = np.empty(4)
-    for b in range(B):
-        ctc_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a, out[0, b],
-                out[1, b])
-    return res
-
-
-@njit(cache=True)
-def smc_v(gk, b, X, rX, rXd, v):
-    """v = rXd + lam e (4,), the velocity SMC's C^ multiplies (for ``smc_law``'s CV)."""
-    for i in range(4):
-        v[i] = rXd[i] + gk[0, b, i] * (rX[i] - X[i])
-
-
-@njit(cache=True)
-def smc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, a, F, E, S, SW):
-    """Classical SMC for scenario b on its nominal M, CV = C^(X, Xd) v with v of
-    ``smc_v``, G; a (4,) work."""
-    for i in range(4):
-        lam, k, width = gk[0, b, i], gk[1, b, i], gk[2, b, i]
-        e = rX[i] - X[i]
-        ed = rXd[i] - Xd[i]
-        s = ed + lam * e
-        sw = min(max(s / width, -1.0), 1.0) if width > 0.0 else np.sign(s)
-        a[i] = rXdd[i] + lam * ed
-        E[i] = e
-        S[i] = s
-        SW[i] = k * sw
-    _force(M, a, CV, G, F)
-    for i in range(4):
-        F[i] += SW[i]
-
-
-@njit(cache=True)
-def smc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
-    """Classical SMC. gk (3, B, 4): lam, k, boundary. out (4, B, 4): F, e, s, switching."""
-    B = X.shape[0]
-    M, CV, G, V = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
-    for b in range(B):
-        smc_v(gk, b, X[b], rX[b], rXd[b], V[b])
-    res = _nominal(P, X, Xd, V, M, CV, G)
-    if res[0] >= 0:
-        return res
-    a = np.empty(4)
-    for b in range(B):
-        smc_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a,
-                out[0, b], out[1, b], out[2, b], out[3, b])
-    return res
 
 
 # ---------------------------------------------------------------- fuzzy gain
@@ -291,92 +192,3 @@ def observer_update(z, c, M_p, r_p, F, dt):
     y = np.empty(4)
     for b in range(z.shape[0]):
         observer_update_one(z[b], c[b], M_p[b], r_p[b], F[b], dt, v, y)
-
-
-# ---------------------------------------------------------------- terminal sliding family
-
-@njit(cache=True)
-def terminal_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
-                 z, c, M_p, r_p, Xd_last, xi, a, CXd_G, F, E, S, F_sw, U, D):
-    """TSM, TSMO, AFTSMCO for scenario b on its nominal M, CV = C Xd, G (see
-    ``terminal_step``).
-
-    Rows (4,) and this scenario's state: theta (4, N_SETS), z (4,), c, M_p (4, 4), r_p,
-    Xd_last (4,); xi (N_SETS,), a, CXd_G (4,) work.
-    """
-    if use_observer:
-        observer_estimate_one(z, c, Xd, D)
-    else:
-        D[:] = 0.0
-    for i in range(4):
-        k1, g1, k2, g2, ks = gk[0, b, i], gk[1, b, i], gk[2, b, i], gk[3, b, i], gk[4, b, i]
-        e = rX[i] - X[i]
-        ed = rXd[i] - Xd[i]
-        s = e + k1 * _sig(e, g1) + k2 * _sig(ed, g2)
-        if use_fuzzy:
-            _firing_one(s, gk[7, b, i], xi)
-            u = _output_one(theta[i], xi)
-            step = gk[9, b, i] * s * dt  # thetadot = gamma s xi, projected on |theta| <= max
-            bound = gk[8, b, i]
-            for j in range(N_SETS):
-                theta[i, j] = min(max(theta[i, j] + step * xi[j], -bound), bound)
-        else:
-            phi = gk[6, b, i]
-            u = gk[5, b, i] * (np.tanh(s / phi) if phi > 0.0 else np.sign(s))
-        # equivalent control, nonsingular form: every exponent here is positive
-        gain_e = 1.0 + k1 * g1 * abs(e) ** (g1 - 1.0)
-        a[i] = rXdd[i] + gain_e * _sig(ed, 2.0 - g2) / (k2 * g2) + ks * s
-        E[i] = e
-        S[i] = s
-        U[i] = u
-        Xd_last[i] = Xd[i]
-    for i in range(4):
-        sw = 0.0
-        acc = 0.0
-        cxg = G[i] + CV[i]
-        for j in range(4):
-            sw += M[i, j] * U[j]
-            acc += M[i, j] * a[j]
-        CXd_G[i] = cxg
-        F_sw[i] = sw
-        F[i] = acc + sw + cxg - D[i]
-    if use_observer:
-        _observer_prepare_one(M, CXd_G, D, M_p, r_p)
-
-
-@njit(cache=True)
-def terminal_step(P, gk, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, theta,
-                  z, c, M_p, r_p, Xd_last, out):
-    """TSM, TSMO, AFTSMCO (see ``_aftsmco``): F = M^ (Xddot_eq + ks s + u_f) + C^ Xdot + G^ - dhat.
-
-    gk (10, B, 4): k1, g1, k2, g2, ks, k_switch, phi, fuzzy_range, theta_max, gamma.
-    use_fuzzy: u_f from the fuzzy consequents theta (B, 4, N_SETS), adapted in place;
-    else u_f = k_switch sign(s) (tanh(s / phi) for phi > 0). use_observer: dhat from the
-    observer state z (B, 4), c (B, 4, 4), and this step's M^, r kept in M_p, r_p for
-    ``observer_update``; else dhat = 0 (the observer arrays are not read).
-    Xd_last (B, 4) receives Xd. out (6, B, 4): F, e, s, switching = M^ u_f, u_f, dhat.
-    """
-    B = X.shape[0]
-    M, CV, G = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4))
-    res = _nominal(P, X, Xd, Xd, M, CV, G)
-    if res[0] >= 0:
-        return res
-    xi = np.empty(N_SETS)
-    a = np.empty(4)
-    CXd_G = np.empty(4)
-    no_theta = np.zeros((4, N_SETS))
-    no_vec = np.zeros(4)
-    no_mat = np.zeros((4, 4))
-    for b in range(B):
-        th = theta[b] if use_fuzzy else no_theta
-        if use_observer:
-            terminal_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
-                         use_observer, use_fuzzy, th, z[b], c[b], M_p[b], r_p[b],
-                         Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
-                         out[4, b], out[5, b])
-        else:
-            terminal_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], dt,
-                         use_observer, use_fuzzy, th, no_vec, no_mat, no_mat, no_vec,
-                         Xd_last[b], xi, a, CXd_G, out[0, b], out[1, b], out[2, b], out[3, b],
-                         out[4, b], out[5, b])
-    return res

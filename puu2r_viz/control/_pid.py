@@ -6,11 +6,12 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from . import _defaults as D
-from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
+from ._base import Array, Axis, Controller, Gains, Reference
 from ._common import as_inputs, nominal_terms
+from ._family import Family, StateLayout, gain
 
 
 @dataclass(frozen=True)
@@ -19,15 +20,47 @@ class PIDGains(Gains):
 
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ("kp", "ki", "kd")
 
-    kp: Axis = D.PID_KP
+    kp: Axis = gain(D.PID_KP, "N/m, N m/rad")
     """Proportional gain (N/m, N/m, N/m, N m/rad)."""
-    ki: Axis = D.PID_KI
+    ki: Axis = gain(D.PID_KI, "N/(m s), N m/(rad s)")
     """Integral gain (N/(m s), ..., N m/(rad s))."""
-    kd: Axis = D.PID_KD
+    kd: Axis = gain(D.PID_KD, "N s/m, N m s/rad")
     """Derivative gain (N s/m, ..., N m s/rad)."""
-    preload_gravity: bool = True
+    preload_gravity: bool = gain(True, "", "fixed")
     """Start the integral term at the nominal gravity force G^(X0) of the start pose, as a
     robot that was holding its pose before the run would; False starts it at 0."""
+
+
+@njit(cache=True)
+def pid_law(gk, b, X, Xd, rX, rXd, dt, integral, F, E, integral_out):
+    """PID for scenario b: gk (3, B, 4) kp, ki, kd; rows (4,); integral_out may be integral."""
+    for i in range(4):
+        e = rX[i] - X[i]
+        integ = integral[i] + gk[1, b, i] * e * dt
+        F[i] = gk[0, b, i] * e + integ + gk[2, b, i] * (rXd[i] - Xd[i])
+        E[i] = e
+        integral_out[i] = integ
+
+
+@njit(cache=True)
+def pid_step(gk, X, Xd, rX, rXd, dt, integral, out):
+    """PID. gk (3, B, 4): kp, ki, kd. integral (B, 4) the state before the step (N, N m).
+
+    out (3, B, 4): F, e, the integral after the step (F uses the latter: forward Euler).
+    """
+    for b in range(X.shape[0]):
+        pid_law(gk, b, X[b], Xd[b], rX[b], rXd[b], dt, integral[b], out[0, b], out[1, b],
+                out[2, b])
+
+
+@njit
+def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+    """``pid_law`` in the family contract (``_family``): st = the integral (4,)."""
+    integral = st[0:4]
+    pid_law(gk, b, X, Xd, rX, rXd, dt, integral, F, E, integral)
+
+
+FAMILY = Family("pid", _loop_law, StateLayout((("integral", (4,)),)), uses_model=False)
 
 
 class PID(Controller):
@@ -42,6 +75,7 @@ class PID(Controller):
     label: ClassVar[str] = "PID"
     gains_type: ClassVar[type[Gains]] = PIDGains
     KERNEL_GAINS: ClassVar[tuple[str, ...]] = ("kp", "ki", "kd")
+    FAMILY: ClassVar[Family] = FAMILY
 
     def reset(self, X: Array, Xdot: Array) -> None:
         X = np.asarray(X, dtype=float).reshape(self.batch, 4)
@@ -54,14 +88,13 @@ class PID(Controller):
     def step(self, t: float, X: Array, Xdot: Array, ref: Reference, dt: float) -> Array:
         X, Xdot, rX, rXd, _ = as_inputs(self.batch, X, Xdot, ref)
         out = np.empty((3, self.batch, 4))
-        K.pid_step(self._gk, X, Xdot, rX, rXd, dt, self.integral, out)
-        F, e, self.integral = out
-        self._diag = {"e": e, "integral": self.integral}
+        pid_step(self._gk, X, Xdot, rX, rXd, dt, self.integral, out)
+        F, e, self.integral[...] = out
+        self._diag = {"e": e, "integral": out[2]}
         return F
 
     def diagnostics(self) -> dict[str, Array]:
         return dict(self._diag)
 
-    def loop_spec(self) -> LoopSpec | None:
-        self.integral = np.ascontiguousarray(self.integral, dtype=float)
-        return self._loop_arrays(K.FAM_PID, PID, integral=self.integral)
+    def loop_state(self) -> dict[str, Array]:
+        return {"integral": self.integral}

@@ -6,11 +6,13 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from . import _defaults as D
-from . import _kernels as K
-from ._base import Array, Axis, Controller, Gains, LoopSpec, Reference
+from ._base import Array, Axis, Controller, Gains, Reference
 from ._common import as_inputs, raise_if_outside
+from ._family import Family, StateLayout, gain
+from ._kernels import _force, _nominal
 
 
 @dataclass(frozen=True)
@@ -19,13 +21,65 @@ class SMCGains(Gains):
 
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ("lam", "k", "boundary")
 
-    lam: Axis = D.SMC_LAM
+    lam: Axis = gain(D.SMC_LAM, "1/s")
     """Surface slope Lambda in s = edot + Lambda e (1/s)."""
-    k: Axis = D.SMC_K
+    k: Axis = gain(D.SMC_K, "N, N m")
     """Switching gain K (N, N, N, N m)."""
-    boundary: Axis = 0.0
+    boundary: Axis = gain(0.0, "m/s, rad/s", slider=(0.0, 0.1, 0.001))
     """0: the classical discontinuous sign(s) (chatters, on purpose); > 0: sat(s / boundary),
     a boundary layer of that width (m/s, rad/s), the ablation."""
+
+
+@njit(cache=True)
+def smc_v(gk, b, X, Xd, rX, rXd, v):
+    """v = rXd + lam e (4,), the velocity SMC's C^ multiplies (for ``smc_law``'s CV)."""
+    for i in range(4):
+        v[i] = rXd[i] + gk[0, b, i] * (rX[i] - X[i])
+
+
+@njit(cache=True)
+def smc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, a, F, E, S, SW):
+    """Classical SMC for scenario b on its nominal M, CV = C^(X, Xd) v with v of
+    ``smc_v``, G; a (4,) work."""
+    for i in range(4):
+        lam, k, width = gk[0, b, i], gk[1, b, i], gk[2, b, i]
+        e = rX[i] - X[i]
+        ed = rXd[i] - Xd[i]
+        s = ed + lam * e
+        sw = min(max(s / width, -1.0), 1.0) if width > 0.0 else np.sign(s)
+        a[i] = rXdd[i] + lam * ed
+        E[i] = e
+        S[i] = s
+        SW[i] = k * sw
+    _force(M, a, CV, G, F)
+    for i in range(4):
+        F[i] += SW[i]
+
+
+@njit(cache=True)
+def smc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
+    """Classical SMC. gk (3, B, 4): lam, k, boundary. out (4, B, 4): F, e, s, switching."""
+    B = X.shape[0]
+    M, CV, G, V = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
+    for b in range(B):
+        smc_v(gk, b, X[b], Xd[b], rX[b], rXd[b], V[b])
+    res = _nominal(P, X, Xd, V, M, CV, G)
+    if res[0] >= 0:
+        return res
+    a = np.empty(4)
+    for b in range(B):
+        smc_law(gk, b, M[b], CV[b], G[b], X[b], Xd[b], rX[b], rXd[b], rXdd[b], a,
+                out[0, b], out[1, b], out[2, b], out[3, b])
+    return res
+
+
+@njit
+def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+    """``smc_law`` in the family contract (``_family``); stateless, w (8,) its work."""
+    smc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, w[0:4], F, E, w[4:8], SW)
+
+
+FAMILY = Family("smc", _loop_law, StateLayout(), n_work=8, velocity=smc_v)
 
 
 class SMC(Controller):
@@ -41,6 +95,7 @@ class SMC(Controller):
     label: ClassVar[str] = "SMC"
     gains_type: ClassVar[type[Gains]] = SMCGains
     KERNEL_GAINS: ClassVar[tuple[str, ...]] = ("lam", "k", "boundary")
+    FAMILY: ClassVar[Family] = FAMILY
 
     def reset(self, X: Array, Xdot: Array) -> None:
         self._diag: dict[str, Array] = {}
@@ -49,7 +104,7 @@ class SMC(Controller):
         X, Xdot, rX, rXd, rXdd = as_inputs(self.batch, X, Xdot, ref)
         out = np.empty((4, self.batch, 4))
         raise_if_outside(self.nominal, X,
-                         K.smc_step(self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, out))
+                         smc_step(self.nominal.vector, self._gk, X, Xdot, rX, rXd, rXdd, out))
         F, e, s, u_sw = out
         self._diag = {"e": e, "s": s, "switching": u_sw}
         return F
@@ -58,5 +113,3 @@ class SMC(Controller):
         """'e', 's' (m/s, rad/s) and 'switching' = K sign(s) (N, N m)."""
         return dict(self._diag)
 
-    def loop_spec(self) -> LoopSpec | None:
-        return self._loop_arrays(K.FAM_SMC, SMC)

@@ -1,8 +1,8 @@
 """The closed loop compiled: a chunk of control steps of every scenario in one numba call.
 
 Per scenario and step (the order of ``Simulator``'s Python path, which it equals):
-measurement noise, the control law of a built-in controller (``control._kernels``'s
-``*_law``, on the nominal model at the measured state), the plant (``_plant.plant_one``:
+measurement noise, the control law of a built-in controller (its family's compiled law,
+``control.Family``, on the nominal model at the measured state), the plant (``_plant.plant_one``:
 J^-T F, saturation, RK4 with the disturbance, stop checks), the observer update with the
 applied force, the history row, the disturbance noise filter. Python runs between chunks
 only: it samples the reference and the deterministic disturbance of the chunk (one
@@ -10,6 +10,11 @@ vectorised call each), draws each scenario's random numbers from its own generat
 turns new stops into reasons. Scenarios are independent within a chunk, so the loop runs
 scenario by scenario (over both cores with ``prange`` for large batches); a scenario that
 stops early has its remaining rows of the chunk filled with its frozen state.
+
+The loop is compiled once per controller family (``loop_kernels``): a copy of the
+template functions below whose globals hold that family's law, so a run compiles only the
+families it uses and the controller's gains, flags and state reach the loop as three
+arrays (``control.LoopSpec``).
 
 History rows go into the simulator's ring buffer ``hist`` (N_FIELDS, B, capacity, 4) in the
 order of ``HISTORY_FIELDS`` (each scenario's steps contiguous: a batch writes streams, not
@@ -19,26 +24,15 @@ scattered lines).
 from __future__ import annotations
 
 import math
+import types
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numba import njit, prange
 
-from ..control._kernels import (
-    FAM_CTC,
-    FAM_PID,
-    FAM_SMC,
-    N_SETS,
-    ctc_law,
-    model_scratch,
-    nominal_known,
-    nominal_one,
-    observer_update_one,
-    pid_law,
-    smc_law,
-    smc_v,
-    terminal_law,
-)
-from ..model._kernels import copy1, kin_lite
+from ..control._kernels import model_scratch, nominal_known, nominal_one
+from ..model._kernels import kin_lite
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
 from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
@@ -46,16 +40,27 @@ from ._plant import plant_one, plant_scratch
 H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
 """Rows of ``hist``, in the order of ``HISTORY_FIELDS``."""
 
+LAW: Any = None
+VELOCITY: Any = None
+APPLIED: Any = None
+SCENARIO: Any = None
+USES_MODEL = True
+N_WORK = 1
+"""The family's pieces: each family's copy of the loop (``loop_kernels``) has its own
+globals with its law, velocity, applied hook, model flag and work size, and its
+``_scenario``; this module's own functions are the templates, never compiled."""
 
-@njit(cache=True)
-def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
-              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
-              dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn,
-              X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap):
+
+def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
+              cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise,
+              dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0,
+              cap):
     """Steps 0..K-1 of scenario b while it runs; returns the steps taken (the stopping one
     included). share: the measured pose is the true one and the nominal model has the
     plant's geometry, so the kinematics of X (computed once at the end of each step) serve
-    the controller, J^-T F and the first RK4 stage alike."""
+    the controller, J^-T F and the first RK4 stage alike. The family's pieces are the
+    globals LAW, VELOCITY, APPLIED, USES_MODEL, N_WORK of this function's copy
+    (``loop_kernels``)."""
     S = Fd_det.shape[1]
     meas_noisy = meas_rn.shape[0] > 0
     dist_noisy = dist_rn.shape[0] > 0
@@ -63,10 +68,9 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
     ps = plant_scratch()
     M, CV, G, V = np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4)
     Xm, Xdm = np.empty(4), np.empty(4)
-    Fc, E, Sv, SW, U, D = (np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4),
-                           np.empty(4))
-    a, v, y, CXd_G = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    xi = np.empty(N_SETS)
+    Fc, E, SW, D = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    w = np.empty(N_WORK)
+    st = cstate[b]
     Fdb = np.empty((S, 3, 4))
     Xo, Xdo, qn, err = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     sq = math.sqrt(1.0 - da * da)
@@ -94,31 +98,20 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
         SW[:] = 0.0
         D[:] = 0.0
         ok = True
-        if fam == FAM_PID:
-            pid_law(gk, b, Xm, Xdm, rX[j], rXd[j], dt, integral[b], Fc, E, integral[b])
-        else:
-            if fam == FAM_SMC:
-                smc_v(gk, b, Xm, rX[j], rXd[j], V)
-            else:
-                copy1(V, Xdm)
+        if USES_MODEL:
+            VELOCITY(gk, b, Xm, Xdm, rX[j], rXd[j], V)
             if share:
-                st, de = known, 0.0
-                if st == ST_OK:
+                st_, de = known, 0.0
+                if st_ == ST_OK:
                     nominal_known(Pn, Xm, Xdm, V, M, CV, G, kin)
             else:
-                st, de = nominal_one(Pn, Xm, Xdm, V, M, CV, G, ws)
-            if st != ST_OK:
+                st_, de = nominal_one(Pn, Xm, Xdm, V, M, CV, G, ws)
+            if st_ != ST_OK:
                 status[b] = ST_MEASURED_OUTSIDE
                 detail[b] = de
                 ok = False
-            elif fam == FAM_CTC:
-                ctc_law(gk, b, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], a, Fc, E)
-            elif fam == FAM_SMC:
-                smc_law(gk, b, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], a, Fc, E, Sv, SW)
-            else:
-                terminal_law(gk, b, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], dt, use_obs,
-                             use_fuzzy, theta[b], z[b], c[b], M_p[b], r_p[b], Xd_last[b], xi, a,
-                             CXd_G, Fc, E, Sv, SW, U, D)
+        if ok:
+            LAW(gk, b, meta, st, w, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], dt, Fc, E, D, SW)
         tau[b, :] = 0.0
         Fapp[b, :] = 0.0
         sat[b, :] = False
@@ -126,8 +119,8 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
                   max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
                   b, ps, known, not meas_noisy)
         known = ST_OK
-        if ok and use_obs:
-            observer_update_one(z[b], c[b], M_p[b], r_p[b], Fapp[b], dt, v, y)
+        if ok:
+            APPLIED(gk, b, meta, st, w, Fapp[b], dt)
         row = (pos0 + j) % cap
         for k in range(4):
             hist[H_REF, b, row, k] = rX[j, k]
@@ -177,25 +170,22 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd
                 dnoise[b, k] = da * dnoise[b, k] + sq * dist_rn[b, j, k]
 
 
-@njit(cache=True)
-def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
-              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
-              Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
-              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
+def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta, cstate,
+              rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da,
+              dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
     scenario stopped). Arrays are the simulator's and the controller's state, in place.
+    One copy per controller family (``loop_kernels``).
 
     Args:
         K: steps in this chunk (``run_chunk_parallel``: the same over numba's threads).
         share: no measurement noise and the nominal geometry is the plants' (the
             kinematics of each state are then computed once per step, see ``_scenario``).
-        fam, use_obs, use_fuzzy: the controller family (``control._kernels.FAM_*``) and,
-            for the terminal family, its observer and fuzzy flags.
         Pn: (13,) nominal parameter vector; P (B, 13) the true plants'.
         visc, coul, limit: (B,) friction (N s/m, N) and force limits (N).
         max_pos, max_ang: divergence limits (m, rad). dt: control period; h: RK4 step (s).
-        gk, integral, theta, z, c, M_p, r_p, Xd_last: the controller's packed gains and
-            state (``Controller.loop_spec``).
+        gk, meta, cstate: the controller's packed gains (n, B, 4), int flags (m,) and
+            state (B, n_state) (``control.LoopSpec``).
         rX, rXd, rXdd: (K, 4) reference of each step. Fd_det: (K, S, 3, 4) the
             deterministic disturbance at the RK4 stage times of each step; dscale (B,)
             each scenario's factor on its whole F_d (``PlantConfig.disturbance_scale``).
@@ -209,29 +199,26 @@ def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_p
         steps: (B,) int64 output, the steps each scenario took while running (its stopping
             step included).
     """
-    args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
-            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, dscale,
-            noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat,
-            status, detail, hist, hsat, pos0, cap)
     for b in range(X.shape[0]):
-        steps[b] = _scenario(b, *args)
+        steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
+                            gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
+                            noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
+                            Fapp, sat, status, detail, hist, hsat, pos0, cap)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 
 
-@njit(cache=True, parallel=True)
-def run_chunk_parallel(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
-              max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
-              Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
-              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
+def run_chunk_parallel(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
+                       cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn,
+                       dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail,
+                       hist, hsat, pos0, cap, steps):
     """``run_chunk`` with the scenarios spread over numba's threads (a separate entry point,
     so that a single run never loads the threading layer)."""
-    args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
-            h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, dscale,
-            noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat,
-            status, detail, hist, hsat, pos0, cap)
     for b in prange(X.shape[0]):
-        steps[b] = _scenario(b, *args)
+        steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
+                            gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
+                            noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
+                            Fapp, sat, status, detail, hist, hsat, pos0, cap)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 
@@ -249,3 +236,31 @@ def _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status,
             _frozen_rows(b, steps[b], n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q,
                          hist, hsat, pos0, cap)
     return n
+
+
+_KERNELS: dict[tuple[str, str], tuple[Callable[..., Any], Callable[..., Any]]] = {}
+
+
+def _copy(fn: Callable[..., Any], glob: dict[str, Any], name: str) -> Callable[..., Any]:
+    """``fn`` with its own globals and name (numba's cache file is named after it)."""
+    out = types.FunctionType(fn.__code__, glob, name, fn.__defaults__, fn.__closure__)
+    out.__qualname__ = name
+    out.__doc__ = fn.__doc__
+    return out
+
+
+def loop_kernels(family: Any) -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """(run_chunk, run_chunk_parallel) compiled for one controller family
+    (``control.Family``): ``_scenario`` with the family's law as globals, so a run compiles
+    the families it uses only; cached on disk per family and source version."""
+    key = (family.name, family.version)
+    if key not in _KERNELS:
+        tag = f"{family.name}_{family.version}"
+        glob = dict(globals(), LAW=family.law, VELOCITY=family.velocity,
+                    APPLIED=family.applied, USES_MODEL=bool(family.uses_model),
+                    N_WORK=max(int(family.n_work), 1))
+        glob["SCENARIO"] = njit(cache=True)(_copy(_scenario, glob, f"_scenario__{tag}"))
+        _KERNELS[key] = (njit(cache=True)(_copy(run_chunk, glob, f"run_chunk__{tag}")),
+                         njit(cache=True, parallel=True)(
+                             _copy(run_chunk_parallel, glob, f"run_chunk_parallel__{tag}")))
+    return _KERNELS[key]

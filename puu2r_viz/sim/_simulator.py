@@ -32,7 +32,7 @@ from ..model._layout import P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W
 from ..model._status import ST_CONTROLLER, ST_OK
 from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
-from ._loop import PARALLEL_FROM, run_chunk, run_chunk_parallel
+from ._loop import PARALLEL_FROM, loop_kernels
 from ._python_path import python_period
 from ._stops import StopReason, stop_reason
 from ._trajectory import Trajectory, check_trajectory
@@ -477,16 +477,15 @@ class Simulator:
         pos0 = h.count % h.capacity
         steps = np.zeros(B, dtype=np.int64)
         share = not self._noisy and self._same_geometry
-        kernel = run_chunk_parallel if B >= PARALLEL_FROM else run_chunk
-        n = kernel(K, share, spec.family, spec.use_observer, spec.use_fuzzy,
-                      self.nominal.vector, self._P, self._visc, self._coul, self._limit,
-                      cfg.max_position_error, cfg.max_angle_error, dt, dt / nsub, spec.gk,
-                      spec.integral, spec.theta, spec.z, spec.c, spec.M_p, spec.r_p,
-                      spec.Xd_last, rX, rXd, rXdd, Fd_det, self._dscale, self._noise_pos,
-                      self._noise_vel,
-                      meas_rn, dist.noise_state, dist.noise_std, dist.pole, dist_rn, self.X,
-                      self.Xdot, self.q, self.tau, self.F, self.saturated, self.status,
-                      self._detail, h.block, h.sat_block, pos0, h.capacity, steps)
+        serial, parallel = loop_kernels(spec.family)
+        kernel = parallel if B >= PARALLEL_FROM else serial
+        n = kernel(K, share, self.nominal.vector, self._P, self._visc, self._coul, self._limit,
+                   cfg.max_position_error, cfg.max_angle_error, dt, dt / nsub, spec.gk,
+                   spec.meta, spec.state, rX, rXd, rXdd, Fd_det, self._dscale,
+                   self._noise_pos, self._noise_vel, meas_rn, dist.noise_state,
+                   dist.noise_std, dist.pole, dist_rn, self.X, self.Xdot, self.q, self.tau,
+                   self.F, self.saturated, self.status, self._detail, h.block, h.sat_block,
+                   pos0, h.capacity, steps)
         self.controller.loop_done()
         h.t[(pos0 + np.arange(n)) % h.capacity] = times[:n]
         h.count += n

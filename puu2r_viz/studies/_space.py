@@ -1,14 +1,16 @@
 """Search spaces of the tuning: the same shape for every family.
 
 Built from a preset's gains (its centre) by one rule, for every field of the family's gains
-dataclass:
-- a gain (per-axis tuple or number) with a non-zero default: one log-scaled factor over two
-  decades either side of the default, gain = default * 10^u with u in [-2, 2] (the
-  per-axis ratios, which carry the mass scaling, are kept);
-- the terminal exponents: g2 in [1.05, 1.95] (valid range 1 < g2 < 2) and g1 = g2 + d with
-  d in [0.05, 2] (valid range g1 > g2), the same on every axis;
-- AFTSMCO's theta_max as the ratio theta_max / theta0 in [1, 100] (log; valid: >= 1);
-- a field whose default is 0 (the sign SMC's boundary layer, a removed ks) and flags
+dataclass, from the field's meaning (``control.GainMeta``, declared on the field):
+- 'log' (every gain but those below): one log-scaled factor, gain = centre * 10^u with u
+  over the field's decades (two either side; the per-axis ratios, which carry the mass
+  scaling, are kept);
+- 'linear': the value over its range, the same on every axis (the terminal exponent g2 in
+  [1.05, 1.95], valid range 1 < g2 < 2);
+- 'offset': the field = another + d (g1 = g2 + d, d in [0.05, 2]: valid range g1 > g2);
+- 'ratio': the field = another x r, r log-scaled (AFTSMCO's theta_max = theta0 x r, r in
+  [1, 100]: valid range >= 1);
+- a gain that is 0 in the centre (the sign SMC's boundary layer, a removed ks) and flags
   (PID's gravity preload) stay fixed.
 """
 
@@ -20,19 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from ..control import CONTROLLERS, Gains, get_preset
-
-U_RANGE = 2.0
-"""Decades either side of the default."""
-G2_RANGE = (1.05, 1.95)
-G1_GAP_RANGE = (0.05, 2.0)
-THETA_RATIO_RANGE = (1.0, 100.0)
+from ..control import CONTROLLERS, Gains, gain_meta, get_preset
 
 
 @dataclass(frozen=True)
 class Param:
     """One search dimension: ``name`` in [low, high] (log-uniform if ``log``) and what it
-    sets: kind 'scale' (field = centre * 10^u), 'g2', 'g1_gap' or 'theta_ratio'."""
+    sets: kind 'scale' (field = centre * 10^u), 'linear' (field = value, all axes),
+    'offset' (field = ``of`` + d) or 'ratio' (field = ``of`` x r)."""
 
     name: str
     field: str
@@ -41,15 +38,17 @@ class Param:
     high: float
     log: bool = False
     centre: float = 0.0
+    of: str = ""
 
     def describe(self) -> str:
+        rng = f"[{self.low:g}, {self.high:g}]"
         if self.kind == "scale":
-            return f"{self.field}: default x 10^u, u in [{self.low:g}, {self.high:g}]"
-        if self.kind == "g2":
-            return f"g2 in [{self.low:g}, {self.high:g}] (all axes)"
-        if self.kind == "g1_gap":
-            return f"g1 = g2 + d, d in [{self.low:g}, {self.high:g}] (all axes)"
-        return f"theta_max = theta0 x r, r in [{self.low:g}, {self.high:g}] (log)"
+            return f"{self.field}: default x 10^u, u in {rng}"
+        if self.kind == "linear":
+            return f"{self.field} in {rng} (all axes)"
+        if self.kind == "offset":
+            return f"{self.field} = {self.of} + d, d in {rng} (all axes)"
+        return f"{self.field} = {self.of} x r, r in {rng} (log)"
 
 
 @dataclass(frozen=True)
@@ -74,23 +73,21 @@ class SearchSpace:
         """The gains at point ``x`` (parameter name -> value)."""
         c = self.centre
         new: dict[str, Any] = {}
-        g2 = None
-        for p in self.params:
+        for p in self.params:  # the absolute ones first: offsets and ratios read them
             v = float(x[p.name])
+            old = getattr(c, p.field)
             if p.kind == "scale":
                 f = 10.0 ** v
-                old = getattr(c, p.field)
                 new[p.field] = tuple(f * a for a in old) if isinstance(old, tuple) else f * old
-            elif p.kind == "g2":
-                g2 = v
-                new["g2"] = (v,) * 4
+            elif p.kind == "linear":
+                new[p.field] = (v,) * 4 if isinstance(old, tuple) else v
         for p in self.params:
             v = float(x[p.name])
-            if p.kind == "g1_gap":
-                new["g1"] = ((g2 if g2 is not None else c.g2[0]) + v,) * 4
-            elif p.kind == "theta_ratio":
-                theta0 = new.get("theta0", c.theta0)
-                new["theta_max"] = tuple(v * t for t in theta0)
+            base = new.get(p.of, getattr(c, p.of)) if p.of else None
+            if p.kind == "offset":
+                new[p.field] = tuple(b + v for b in base) if isinstance(base, tuple) else base + v
+            elif p.kind == "ratio":
+                new[p.field] = tuple(b * v for b in base) if isinstance(base, tuple) else base * v
         return dataclasses.replace(c, **new)
 
     def describe(self) -> list[str]:
@@ -107,27 +104,29 @@ def search_space(preset: str, centre: Gains | None = None) -> SearchSpace:
     params: list[Param] = []
     for f in dataclasses.fields(c):
         v = getattr(c, f.name)
-        if isinstance(v, bool):
+        meta = gain_meta(gtype, f.name)
+        if isinstance(v, bool) or meta.scale == "fixed":
             continue
         arr = np.atleast_1d(np.asarray(v, dtype=float))
-        if f.name == "g2":
-            params.append(Param("g2", "g2", "g2", *G2_RANGE,
-                                centre=float(np.clip(arr[0], *G2_RANGE))))
-        elif f.name == "g1":
-            gap = float(np.clip(arr[0] - np.asarray(c.g2)[0], *G1_GAP_RANGE))
-            params.append(Param("g1_minus_g2", "g1", "g1_gap", *G1_GAP_RANGE, centre=gap))
-        elif f.name == "theta_max":
-            r = float(np.clip(arr[0] / max(np.asarray(c.theta0)[0], 1e-300),
-                              *THETA_RATIO_RANGE))
-            params.append(Param("theta_max_over_theta0", "theta_max", "theta_ratio",
-                                *THETA_RATIO_RANGE, log=True, centre=r))
+        if meta.scale == "linear":
+            params.append(Param(f.name, f.name, "linear", meta.lo, meta.hi,
+                                centre=float(np.clip(arr[0], meta.lo, meta.hi))))
+        elif meta.scale == "offset":
+            gap = float(np.clip(arr[0] - np.atleast_1d(getattr(c, meta.of))[0], meta.lo, meta.hi))
+            params.append(Param(f"{f.name}_minus_{meta.of}", f.name, "offset", meta.lo, meta.hi,
+                                centre=gap, of=meta.of))
+        elif meta.scale == "ratio":
+            r = float(np.clip(arr[0] / max(np.atleast_1d(getattr(c, meta.of))[0], 1e-300),
+                              meta.lo, meta.hi))
+            params.append(Param(f"{f.name}_over_{meta.of}", f.name, "ratio", meta.lo, meta.hi,
+                                log=True, centre=r, of=meta.of))
         elif np.all(arr == 0):
             continue
         elif np.any(arr == 0):
             raise ValueError(f"{preset}.{f.name}: some axes are 0, others not: a log scale "
                              "cannot move them together")
         else:
-            params.append(Param(f"log10_{f.name}", f.name, "scale", -U_RANGE, U_RANGE))
+            params.append(Param(f"log10_{f.name}", f.name, "scale", meta.lo, meta.hi))
     if not params:
         raise ValueError(f"{preset}: nothing to tune")
     space = SearchSpace(pr.name, pr.controller, c, tuple(params))

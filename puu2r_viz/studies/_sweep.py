@@ -16,7 +16,7 @@ from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, paper_disturbance
 from ._batch import Job, Outcome, ProgressFn, Scenario, evaluate, histories
 from ._objective import Evaluation, evaluate_candidates, objective_scenarios
-from ._space import G1_GAP_RANGE, G2_RANGE, search_space
+from ._space import search_space
 
 
 def parse_grid(text: str, name: str) -> np.ndarray:
@@ -104,8 +104,8 @@ def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = No
           cancel: Callable[[], bool] | None = None) -> SweepResult:
     """The objective's scenarios at ``points`` values of one gain field, the others fixed.
 
-    A gain with a non-zero default is swept over its tuning range (default x 10^-2 ...
-    10^2, log grid); the exponents g2 and g1 over their valid ranges (linear).
+    Each gain over its tuning range (``search_space``): a log gain default x 10^-2 ...
+    10^2 (log grid), a linear or offset one (the exponents g2, g1) over its range.
     Raises ValueError for a field that cannot be swept (the message lists those that can).
     """
     space = search_space(preset, gains)
@@ -125,16 +125,12 @@ def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = No
         base = np.atleast_1d(np.asarray(getattr(c, field), dtype=float))[0]
         values, log, centre_value = base * factors, True, float(base)
     else:
-        lo, hi = G2_RANGE if field == "g2" else (
-            (c.g2[0] + G1_GAP_RANGE[0], c.g2[0] + G1_GAP_RANGE[1]) if field == "g1"
-            else (p.low, p.high))
-        values = np.linspace(lo, hi, points)
-        if field == "g1":
-            xs = [{**x0, p.name: v - c.g2[0]} for v in values]
-        else:
-            xs = [{**x0, p.name: v} for v in values]
+        # an offset gain is swept over its absolute values (the other field's + [lo, hi])
+        base = float(np.atleast_1d(getattr(c, p.of))[0]) if p.kind == "offset" else 0.0
+        values = np.linspace(base + p.low, base + p.high, points)
+        xs = [{**x0, p.name: v - base} for v in values]
         centre_value = float(np.atleast_1d(getattr(c, field))[0])
-        factors, log = values / centre_value, field == "theta_max"
+        factors, log = values / centre_value, p.kind == "ratio"
     cands = [space.gains(x) for x in xs]
     scen = list(scenarios or objective_scenarios(duration_scale))
     evs = evaluate_candidates(space.controller, cands, scen, mechanism, sim, executor,

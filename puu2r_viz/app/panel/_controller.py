@@ -11,7 +11,7 @@ from typing import Any
 
 import viser
 
-from ...control import CONTROLLERS, PRESETS, Gains
+from ...control import CONTROLLERS, PRESETS, Gains, gain_meta
 from .._state import Snapshot, replace_gain
 from ._base import AXES, Component, PanelContext
 from ._gainspec import SliderSpec, field_docs, fmt, number_step, slider_spec
@@ -165,7 +165,8 @@ class ControllerTab(Component):
                         d = default[axis] if per_axis else default
                         v = value[axis] if per_axis else value
                         key = (f.name, axis if per_axis else None)
-                        spec = self._gain_specs[key] = slider_spec(f.name, d, v)
+                        spec = self._gain_specs[key] = slider_spec(gain_meta(type(gains), f.name),
+                                                                   d, v)
                         cb = self.callback(functools.partial(self._on_gain, name, *key))
                         lo, hi = spec.number_range(v)
                         n = gui.add_number(a, float(v), min=lo, max=hi,

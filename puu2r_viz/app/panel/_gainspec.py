@@ -1,6 +1,6 @@
-"""How a gain is shown in the Controller tab: its slider (log10 of the gain over two decades
-either side of the default, or linear) and number field, and the field docstrings used as
-help."""
+"""How a gain is shown in the Controller tab: its slider (log10 of the gain over its decades
+either side of the default, or linear, from the field's ``GainMeta``) and number field, and
+the field docstrings used as help."""
 
 from __future__ import annotations
 
@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from ...control import GainMeta
 
 
 @functools.cache
@@ -89,30 +91,25 @@ class SliderSpec:
         return tuple((float(d), f"{10.0**d:g}") for d in decades)
 
 
-# Fields whose range is not "a few decades around the default".
-_LINEAR: dict[str, tuple[float, float, float]] = {
-    "g1": (1.05, 3.0, 0.01),
-    "g2": (1.01, 1.99, 0.01),
-    "boundary": (0.0, 0.1, 0.001),
-    "phi": (0.0, 0.01, 0.0001),
-}
-
-
-def slider_spec(field_name: str, default: Any, value: float | None = None) -> SliderSpec:
-    """The slider of a gain field from its default: exponents and zero-default fields are
-    linear over fixed ranges; the rest log-scaled over two decades each side; widened to
+def slider_spec(meta: GainMeta, default: Any, value: float | None = None) -> SliderSpec:
+    """The slider of a gain from its meaning (``control.GainMeta``) and default: a flag a
+    checkbox; a declared slider range or a linear gain linear; the rest log-scaled over the
+    gain's decades either side of the default (linear 0..1 for a zero default); widened to
     hold ``value`` (the gain in use) if given."""
-    if isinstance(default, bool):
+    if isinstance(default, bool) or meta.scale == "fixed":
         return SliderSpec("bool")
-    if field_name in _LINEAR:
-        spec = SliderSpec("linear", *_LINEAR[field_name])
+    if meta.slider is not None:
+        spec = SliderSpec("linear", *meta.slider)
+    elif meta.scale == "linear":
+        spec = SliderSpec("linear", meta.lo, meta.hi, float(f"{(meta.hi - meta.lo) / 100:.1g}"))
     else:
         d = float(np.max(np.abs(default))) if np.ndim(default) else abs(float(default))
         if d == 0.0:
             spec = SliderSpec("linear", 0.0, 1.0, 0.001)
         else:
             c = math.floor(math.log10(d) * 100) / 100
-            spec = SliderSpec("log", round(c - 2, 2), round(c + 2, 2), 0.01)
+            lo, hi = (meta.lo, meta.hi) if meta.scale == "log" else (-2.0, 2.0)
+            spec = SliderSpec("log", round(c + lo, 2), round(c + hi, 2), 0.01)
     return spec if value is None else spec.including(float(value))
 
 
