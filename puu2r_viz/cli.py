@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import functools
+import gc
 import json
 import signal
 import sys
@@ -21,7 +23,6 @@ from .config import Config, ConfigError, load_config
 from .control import PRESETS, make_controller
 from .model import WorkspaceError
 from .sim import TRAJECTORIES
-from .studies import Cancelled, DaskError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -63,8 +64,24 @@ def _ctrl_c_between_runs():  # noqa: ANN202
         signal.signal(signal.SIGINT, old)
 
 
+def _study_command(func):  # noqa: ANN001, ANN202
+    """A command that may run a study: a Dask connection error is an input error (exit 2)
+    like the rest. The studies package is imported here, not at start-up: ``run`` does
+    not need it (about 60 ms of a warm run)."""
+    @functools.wraps(func)
+    def command(args: argparse.Namespace) -> int:
+        from .studies import DaskError
+        try:
+            return func(args)
+        except DaskError as exc:
+            raise ConfigError(str(exc)) from exc
+    return command
+
+
+@_study_command
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments import reproduce, reproduce_tuned
+    from .studies import Cancelled
 
     cfg = load_config(args.config) if args.config else Config()
     if not args.tuned:
@@ -158,8 +175,9 @@ def _centre(cfg: Config, name: str):  # noqa: ANN202
     return dict(cfg.gains).get(name)
 
 
+@_study_command
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .studies import open_storage, tune
+    from .studies import Cancelled, open_storage, tune
 
     _check_budget(args.budget)
     cfg = _study_config(args)
@@ -221,6 +239,7 @@ def _bar_fraction(args: argparse.Namespace, label: str):  # noqa: ANN202
     return line
 
 
+@_study_command
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .studies import sweep
 
@@ -235,6 +254,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+@_study_command
 def _cmd_map(args: argparse.Namespace) -> int:
     from .studies import parse_grid, robustness_map
 
@@ -416,6 +436,10 @@ def _add_run(sub: Any) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # The imports leave about 100,000 objects (numba's typing tables above all) that live
+    # as long as the process: frozen, the collector stops walking them at every full
+    # collection of numba's first dispatch and at exit (about 0.15 s of a warm `run`).
+    gc.freeze()
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "app":
         from .app import main as app_main
@@ -427,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return args.func(args)
-    except (ConfigError, WorkspaceError, ValueError, DaskError) as exc:
+    except (ConfigError, WorkspaceError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -3,8 +3,10 @@ installed wheel finds them away from the clone, and a broken mesh is a clear err
 
 from __future__ import annotations
 
+import site
 import subprocess
 import sys
+import sysconfig
 import venv
 import zipfile
 from pathlib import Path
@@ -35,10 +37,29 @@ def test_wheel_carries_every_mesh_the_app_loads(wheel: Path) -> None:
     assert "puu2r_viz/py.typed" in names
 
 
+def _site_dirs_of_this_environment() -> list[str]:
+    """The site-packages folders the suite's own interpreter imports from (a venv's, or the
+    machine's where the suite runs without one), never the base interpreter's."""
+    dirs = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"],
+            *site.getsitepackages()]
+    return list(dict.fromkeys(d for d in dirs if Path(d).is_dir()))
+
+
 def test_installed_wheel_loads_its_meshes_from_another_folder(wheel: Path, tmp_path) -> None:
+    # The inner venv takes its dependencies from the environment that runs the suite: a
+    # .pth line adds those folders to its path (after its own site-packages, which holds
+    # the wheel) without running their .pth files, so the clone's editable install stays
+    # out. system_site_packages=True would see the base interpreter's packages instead,
+    # which a newcomer's venv does not fill.
     env_dir = tmp_path / "venv"
-    venv.create(env_dir, system_site_packages=True, with_pip=False)
+    venv.create(env_dir, system_site_packages=False, with_pip=False)
     py = env_dir / "bin" / "python"
+    inner_site = subprocess.run(
+        [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True, text=True, check=True, timeout=60, stdin=subprocess.DEVNULL,
+    ).stdout.strip()
+    (Path(inner_site) / "suite_environment.pth").write_text(
+        "\n".join(_site_dirs_of_this_environment()) + "\n")
     subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q",
                     "--no-deps", str(wheel)],
                    check=True, timeout=300, stdin=subprocess.DEVNULL)
