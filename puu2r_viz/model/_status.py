@@ -21,5 +21,7 @@ ST_DIVERGED = 101
 """The tracking error passed the run's limits."""
 ST_MEASURED_OUTSIDE = 102
 """The measured pose is outside the workspace: the controller's model cannot be evaluated."""
+ST_FK_FAILED = 103
+"""The forward kinematics of the encoder readings did not converge (hardware plant)."""
 ST_CONTROLLER = -1
 """The controller raised (Python path): every live scenario stops."""

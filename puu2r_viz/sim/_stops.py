@@ -10,7 +10,13 @@ from numpy.typing import NDArray
 
 from ..control import Controller, source_of
 from ..model import MechanismParams, describe_status
-from ..model._status import ST_DIVERGED, ST_MEASURED_OUTSIDE, ST_NONFINITE_FORCE, ST_SINGULAR
+from ..model._status import (
+    ST_DIVERGED,
+    ST_FK_FAILED,
+    ST_MEASURED_OUTSIDE,
+    ST_NONFINITE_FORCE,
+    ST_SINGULAR,
+)
 
 if TYPE_CHECKING:
     from ._simulator import SimConfig
@@ -19,7 +25,7 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class StopReason:
     """Why and when a scenario stopped: kind in {'workspace', 'stroke', 'singular', 'diverged',
-    'nonfinite', 'controller'}; time in s; message for people."""
+    'nonfinite', 'controller', 'encoders'}; time in s; message for people."""
 
     kind: str
     time: float
@@ -59,6 +65,10 @@ def stop_reason(status: int, detail: float, t: float, err: NDArray[Any], config:
         kind, msg = "controller", (f"stopped at t = {t:.3f} s: the measured pose is outside "
                                    f"the workspace, controller {name} cannot evaluate its "
                                    "model there")
+    elif status == ST_FK_FAILED:
+        kind, msg = "encoders", (f"stopped at t = {t:.3f} s: the forward kinematics of the "
+                                 f"encoder readings did not converge (residual "
+                                 f"{detail * 1e3:.3g} mm): no measured pose")
     else:
         _, k, why = describe_status(nominal, status, detail)
         kind, msg = ("workspace" if k == "discriminant" else k), (
