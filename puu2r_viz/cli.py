@@ -22,7 +22,7 @@ from typing import Any
 from .config import Config, ConfigError, load_config
 from .control import PRESETS, make_controller
 from .model import WorkspaceError
-from .sim import TRAJECTORIES
+from .sim import PLANT_PRESETS, TRAJECTORIES
 
 
 class _Parser(argparse.ArgumentParser):
@@ -309,6 +309,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, controller=args.controller)
     if args.duration is not None:
         cfg = dataclasses.replace(cfg, duration=args.duration)
+    if args.plant:
+        cfg = dataclasses.replace(cfg, plant=cfg.plant.with_preset(args.plant))
     traj = cfg.trajectory()
     duration = cfg.duration if cfg.duration is not None else traj.duration
     if duration == float("inf"):
@@ -427,6 +429,9 @@ def _add_run(sub: Any) -> None:
         "module.name:ClassName (see README)"))
     s.add_argument("--config", help="TOML file (see README)")
     s.add_argument("--duration", type=float, help="seconds (default: the experiment's)")
+    s.add_argument("--plant", choices=list(PLANT_PRESETS), help=(
+        "a named plant: its hardware fields (encoders, velocity estimator, delay, actuators, "
+        "friction) over the config's plant (payload and noise kept); see README"))
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--no-figures", action="store_true",
                    help="skip the PNG figures (faster: matplotlib is not loaded)")

@@ -156,6 +156,18 @@ def _build(section: str, fn, *args):  # type: ignore[no-untyped-def]
         raise ConfigError(f"[{section}] {exc}") from None
 
 
+def _plant_from_dict(table: dict[str, Any], base: PlantConfig) -> PlantConfig:
+    """[plant]: ``preset = "NAME"`` (``sim.PLANT_PRESETS``) sets its hardware fields over
+    ``base``, then the table's other keys override them."""
+    table = dict(table)
+    if "preset" in table:
+        name = table.pop("preset")
+        if not isinstance(name, str):
+            raise ConfigError(f"[plant] preset: expected a name, got {name!r}")
+        base = base.with_preset(name)
+    return PlantConfig.from_dict(table, base)
+
+
 def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config:
     """A Config from nested dicts (as parsed from TOML), over ``base`` (default Config())."""
     base = base or Config()
@@ -169,7 +181,7 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
         raise ConfigError(PAYLOAD_IN_PLANT)
     mech = _build("mechanism", MechanismParams.from_dict, _section(data, "mechanism"),
                   base.mechanism)
-    plant = _build("plant", PlantConfig.from_dict, _section(data, "plant"), base.plant)
+    plant = _build("plant", _plant_from_dict, _section(data, "plant"), base.plant)
     dist = _build("disturbance", DisturbanceConfig.from_dict, _section(data, "disturbance"),
                   base.disturbance)
     run = dict(_section(data, "run"))

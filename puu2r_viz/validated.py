@@ -6,7 +6,8 @@ A field's annotation says how it is checked on construction:
 - ``Axis`` (x, y, z, alpha): a number or 4 finite numbers, stored as a 4-tuple of floats;
 - ``float``: a finite number, stored as float;
 - ``int``: a whole number (2 or 2.0), stored as int; 2.5 is refused;
-- ``bool``: true/false only.
+- ``bool``: true/false only;
+- ``str``: one of the names the class lists in ``CHOICES[field]``.
 
 ``NONNEGATIVE`` / ``POSITIVE`` list fields checked for sign. A bad value is a ValueError
 naming the field; nothing is built.
@@ -64,11 +65,17 @@ class Validated:
 
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ()
     POSITIVE: ClassVar[tuple[str, ...]] = ()
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.type == "bool" or isinstance(v, (bool, np.bool_)):
+            if f.type == "str":
+                choices = self.CHOICES.get(f.name, ())
+                if not isinstance(v, str) or v not in choices:
+                    raise ValueError(f"{f.name}: expected one of {', '.join(choices)}, "
+                                     f"got {v!r}")
+            elif f.type == "bool" or isinstance(v, (bool, np.bool_)):
                 if not (f.type == "bool" and isinstance(v, (bool, np.bool_))):
                     want = "true/false" if f.type == "bool" else "a number"
                     raise ValueError(f"{f.name}: expected {want}, got {type(v).__name__} {v!r}")

@@ -28,6 +28,7 @@ from puu2r_viz.sim import (
 )
 from puu2r_viz.sim._disturbance import Disturbance
 from puu2r_viz.sim._plant import plant_step
+from puu2r_viz.sim._sensing import N_STATE, hardware_options
 
 P = pv.MechanismParams()
 
@@ -62,8 +63,10 @@ def _plant(X, Xd, F, h=1e-3, params=P, Fd=None):
     st, de = np.zeros(B, np.int64), np.zeros(B)
     Fd = np.zeros((1, 3, B, 4)) if Fd is None else Fd
     err, sat = np.zeros((B, 4)), np.zeros((B, 4), dtype=bool)
+    hw, hwi = hardware_options([PlantConfig()] * B, h, h)
     plant_step(np.tile(params.vector, (B, 1)), X, F, X, Xd, Fd, np.zeros(B), np.zeros(B), h,
-               np.full(B, params.force_limit), X, np.inf, np.inf, *out, err, sat, st, de)
+               np.full(B, params.force_limit), X, np.inf, np.inf, *out, err, sat, st, de, hw,
+               hwi, np.zeros((B, N_STATE)))
     tau, Fapp, q, Xn, Xdn = out
     return Xn, Xdn, tau, Fapp, q, st
 

@@ -4,11 +4,13 @@ from ._disturbance import Disturbance as Disturbance
 from ._disturbance import DisturbanceConfig as DisturbanceConfig
 from ._disturbance import paper_disturbance as paper_disturbance
 from ._simulator import HISTORY_FIELDS as HISTORY_FIELDS
+from ._simulator import PLANT_PRESETS as PLANT_PRESETS
 from ._simulator import History as History
 from ._simulator import PlantConfig as PlantConfig
 from ._simulator import RunResult as RunResult
 from ._simulator import SimConfig as SimConfig
 from ._simulator import Simulator as Simulator
+from ._simulator import plant_preset as plant_preset
 from ._stops import StopReason as StopReason
 from ._trajectory import TRAJECTORIES as TRAJECTORIES
 from ._trajectory import TRAJECTORY_NAMES as TRAJECTORY_NAMES

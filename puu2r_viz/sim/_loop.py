@@ -36,6 +36,7 @@ from ..model._kernels import kin_lite
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
 from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
+from ._sensing import HWI_ENCODERS, fk_scratch, measure_one
 
 H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
 """Rows of ``hist``, in the order of ``HISTORY_FIELDS``."""
@@ -53,8 +54,8 @@ globals with its law, velocity, applied hook, model flag and work size, and its
 
 def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
               cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise,
-              dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0,
-              cap):
+              dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hw, hwi, hs, hist,
+              hsat, pos0, cap):
     """Steps 0..K-1 of scenario b while it runs; returns the steps taken (the stopping one
     included). share: the measured pose is the true one and the nominal model has the
     plant's geometry, so the kinematics of X (computed once at the end of each step) serve
@@ -76,16 +77,27 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
     sq = math.sqrt(1.0 - da * da)
     kin = ps[2][0]  # the plant's model scratch: after each step, the kinematics of X
     known = -1
+    encoders = hwi[b, HWI_ENCODERS] != 0
+    fs, qm = fk_scratch(), np.empty(4)
     for j in range(K):
         if status[b] != ST_OK:
             return j
         if known < 0:
             known, _ = kin_lite(P[b], X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
+        measured = True
+        if encoders:
+            st_, de = measure_one(P[b], hw[b], hwi[b], hs[b], q[b], X[b], Xd[b], dt, Xm, Xdm,
+                                  fs, qm)
+            if st_ != ST_OK:  # no pose from the readings: this step is the stopping one
+                status[b] = st_
+                detail[b] = de
+                measured = False
         for k in range(4):
             if meas_noisy:
-                Xm[k] = X[b, k] + noise_pos[b, k] * meas_rn[b, j, 0, k]
-                Xdm[k] = Xd[b, k] + noise_vel[b, k] * meas_rn[b, j, 1, k]
-            else:
+                Xm[k] = (Xm[k] if encoders else X[b, k]) + noise_pos[b, k] * meas_rn[b, j, 0, k]
+                Xdm[k] = ((Xdm[k] if encoders else Xd[b, k])
+                          + noise_vel[b, k] * meas_rn[b, j, 1, k])
+            elif not encoders:
                 Xm[k] = X[b, k]
                 Xdm[k] = Xd[b, k]
         for s in range(S):
@@ -97,8 +109,8 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
                         Fdb[s, r, k] = Fd_det[j, s, r, k] * dscale[b]
         SW[:] = 0.0
         D[:] = 0.0
-        ok = True
-        if USES_MODEL:
+        ok = measured
+        if USES_MODEL and ok:
             VELOCITY(gk, b, Xm, Xdm, rX[j], rXd[j], V)
             if share:
                 st_, de = known, 0.0
@@ -117,7 +129,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
         sat[b, :] = False
         plant_one(P[b], Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
                   max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
-                  b, ps, known, not meas_noisy)
+                  b, ps, known, not (meas_noisy or encoders), hw[b], hwi[b], hs[b])
         known = ST_OK
         if ok:
             APPLIED(gk, b, meta, st, w, Fapp[b], dt)
@@ -172,7 +184,8 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd
 
 def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta, cstate,
               rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da,
-              dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
+              dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0,
+              cap, steps):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
     scenario stopped). Arrays are the simulator's and the controller's state, in place.
     One copy per controller family (``loop_kernels``).
@@ -195,6 +208,8 @@ def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, m
             filter pole; dist_rn (B, K, 4) the draws (or (0, K, 4) without that noise).
         X, Xd, q, tau, Fapp: (B, 4) state, slider positions, last actuator / task forces;
             sat (B, 4) bool; status (B,) int64; detail (B,).
+        hw (B, 7), hwi (B, 4), hs (B, N_STATE): the hardware plant's options and state
+            (``_sensing``: encoders, velocity estimator, delay, current loop).
         hist: (10, B, cap, 4) ring buffer, hsat (B, cap, 4); row pos0 is this chunk's first.
         steps: (B,) int64 output, the steps each scenario took while running (its stopping
             step included).
@@ -203,7 +218,7 @@ def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, m
         steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
                             gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
                             noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
-                            Fapp, sat, status, detail, hist, hsat, pos0, cap)
+                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 
@@ -211,14 +226,14 @@ def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, m
 def run_chunk_parallel(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
                        cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn,
                        dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail,
-                       hist, hsat, pos0, cap, steps):
+                       hw, hwi, hs, hist, hsat, pos0, cap, steps):
     """``run_chunk`` with the scenarios spread over numba's threads (a separate entry point,
     so that a single run never loads the threading layer)."""
     for b in prange(X.shape[0]):
         steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
                             gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
                             noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
-                            Fapp, sat, status, detail, hist, hsat, pos0, cap)
+                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 

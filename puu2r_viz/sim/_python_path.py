@@ -2,9 +2,10 @@
 compiled law (a user's own, ``Controller.loop_spec() is None``), stepped from Python.
 
 The same period as the compiled loop (``_loop.run_chunk``; equal where both apply,
-``tests/test_engine.py``): measure (optional noise), sample the reference, ask the
-controller, then the compiled plant step (``_plant.plant_step``). A controller that raises
-stops every live scenario with its message, never the thread.
+``tests/test_engine.py``): measure (the hardware plant's encoders if it has them, the
+optional noise), sample the reference, ask the controller, then the compiled plant step
+(``_plant.plant_step``). A controller that raises stops every live scenario with its
+message, never the thread.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from numpy.typing import NDArray
 
 from ..control import Reference
 from ._plant import plant_step
+from ._sensing import measure_batch
 from ._stops import controller_name, controller_source
 
 if TYPE_CHECKING:
@@ -33,6 +35,10 @@ def python_period(sim: Simulator) -> None:
     ref = Reference(*(np.broadcast_to(a, (B, 4)) if B > 1 else a.reshape(1, 4)
                       for a in sim.trajectory.sample(t)))
     Xm, Xdm = sim.X, sim.Xdot
+    if sim._encoders:
+        Xm, Xdm = np.empty((B, 4)), np.empty((B, 4))
+        measure_batch(sim._P, sim._hw, sim._hwi, sim._hs, sim.q, sim.X, sim.Xdot, cfg.dt, Xm,
+                      Xdm, sim.status, sim._detail)
     if sim._noisy:
         rn = sim._measurement_draws(1)[:, 0]
         Xm = Xm + sim._noise_pos * rn[:, 0]
@@ -50,7 +56,8 @@ def python_period(sim: Simulator) -> None:
     plant_step(sim._P, np.ascontiguousarray(Xm), np.ascontiguousarray(F), sim.X, sim.Xdot,
                Fd, sim._visc, sim._coul, cfg.dt / nsub, sim._limit,
                np.ascontiguousarray(ref.X), cfg.max_position_error, cfg.max_angle_error, tau,
-               F_app, q, X_new, Xd_new, err, sat, sim.status, sim._detail)
+               F_app, q, X_new, Xd_new, err, sat, sim.status, sim._detail, sim._hw, sim._hwi,
+               sim._hs)
     try:
         sim.controller.applied(F_app)
         diag = sim.controller.diagnostics()

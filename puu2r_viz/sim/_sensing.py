@@ -143,3 +143,128 @@ def lag_one(tau, tau_cmd, decay):
     place; decay = exp(-w_c h) (0: the force follows the command at once)."""
     for i in range(4):
         tau[i] = tau_cmd[i] + (tau[i] - tau_cmd[i]) * decay
+
+
+MAX_DELAY_STEPS = 20
+"""The longest control delay a plant may have (periods)."""
+
+HW_RES, HW_C1, HW_C2, HW_DECAY = 0, 4, 5, 6
+"""Columns of the (B, 7) float options: resolutions (4), the estimator's coefficients,
+the current loop's decay per RK4 step."""
+HWI_ENCODERS, HWI_KIND, HWI_DELAY, HWI_LAG = 0, 1, 2, 3
+"""Columns of the (B, 4) int options: encoders on, estimator kind, delay, lag on."""
+S_XM, S_EST, S_TAU, S_POS, S_LINE = 0, 4, 12, 16, 17
+"""Columns of the (B, N_STATE) state: the last measured pose, the estimator's memory (8),
+the force the actuators make, the delay line's position and its entries (4 each)."""
+N_STATE = S_LINE + 4 * MAX_DELAY_STEPS
+
+
+def hardware_options(plants, dt: float, h: float):  # noqa: ANN001, ANN201
+    """The loop's (B, 7) float and (B, 4) int options of PlantConfigs ``plants`` at control
+    period dt and RK4 step h (s)."""
+    hw = np.zeros((len(plants), 7))
+    hwi = np.zeros((len(plants), 4), dtype=np.int64)
+    for b, p in enumerate(plants):
+        kind = ESTIMATORS[p.velocity_estimator]
+        hw[b, HW_RES:HW_RES + 4] = p.encoder_resolution
+        hw[b, HW_C1:HW_C2 + 1] = estimator_coefficients(kind, p.velocity_bandwidth, dt)
+        hw[b, HW_DECAY] = math.exp(-2.0 * math.pi * p.actuator_bandwidth * h) \
+            if p.actuator_bandwidth > 0 else 0.0
+        hwi[b] = (p.encoders, kind, p.delay_steps, p.actuator_bandwidth > 0)
+    return hw, hwi
+
+
+def hardware_state(P, hw, hwi, X0, q0):  # noqa: ANN001, ANN201
+    """The (B, N_STATE) state at rest at X0 (B, 4), sliders q0 (B, 4): the first
+    measured pose is the forward kinematics of the first readings (the homing), the
+    estimators start at those readings with zero velocity, no force in the line."""
+    st = np.zeros((len(hw), N_STATE))
+    fs, z = fk_scratch(), np.empty(4)
+    for b in range(len(hw)):
+        st[b, S_XM:S_XM + 4] = X0[b]
+        if hwi[b, HWI_ENCODERS]:
+            quantize_one(q0[b], hw[b, HW_RES:HW_RES + 4], z)
+            fk_one(P[b], z, st[b, S_XM:S_XM + 4], FK_TOL, FK_ITER, fs)
+            st[b, S_EST:S_EST + 4] = z
+    return st
+
+
+FK_TOL, FK_ITER = 1e-12, 20
+"""Newton's tolerance (m, on the slider positions) and iteration limit of the measured pose."""
+
+
+@njit(cache=True)
+def measure_one(P, hw, hwi, hs, q, X, Xd, dt, Xm, Xdm, fs, qd):
+    """What the controller reads of scenario state X, Xd with sliders q (rows (4,)):
+    Xm, Xdm. hw, hwi, hs: the scenario's options and state rows. Returns (status,
+    detail): ST_FK_FAILED (detail: the residual, m) when the readings have no pose."""
+    if hwi[HWI_ENCODERS] == 0:
+        for k in range(4):
+            Xm[k] = X[k]
+            Xdm[k] = Xd[k]
+        return ST_OK, 0.0
+    z = fs[7]  # the step buffer is free until fk_one starts
+    quantize_one(q, hw[HW_RES:HW_RES + 4], qd)
+    for k in range(4):
+        Xm[k] = hs[S_XM + k]
+    st, _ = fk_one(P, qd, Xm, FK_TOL, FK_ITER, fs)
+    if st != ST_OK:
+        return st, _residual(P, Xm, qd, fs)
+    for k in range(4):
+        hs[S_XM + k] = Xm[k]
+    if hwi[HWI_KIND] == EST_IDEAL:
+        for k in range(4):
+            Xdm[k] = Xd[k]
+        return ST_OK, 0.0
+    estimator_one(hwi[HWI_KIND], qd, hs[S_EST:S_EST + 8], hw[HW_C1], hw[HW_C2], dt, z)
+    # qdot = J Xdot, J at Xm (fk_one's last residual left it in fs[1])
+    if not solve4_inplace(fs[1], z, Xdm):
+        return ST_FK_FAILED, 0.0
+    return ST_OK, 0.0
+
+
+@njit(cache=True)
+def actuate_one(hw, hs, tau_cmd, tau):
+    """The force (4,) the actuators make over the next RK4 step while the command
+    tau_cmd (4,) reaches them: the current loop's lag (``lag_one``) from the force they
+    made before (kept in hs). tau is written."""
+    for k in range(4):
+        tau[k] = hs[S_TAU + k]
+    lag_one(tau, tau_cmd, hw[HW_DECAY])
+    for k in range(4):
+        hs[S_TAU + k] = tau[k]
+
+
+@njit(cache=True)
+def delayed_one(hwi, hs, tau_cmd, out):
+    """The command (4,) that reaches the actuators this period: the one given
+    ``delay_steps`` periods ago (zero before the first arrives); tau_cmd enters the line."""
+    D = hwi[HWI_DELAY]
+    if D == 0:
+        for k in range(4):
+            out[k] = tau_cmd[k]
+        return
+    pos = int(hs[S_POS])
+    base = S_LINE + 4 * pos
+    for k in range(4):
+        out[k] = hs[base + k]
+        hs[base + k] = tau_cmd[k]
+    hs[S_POS] = (pos + 1) % D
+
+
+@njit(cache=True)
+def measure_batch(P, hw, hwi, hs, q, X, Xd, dt, Xm, Xdm, status, detail):
+    """``measure_one`` over a batch (B, ...) of live scenarios (the Python path's
+    measurement); a scenario whose readings have no pose gets ST_FK_FAILED."""
+    fs, qd = fk_scratch(), np.empty(4)
+    for b in range(X.shape[0]):
+        if status[b] != ST_OK:
+            for k in range(4):
+                Xm[b, k] = X[b, k]
+                Xdm[b, k] = Xd[b, k]
+            continue
+        st, de = measure_one(P[b], hw[b], hwi[b], hs[b], q[b], X[b], Xd[b], dt, Xm[b], Xdm[b],
+                             fs, qd)
+        if st != ST_OK:
+            status[b] = st
+            detail[b] = de

@@ -34,6 +34,7 @@ from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
 from ._loop import PARALLEL_FROM, loop_kernels
 from ._python_path import python_period
+from ._sensing import ESTIMATORS, HWI_ENCODERS, MAX_DELAY_STEPS, hardware_options, hardware_state
 from ._stops import StopReason, stop_reason
 from ._trajectory import Trajectory, check_trajectory
 
@@ -58,6 +59,25 @@ class PlantConfig(Validated):
             ``SeedSequence([SimConfig.seed, seed])`` alone, so the scenario gives the same
             run alone or anywhere in a batch (give scenarios that should see different
             noise different seeds). Read at ``Simulator.reset``.
+
+    The hardware options (``_sensing``; each at its ideal value gives today's plant, bit
+    for bit; ``PLANT_PRESETS['hardware']`` sets them all):
+
+    Attributes:
+        encoder_resolution: per actuator 1..4, m per count (0: no encoders, the controller
+            reads the true pose). With encoders the pose is the forward kinematics of the
+            readings, warm-started at the last measured pose.
+        velocity_estimator: 'ideal' (the true velocity), 'difference' (a backward difference
+            of the readings through a first-order low-pass) or 'alpha_beta' (the critically
+            damped alpha-beta filter), in joint space, mapped by J^-1 at the measured pose.
+        velocity_bandwidth: the estimator's cutoff (difference) or pole frequency
+            (alpha_beta), Hz; below the Nyquist rate 1 / (2 dt).
+        delay_steps: control periods between the controller's force and the actuators.
+        actuator_bandwidth: the current loop's bandwidth, Hz (a first-order lag of each
+            force; 0: the force follows the command at once).
+        reflected_mass: each actuator's moving mass (motor forcer or screw and rotor,
+            reflected to the slider), kg, added to the plant's sliders (not to the
+            controllers' model).
     """
 
     payload: float = 0.0
@@ -68,9 +88,18 @@ class PlantConfig(Validated):
     noise_vel: Axis = (0.0, 0.0, 0.0, 0.0)
     seed: float = 0
     disturbance_scale: float = 1.0
+    encoder_resolution: Axis = (0.0, 0.0, 0.0, 0.0)
+    velocity_estimator: str = "ideal"
+    velocity_bandwidth: float = 100.0
+    delay_steps: int = 0
+    actuator_bandwidth: float = 0.0
+    reflected_mass: float = 0.0
 
     NONNEGATIVE = ("payload", "viscous", "coulomb", "noise_pos", "noise_vel",
-                   "disturbance_scale")
+                   "disturbance_scale", "encoder_resolution", "delay_steps",
+                   "actuator_bandwidth", "reflected_mass")
+    POSITIVE = ("velocity_bandwidth",)
+    CHOICES = {"velocity_estimator": tuple(ESTIMATORS)}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -81,14 +110,67 @@ class PlantConfig(Validated):
                              f"got {self.disturbance_scale!r}")
         if not -0.9 <= self.mass_mismatch <= 10.0:
             raise ValueError(f"mass_mismatch: must be in [-0.9, 10], got {self.mass_mismatch!r}")
+        if not max(self.encoder_resolution) <= 1e-2:
+            raise ValueError(f"encoder_resolution: must be in [0, 0.01] m per count, got "
+                             f"{self.encoder_resolution!r}")
+        if self.delay_steps > MAX_DELAY_STEPS:
+            raise ValueError(f"delay_steps: must be a whole number in [0, {MAX_DELAY_STEPS}], "
+                             f"got {self.delay_steps!r}")
+
+    def with_preset(self, name: str) -> PlantConfig:
+        """This plant with the hardware fields (``PRESET_FIELDS``) of the named preset
+        (``PLANT_PRESETS``); payload, mismatch, noise, seed and disturbance scale are kept."""
+        preset = plant_preset(name)
+        return dataclasses.replace(self, **{f: getattr(preset, f) for f in PRESET_FIELDS})
+
+    @property
+    def encoders(self) -> bool:
+        """The controller reads encoders (quantised positions, forward kinematics, an
+        estimated velocity), not the true pose."""
+        return max(self.encoder_resolution) > 0 or self.velocity_estimator != "ideal"
+
+    def check_timing(self, dt: float) -> None:
+        """Refuse options the control period ``dt`` (s) cannot honour (ValueError)."""
+        nyquist = 0.5 / dt
+        if self.velocity_estimator != "ideal" and not self.velocity_bandwidth < nyquist:
+            raise ValueError(f"velocity_bandwidth: {self.velocity_bandwidth:g} Hz is not below "
+                             f"the Nyquist rate {nyquist:g} Hz of the {dt * 1e3:g} ms control "
+                             "period")
 
     def true_params(self, nominal: MechanismParams) -> MechanismParams:
-        """The plant's parameters: nominal masses scaled by (1 + mismatch), plus the payload."""
+        """The plant's parameters: nominal masses scaled by (1 + mismatch), plus the payload
+        and the actuators' reflected mass on the sliders."""
         k = 1.0 + self.mass_mismatch
         return dataclasses.replace(
             nominal, payload=nominal.payload + self.payload, m_platform=nominal.m_platform * k,
             izz_platform=nominal.izz_platform * k, m_bar=nominal.m_bar * k,
-            m_arm=nominal.m_arm * k, m_slider=nominal.m_slider * k)
+            m_arm=nominal.m_arm * k, m_slider=nominal.m_slider * k + self.reflected_mass)
+
+
+HARDWARE = PlantConfig(
+    encoder_resolution=(1e-6,) * 4, velocity_estimator="difference", velocity_bandwidth=250.0,
+    delay_steps=1, actuator_bandwidth=1000.0, reflected_mass=0.8, coulomb=2.0, viscous=2.0)
+"""A plant like the hardware (README "A plant like the hardware" gives the sources): four
+linear shaft motors of the Nippon Pulse S250D's class (peak force 160 N against the model's
+150 N limit, forcer 0.80 kg, electrical time constant 1.23 ms; its datasheet), a current
+loop closed at 1 kHz, optical scales read at 1 um, the velocity a difference of the
+readings through a 250 Hz low-pass (a drive's speed-feedback filter of about 0.6 ms), the
+force applied one 1 ms servo period after the readings it comes from (a cyclic
+synchronous fieldbus), 2 N of Coulomb and 2 N s/m of viscous rail friction per guide."""
+
+PRESET_FIELDS = ("encoder_resolution", "velocity_estimator", "velocity_bandwidth",
+                 "delay_steps", "actuator_bandwidth", "reflected_mass", "viscous", "coulomb")
+"""The fields a plant preset sets (the rest of a plant is the scenario's: payload, noise...)."""
+
+PLANT_PRESETS: dict[str, PlantConfig] = {"ideal": PlantConfig(), "hardware": HARDWARE}
+"""Named plants: ``--plant NAME``, ``[plant] preset = "NAME"`` (its fields overridable)."""
+
+
+def plant_preset(name: str) -> PlantConfig:
+    """The named plant of ``PLANT_PRESETS`` (ValueError listing the names otherwise)."""
+    if name not in PLANT_PRESETS:
+        raise ValueError(f"unknown plant preset {name!r}; known: {', '.join(PLANT_PRESETS)}")
+    return PLANT_PRESETS[name]
 
 
 @dataclass(frozen=True)
@@ -299,7 +381,7 @@ class Simulator:
         self.controller = controller
         self.batch = controller.batch
         self.config = config
-        self._plants = _broadcast_configs(plant, self.batch, "plant")
+        self._plants = self._checked_plants(plant)
         self.disturbance = Disturbance(disturbance, self.batch, dt=config.dt,
                                        seeds=self._disturbance_seeds())
         self._set_plant_arrays()
@@ -328,6 +410,9 @@ class Simulator:
         self._noise_vel = np.array([p.noise_vel for p in self._plants])
         self._dscale = np.array([p.disturbance_scale for p in self._plants])
         self._noisy = bool(self._noise_pos.any() or self._noise_vel.any())
+        self._hw, self._hwi = hardware_options(self._plants, self.config.dt,
+                                               self.config.dt / int(self.config.substeps))
+        self._encoders = bool(self._hwi[:, HWI_ENCODERS].any())
         geo = list(GEOMETRY)
         self._same_geometry = bool(np.all(self._P[:, geo] == self.nominal.vector[geo]))
 
@@ -336,9 +421,21 @@ class Simulator:
         return list(self._plants)
 
     def set_plant(self, plant: PlantConfig | Sequence[PlantConfig]) -> None:
-        """Replace the true plant (payload, mismatch, friction, noise) between two steps."""
-        self._plants = _broadcast_configs(plant, self.batch, "plant")
+        """Replace the true plant (payload, mismatch, friction, noise, hardware) between two
+        steps; a refused one (ValueError) changes nothing. The hardware state (measured pose,
+        estimators, delay line, actuator forces) starts again from the current state."""
+        self._plants = self._checked_plants(plant)
         self._set_plant_arrays()
+        self._reset_hardware_state()
+
+    def _checked_plants(self, plant: PlantConfig | Sequence[PlantConfig]) -> list[PlantConfig]:
+        plants = _broadcast_configs(plant, self.batch, "plant")
+        for p in plants:
+            p.check_timing(self.config.dt)
+        return plants
+
+    def _reset_hardware_state(self) -> None:
+        self._hs = hardware_state(self._P, self._hw, self._hwi, self.X, self.q)
 
     def set_disturbance(self, config: DisturbanceConfig) -> None:
         """Replace the disturbance configuration between two steps."""
@@ -392,6 +489,7 @@ class Simulator:
         self.disturbance.seeds = [pair[1] for pair in seeds]
         self.disturbance.reset()
         self.history.clear()
+        self._reset_hardware_state()
         self.controller.reset(self.X.copy(), self.Xdot.copy())
         if unreachable:
             self._stop_all(unreachable, "workspace")
@@ -476,7 +574,7 @@ class Simulator:
         h = self.history
         pos0 = h.count % h.capacity
         steps = np.zeros(B, dtype=np.int64)
-        share = not self._noisy and self._same_geometry
+        share = not self._noisy and not self._encoders and self._same_geometry
         serial, parallel = loop_kernels(spec.family)
         kernel = parallel if B >= PARALLEL_FROM else serial
         n = kernel(K, share, self.nominal.vector, self._P, self._visc, self._coul, self._limit,
@@ -484,7 +582,8 @@ class Simulator:
                    spec.meta, spec.state, rX, rXd, rXdd, Fd_det, self._dscale,
                    self._noise_pos, self._noise_vel, meas_rn, dist.noise_state,
                    dist.noise_std, dist.pole, dist_rn, self.X, self.Xdot, self.q, self.tau,
-                   self.F, self.saturated, self.status, self._detail, h.block, h.sat_block,
+                   self.F, self.saturated, self.status, self._detail, self._hw, self._hwi,
+                   self._hs, h.block, h.sat_block,
                    pos0, h.capacity, steps)
         self.controller.loop_done()
         h.t[(pos0 + np.arange(n)) % h.capacity] = times[:n]
