@@ -39,12 +39,14 @@ def _timed(fn) -> tuple[float, float]:  # type: ignore[no-untyped-def]
     return time.perf_counter() - w, time.process_time() - c
 
 
-def single(name: str, P: pv.MechanismParams, repeat: int = 3) -> tuple[float, float]:
-    """Best (wall, cpu) time (s) of a 10 s Experiment 1 run of controller ``name``."""
+def single(name: str, P: pv.MechanismParams, repeat: int = 3,
+           plant: str = "ideal") -> tuple[float, float]:
+    """Best (wall, cpu) time (s) of a 10 s Experiment 1 run of controller ``name`` on the
+    named plant (``PLANT_PRESETS``)."""
     best = (np.inf, np.inf)
     for _ in range(repeat):
-        sim = Simulator(P, make_controller(name, P), experiment1(), PlantConfig(payload=1.0),
-                        paper_disturbance())
+        sim = Simulator(P, make_controller(name, P), experiment1(),
+                        PlantConfig(payload=1.0).with_preset(plant), paper_disturbance())
         best = min(best, _timed(sim.run))
     return best
 
@@ -95,6 +97,11 @@ def main() -> None:
         w, c = single(name, P)
         print(f"{name:12s} {w:13.3f} {10.0 / w:12.1f} {c:8.3f} {10.0 / c:12.1f} "
               f"{w / 1e4 * 1e6:8.1f}")
+    single("aftsmco", P, 1, "hardware")  # compile the hardware paths
+    for name in ("aftsmco", "pid", "smc"):
+        w, c = single(name, P, plant="hardware")
+        print(f"{name + ' hw':12s} {w:13.3f} {10.0 / w:12.1f} {c:8.3f} {10.0 / c:12.1f} "
+              f"{w / 1e4 * 1e6:8.1f}   (--plant hardware)")
     from puu2r_viz.control import load_controller
     load_controller(f"{ROOT / 'examples' / 'my_controller.py'}:PDGravity")
     Simulator(P, make_controller("pd_gravity", P), experiment1()).run(0.01)  # compile the path
