@@ -88,6 +88,9 @@ def test_the_encoders_pose_is_within_the_jacobian_bound() -> None:
     assert np.all(err <= bound * 1.01 + 1e-12)
     assert err.max() > 0.05 * bound.max()  # the quantisation is there
     assert np.all(np.isfinite(np.array([v for _, v in seen])))
+    assert np.array_equal(res["X_meas"][:, 0], Xm)  # the history keeps what it read
+    ideal = _run(PlantConfig(payload=1.0))
+    assert np.array_equal(ideal["X_meas"], ideal["X"])
 
 
 @pytest.mark.parametrize("name", ["pid", "aftsmco"])

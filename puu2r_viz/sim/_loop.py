@@ -38,7 +38,7 @@ from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
 from ._sensing import HWI_ENCODERS, fk_scratch, measure_one
 
-H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
+H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW, H_XM = range(11)
 """Rows of ``hist``, in the order of ``HISTORY_FIELDS``."""
 
 LAW: Any = None
@@ -148,6 +148,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
                 d_, s_ = 0.0, 0.0  # a controller that blew up: the history stays finite
             hist[H_DHAT, b, row, k] = d_
             hist[H_SW, b, row, k] = s_
+            hist[H_XM, b, row, k] = Xm[k]
             hsat[b, row, k] = sat[b, k]
             X[b, k] = Xo[k]
             Xd[b, k] = Xdo[k]
@@ -177,6 +178,7 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd
                                                            if dist_noisy else 0.0)) * dscale[b]
             hist[H_DHAT, b, row, k] = 0.0
             hist[H_SW, b, row, k] = 0.0
+            hist[H_XM, b, row, k] = X[b, k]
             hsat[b, row, k] = False
             if dist_noisy:
                 dnoise[b, k] = da * dnoise[b, k] + sq * dist_rn[b, j, k]
@@ -210,7 +212,7 @@ def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, m
             sat (B, 4) bool; status (B,) int64; detail (B,).
         hw (B, 7), hwi (B, 4), hs (B, N_STATE): the hardware plant's options and state
             (``_sensing``: encoders, velocity estimator, delay, current loop).
-        hist: (10, B, cap, 4) ring buffer, hsat (B, cap, 4); row pos0 is this chunk's first.
+        hist: (11, B, cap, 4) ring buffer, hsat (B, cap, 4); row pos0 is this chunk's first.
         steps: (B,) int64 output, the steps each scenario took while running (its stopping
             step included).
     """

@@ -65,7 +65,7 @@ def python_period(sim: Simulator) -> None:
         _controller_failed(sim, exc)
         return
     sim.disturbance.advance()
-    _record(sim, ref, Fd, diag, tau, F_app, err, sat)
+    _record(sim, ref, Fd, diag, tau, F_app, err, sat, Xm)
     sim.X, sim.Xdot, sim.q = X_new, Xd_new, q
     sim.tau, sim.F, sim.saturated = tau, F_app, sat
     sim.step_count += 1
@@ -85,7 +85,7 @@ def _controller_failed(sim: Simulator, exc: Exception) -> None:
 
 
 def _record(sim: Simulator, ref: Reference, Fd: Array, diag: dict, tau: Array, F_app: Array,
-            err: Array, sat: Array) -> None:
+            err: Array, sat: Array, Xm: Array) -> None:
     """Append the period to the history (the state at its start, the forces applied)."""
     dhat, switching = diag.get("dhat", 0.0), diag.get("switching", 0.0)
     if sim._n_stopped != np.count_nonzero(sim.status):
@@ -94,4 +94,5 @@ def _record(sim: Simulator, ref: Reference, Fd: Array, diag: dict, tau: Array, F
         dhat, switching = (np.nan_to_num(np.asarray(a, dtype=float), nan=0.0, posinf=0.0,
                                          neginf=0.0) for a in (dhat, switching))
     sim.history.append(sim.t, sat, ref=ref.X, X=sim.X, Xdot=sim.Xdot, error=err, q=sim.q,
-                       tau=tau, F=F_app, F_d=Fd[0, 0], dhat=dhat, switching=switching)
+                       tau=tau, F=F_app, F_d=Fd[0, 0], dhat=dhat, switching=switching,
+                       X_meas=Xm)

@@ -222,8 +222,9 @@ MAX_HISTORY_BYTES = 4 * 2**30
 """Largest history a simulator allocates (bytes); a longer run needs a ring buffer (capacity)."""
 
 HISTORY_FIELDS: tuple[str, ...] = ("ref", "X", "Xdot", "error", "q", "tau", "F", "F_d", "dhat",
-                                   "switching")
-"""The (B, 4) signals recorded each control step (besides time and saturation flags)."""
+                                   "switching", "X_meas")
+"""The (B, 4) signals recorded each control step (besides time and saturation flags);
+``X_meas`` is the pose the controller read (noise, encoders), ``X`` the true one."""
 
 
 class History:
@@ -339,7 +340,8 @@ class RunResult:
 
 
 CSV_UNITS: dict[str, tuple[str, str]] = {
-    "ref": ("m", "rad"), "X": ("m", "rad"), "error": ("m", "rad"), "Xdot": ("m_s", "rad_s"),
+    "ref": ("m", "rad"), "X": ("m", "rad"), "X_meas": ("m", "rad"), "error": ("m", "rad"),
+    "Xdot": ("m_s", "rad_s"),
     "F": ("N", "Nm"), "F_d": ("N", "Nm"), "dhat": ("N", "Nm"), "switching": ("N", "Nm"),
 }
 """Units of the task-space signals in CSV column names: (x, y, z; alpha)."""
