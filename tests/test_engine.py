@@ -45,7 +45,7 @@ def _python_path(ctrl):
     return ctrl
 
 
-@pytest.mark.parametrize("name", ["pid", "smc", "ctc", "tsm", "tsmo", "aftsmco"])
+@pytest.mark.parametrize("name", ["pid", "smc", "ctc", "tsm", "tsmo", "aftsmco", "sta", "adrc"])
 def test_compiled_equals_python_path_with_noise_and_gain_change(name: str) -> None:
     """Both paths, same per-scenario streams: measurement and disturbance noise, a mid-run
     gain change (it takes effect at the next control step on both)."""

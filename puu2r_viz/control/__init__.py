@@ -4,6 +4,8 @@ Each maps (t, measured X, Xdot, reference) to a task force F (B, 4) using only t
 nominal model; gains are frozen per-axis dataclasses; defaults live in ``_defaults``.
 """
 
+from ._adrc import ADRC as ADRC
+from ._adrc import ADRCGains as ADRCGains
 from ._aftsmco import AFTSMCO as AFTSMCO
 from ._aftsmco import TSM as TSM
 from ._aftsmco import TSMO as TSMO
@@ -39,6 +41,8 @@ from ._registry import CONTROLLERS as CONTROLLERS
 from ._registry import make_controller as make_controller
 from ._smc import SMC as SMC
 from ._smc import SMCGains as SMCGains
+from ._sta import STA as STA
+from ._sta import STAGains as STAGains
 from ._user import UserControllerError as UserControllerError
 from ._user import is_spec as is_spec
 from ._user import load_controller as load_controller

@@ -232,33 +232,39 @@ def terminal_step(P, gk, X, Xd, rX, rXd, rXdd, dt, use_observer, use_fuzzy, thet
     return res
 
 
-@njit
-def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+@njit(inline="always")
+def _views(st, w):
+    """The blocks of ``LAYOUT`` (theta (4, N_SETS), z (4,), c, M_p (4, 4), r_p, Xd_last
+    (4,)) and the work: xi (N_SETS,), a, CXd_G, S, U, v, y (4,)."""
+    n = N_SETS
+    return (st[_THETA:_THETA + 4 * n].reshape((4, n)), st[_Z:_Z + 4],
+            st[_C:_C + 16].reshape((4, 4)), st[_M_P:_M_P + 16].reshape((4, 4)),
+            st[_R_P:_R_P + 4], st[_XD_LAST:_XD_LAST + 4], w[0:n], w[n:n + 4], w[n + 4:n + 8],
+            w[n + 8:n + 12], w[n + 12:n + 16], w[n + 16:n + 20], w[n + 20:n + 24])
+
+
+@njit(inline="always")
+def _loop_law(gk, b, meta, sv, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
     """``terminal_law`` in the family contract (``_family``): meta (use_observer,
-    use_fuzzy), st the blocks of ``LAYOUT``, w (31,) its work."""
-    theta = st[_THETA:_THETA + 4 * N_SETS].reshape((4, N_SETS))
-    c = st[_C:_C + 16].reshape((4, 4))
-    M_p = st[_M_P:_M_P + 16].reshape((4, 4))
+    use_fuzzy)."""
+    theta, z, c, M_p, r_p, Xd_last, xi, a, CXd_G, S, U, _, _ = sv
     terminal_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, dt, meta[0] != 0, meta[1] != 0,
-                 theta, st[_Z:_Z + 4], c, M_p, st[_R_P:_R_P + 4], st[_XD_LAST:_XD_LAST + 4],
-                 w[0:N_SETS], w[N_SETS:N_SETS + 4], w[N_SETS + 4:N_SETS + 8], F, E,
-                 w[N_SETS + 8:N_SETS + 12], SW, w[N_SETS + 12:N_SETS + 16], D)
+                 theta, z, c, M_p, r_p, Xd_last, xi, a, CXd_G, F, E, S, SW, U, D)
 
 
-@njit
-def _loop_applied(gk, b, meta, st, w, F, dt):
+@njit(inline="always")
+def _loop_applied(gk, b, meta, sv, F, dt):
     """The observer's update with the applied force F (4,) (TSMO, AFTSMCO)."""
     if meta[0] != 0:
-        c = st[_C:_C + 16].reshape((4, 4))
-        M_p = st[_M_P:_M_P + 16].reshape((4, 4))
-        observer_update_one(st[_Z:_Z + 4], c, M_p, st[_R_P:_R_P + 4], F, dt, w[0:4], w[4:8])
+        observer_update_one(sv[1], sv[2], sv[3], sv[4], F, dt, sv[11], sv[12])
 
 
 LAYOUT = StateLayout((("theta", (4, N_SETS)), ("z", (4,)), ("c", (4, 4)), ("M_p", (4, 4)),
                       ("r_p", (4,)), ("Xd_last", (4,))))
 """The state row of the terminal family: fuzzy consequents, observer state, last Xdot."""
 _THETA, _Z, _C, _M_P, _R_P, _XD_LAST = LAYOUT.offsets().values()
-FAMILY = Family("terminal", _loop_law, LAYOUT, n_work=N_SETS + 16, applied=_loop_applied)
+FAMILY = Family("terminal", _loop_law, LAYOUT, n_work=N_SETS + 24, views=_views,
+                applied=_loop_applied)
 
 
 class _TerminalSliding(Controller):

@@ -52,10 +52,10 @@ def ctc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
     return res
 
 
-@njit
-def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
-    """``ctc_law`` in the family contract (``_family``); stateless, w (4,) its work."""
-    ctc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, w[0:4], F, E)
+@njit(inline="always")
+def _loop_law(gk, b, meta, sv, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+    """``ctc_law`` in the family contract (``_family``); stateless, sv[1] (4,) its work."""
+    ctc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, sv[1], F, E)
 
 
 FAMILY = Family("ctc", _loop_law, StateLayout(), n_work=4)

@@ -11,6 +11,8 @@ ideal-case errors is done with the simulator (edit the numbers here).
 
 from __future__ import annotations
 
+import math
+
 from ._base import Axis
 
 M_HOME_DIAG: Axis = (3.48, 3.23, 3.45, 0.0199)
@@ -55,3 +57,26 @@ FUZZY_RANGE: Axis = (2e-4,) * 4               # m (rad): centres spread over +-r
 FUZZY_THETA0: Axis = (5.0,) * 4                # u_f at s = +-range initially (m/s^2, rad/s^2)
 FUZZY_THETA_MAX: Axis = (20.0,) * 4            # projection bound |theta_j| <= theta_max
 FUZZY_GAMMA: Axis = (1e4,) * 4                 # adaptation rate (m/s^2 per m s)
+
+# Super-twisting SMC (STA): the SMC's surface s = edot + Lambda e; the gains from the bound
+# L on the rate of change of the matched perturbation in the s dynamics (acceleration per
+# second): the paper's disturbance, amplitude A at F_D = 1 Hz, scaled by M^, times a margin
+# of 3 for the unknown payload, L = 3 (A / m) 2 pi F_D. Levant's k1 = 1.5 sqrt(L) and
+# Moreno & Osorio's condition (delta1 = 0, delta2 = L) k2 > 3 L + 2 L^2 / k1^2, with 10 %
+# margin; then in force by M^. At 1 ms the discrete STA's |s| stays O(k2 dt^2) ~ 1e-4 m/s.
+STA_LAM: Axis = SMC_LAM
+F_D = 1.0  # Hz
+STA_DIST: Axis = (5.0, 5.0, 5.0, 0.2)  # N, N m: the paper's F_d amplitudes
+STA_L: Axis = tuple(float(f"{3 * a / m * 2 * math.pi * F_D:.3g}")  # type: ignore[assignment]
+                    for a, m in zip(STA_DIST, M_HOME_DIAG, strict=True))
+STA_K1: Axis = tuple(float(f"{m * 1.5 * L**0.5:.3g}")  # type: ignore[assignment]
+                     for m, L in zip(M_HOME_DIAG, STA_L, strict=True))
+STA_K2: Axis = tuple(float(f"{m * 1.1 * (3 * L + 2 * L**2 / (1.5 * L**0.5) ** 2):.3g}")  # type: ignore[assignment]
+                     for m, L in zip(M_HOME_DIAG, STA_L, strict=True))
+
+# Linear ADRC: controller bandwidth W_ADRC_C as PID's and CTC's, observer bandwidth 5 times
+# faster (Gao 2003: 3 to 10 times), W_ADRC_O dt = 0.15 at 1 ms (the Euler ESO needs < 1).
+W_ADRC_C = 30.0   # rad/s
+W_ADRC_O = 150.0  # rad/s
+ADRC_WC: Axis = (W_ADRC_C,) * 4
+ADRC_WO: Axis = (W_ADRC_O,) * 4

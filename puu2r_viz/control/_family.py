@@ -12,13 +12,15 @@ A family is one module ``control/_<family>.py`` holding
   (B, n) the loop updates in place.
 
 The compiled law has one signature for every family:
-``law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW)``: gk (n, B, 4)
-the packed gains, b the scenario, meta (m,) int64 flags, st (n_state,) its state row, w
-(n_work,) scratch, M (4, 4), CV, G (4,) the nominal model at the measured X, Xd (4,) (not
-evaluated when ``uses_model`` is False), the reference rows (4,), dt (s); it writes the
-force F, the error E, the disturbance estimate D and the switching force SW (4,).
-``velocity(gk, b, X, rX, rXd, V)`` gives the V that C^ multiplies (default Xd);
-``applied(gk, b, meta, st, w, F, dt)`` is told the applied force after the plant step.
+``law(gk, b, meta, sv, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW)``: gk (n, B, 4) the
+packed gains, b the scenario, meta (m,) int64 flags, sv the family's views of its state row
+st (n_state,) and scratch w (n_work,), made once per scenario and chunk by
+``views(st, w)`` (a tuple: numba then builds no view per step), M (4, 4), CV, G (4,) the
+nominal model at the measured X, Xd (4,) (not evaluated when ``uses_model`` is False), the
+reference rows (4,), dt (s); it writes the force F, the error E, the disturbance estimate D
+and the switching force SW (4,). ``velocity(gk, b, X, Xd, rX, rXd, V)`` gives the V that C^
+multiplies (default Xd); ``applied(gk, b, meta, sv, F, dt)`` is told the applied force
+after the plant step.
 """
 
 from __future__ import annotations
@@ -133,8 +135,14 @@ def velocity_measured(gk, b, X, Xd, rX, rXd, V):
 
 
 @njit(cache=True)
-def applied_nothing(gk, b, meta, st, w, F, dt):
+def applied_nothing(gk, b, meta, sv, F, dt):
     """The default ``applied``: nothing to do with the applied force."""
+
+
+@njit(cache=True)
+def views_whole(st, w):
+    """The default ``views``: the state row and the scratch as they are."""
+    return st, w
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,7 +151,7 @@ class Family:
 
     Attributes:
         name: the family's id (one loop per family and source version).
-        law, velocity, applied: numba functions of the signatures above.
+        law, views, velocity, applied: numba functions of the signatures above.
         uses_model: the loop evaluates the nominal M^, C^ V, G^ before ``law``.
         layout: the state row's blocks. n_work: floats of scratch ``w`` per scenario.
     """
@@ -153,6 +161,7 @@ class Family:
     layout: StateLayout
     uses_model: bool = True
     n_work: int = 0
+    views: Callable[..., Any] = views_whole
     velocity: Callable[..., Any] = velocity_measured
     applied: Callable[..., Any] = applied_nothing
 
@@ -160,7 +169,8 @@ class Family:
     def version(self) -> str:
         """A hash of the sources the family's loop is compiled from: its law's module and
         the compiled helpers (numba's cache of the loop only watches the loop's own file)."""
-        mods = {sys.modules[f.__module__] for f in (self.law, self.velocity, self.applied)}
+        mods = {sys.modules[f.__module__] for f in (self.law, self.views, self.velocity,
+                                                   self.applied)}
         names = ("puu2r_viz.control._kernels", "puu2r_viz.model._kernels",
                  "puu2r_viz.sim._plant")
         mods |= {sys.modules[n] for n in names if n in sys.modules}

@@ -53,14 +53,20 @@ def pid_step(gk, X, Xd, rX, rXd, dt, integral, out):
                 out[2, b])
 
 
-@njit
-def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
-    """``pid_law`` in the family contract (``_family``): st = the integral (4,)."""
-    integral = st[0:4]
-    pid_law(gk, b, X, Xd, rX, rXd, dt, integral, F, E, integral)
+@njit(inline="always")
+def _views(st, w):
+    """The integral (4,): the whole state row."""
+    return (st[0:4],)
 
 
-FAMILY = Family("pid", _loop_law, StateLayout((("integral", (4,)),)), uses_model=False)
+@njit(inline="always")
+def _loop_law(gk, b, meta, sv, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+    """``pid_law`` in the family contract (``_family``)."""
+    pid_law(gk, b, X, Xd, rX, rXd, dt, sv[0], F, E, sv[0])
+
+
+FAMILY = Family("pid", _loop_law, StateLayout((("integral", (4,)),)), uses_model=False,
+                views=_views)
 
 
 class PID(Controller):

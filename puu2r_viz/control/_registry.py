@@ -5,13 +5,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from ..model import MechanismParams
+from ._adrc import ADRC
 from ._aftsmco import AFTSMCO, TSM, TSMO
 from ._base import Controller, Gains
 from ._ctc import CTC
 from ._pid import PID
 from ._smc import SMC
+from ._sta import STA
 
-CONTROLLERS: dict[str, type[Controller]] = {c.name: c for c in (PID, SMC, CTC, TSM, TSMO, AFTSMCO)}
+CONTROLLERS: dict[str, type[Controller]] = {
+    c.name: c for c in (PID, SMC, CTC, TSM, TSMO, AFTSMCO, STA, ADRC)}
 """Every controller class by its lower-case name."""
 
 
@@ -20,7 +23,7 @@ def make_controller(name: str, nominal: MechanismParams,
     """The controller called ``name`` (case-insensitive) on the nominal model.
 
     Args:
-        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco), a preset of
+        name: one of ``CONTROLLERS`` (pid, smc, ctc, tsm, tsmo, aftsmco, sta, adrc), a preset of
             ``PRESETS`` (e.g. smc_robust: its family with its gains unless ``gains`` is given),
             or a user controller ``path/to/file.py:ClassName`` / ``module.name:ClassName``.
         nominal: the model the controller believes in.

@@ -57,13 +57,21 @@ def smc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, a, F, E, S, SW):
 
 
 @njit(cache=True)
-def smc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
-    """Classical SMC. gk (3, B, 4): lam, k, boundary. out (4, B, 4): F, e, s, switching."""
+def surface_nominal(P, gk, X, Xd, rX, rXd):
+    """The nominal M^ (B, 4, 4), C^ (Xdot_ref + lam e) (B, 4), G^ (B, 4) of the surface
+    s = edot + lam e (gk[0] = lam) over the batch, and ``_nominal``'s (bad, status, detail)."""
     B = X.shape[0]
     M, CV, G, V = np.empty((B, 4, 4)), np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
     for b in range(B):
         smc_v(gk, b, X[b], Xd[b], rX[b], rXd[b], V[b])
-    res = _nominal(P, X, Xd, V, M, CV, G)
+    return M, CV, G, _nominal(P, X, Xd, V, M, CV, G)
+
+
+@njit(cache=True)
+def smc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
+    """Classical SMC. gk (3, B, 4): lam, k, boundary. out (4, B, 4): F, e, s, switching."""
+    B = X.shape[0]
+    M, CV, G, res = surface_nominal(P, gk, X, Xd, rX, rXd)
     if res[0] >= 0:
         return res
     a = np.empty(4)
@@ -73,13 +81,19 @@ def smc_step(P, gk, X, Xd, rX, rXd, rXdd, out):
     return res
 
 
-@njit
-def _loop_law(gk, b, meta, st, w, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
-    """``smc_law`` in the family contract (``_family``); stateless, w (8,) its work."""
-    smc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, w[0:4], F, E, w[4:8], SW)
+@njit(inline="always")
+def _views(st, w):
+    """Work a (4,) and s (4,)."""
+    return w[0:4], w[4:8]
 
 
-FAMILY = Family("smc", _loop_law, StateLayout(), n_work=8, velocity=smc_v)
+@njit(inline="always")
+def _loop_law(gk, b, meta, sv, M, CV, G, X, Xd, rX, rXd, rXdd, dt, F, E, D, SW):
+    """``smc_law`` in the family contract (``_family``); stateless."""
+    smc_law(gk, b, M, CV, G, X, Xd, rX, rXd, rXdd, sv[0], F, E, sv[1], SW)
+
+
+FAMILY = Family("smc", _loop_law, StateLayout(), n_work=8, views=_views, velocity=smc_v)
 
 
 class SMC(Controller):

@@ -41,13 +41,14 @@ H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
 """Rows of ``hist``, in the order of ``HISTORY_FIELDS``."""
 
 LAW: Any = None
+VIEWS: Any = None
 VELOCITY: Any = None
 APPLIED: Any = None
 SCENARIO: Any = None
 USES_MODEL = True
 N_WORK = 1
 """The family's pieces: each family's copy of the loop (``loop_kernels``) has its own
-globals with its law, velocity, applied hook, model flag and work size, and its
+globals with its law, views, velocity, applied hook, model flag and work size, and its
 ``_scenario``; this module's own functions are the templates, never compiled."""
 
 
@@ -59,7 +60,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
     included). share: the measured pose is the true one and the nominal model has the
     plant's geometry, so the kinematics of X (computed once at the end of each step) serve
     the controller, J^-T F and the first RK4 stage alike. The family's pieces are the
-    globals LAW, VELOCITY, APPLIED, USES_MODEL, N_WORK of this function's copy
+    globals LAW, VIEWS, VELOCITY, APPLIED, USES_MODEL, N_WORK of this function's copy
     (``loop_kernels``)."""
     S = Fd_det.shape[1]
     meas_noisy = meas_rn.shape[0] > 0
@@ -69,8 +70,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
     M, CV, G, V = np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4)
     Xm, Xdm = np.empty(4), np.empty(4)
     Fc, E, SW, D = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    w = np.empty(N_WORK)
-    st = cstate[b]
+    sv = VIEWS(cstate[b], np.empty(N_WORK))
     Fdb = np.empty((S, 3, 4))
     Xo, Xdo, qn, err = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     sq = math.sqrt(1.0 - da * da)
@@ -111,7 +111,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
                 detail[b] = de
                 ok = False
         if ok:
-            LAW(gk, b, meta, st, w, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], dt, Fc, E, D, SW)
+            LAW(gk, b, meta, sv, M, CV, G, Xm, Xdm, rX[j], rXd[j], rXdd[j], dt, Fc, E, D, SW)
         tau[b, :] = 0.0
         Fapp[b, :] = 0.0
         sat[b, :] = False
@@ -120,7 +120,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
                   b, ps, known, not meas_noisy)
         known = ST_OK
         if ok:
-            APPLIED(gk, b, meta, st, w, Fapp[b], dt)
+            APPLIED(gk, b, meta, sv, Fapp[b], dt)
         row = (pos0 + j) % cap
         for k in range(4):
             hist[H_REF, b, row, k] = rX[j, k]
@@ -238,7 +238,8 @@ def _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status,
     return n
 
 
-_KERNELS: dict[tuple[str, str], tuple[Callable[..., Any], Callable[..., Any]]] = {}
+_KERNELS: dict[Any, tuple[Callable[..., Any], Callable[..., Any]]] = {}
+"""The loops built in this process, by family (the object: one per module)."""
 
 
 def _copy(fn: Callable[..., Any], glob: dict[str, Any], name: str) -> Callable[..., Any]:
@@ -253,10 +254,10 @@ def loop_kernels(family: Any) -> tuple[Callable[..., Any], Callable[..., Any]]:
     """(run_chunk, run_chunk_parallel) compiled for one controller family
     (``control.Family``): ``_scenario`` with the family's law as globals, so a run compiles
     the families it uses only; cached on disk per family and source version."""
-    key = (family.name, family.version)
+    key = family
     if key not in _KERNELS:
         tag = f"{family.name}_{family.version}"
-        glob = dict(globals(), LAW=family.law, VELOCITY=family.velocity,
+        glob = dict(globals(), LAW=family.law, VIEWS=family.views, VELOCITY=family.velocity,
                     APPLIED=family.applied, USES_MODEL=bool(family.uses_model),
                     N_WORK=max(int(family.n_work), 1))
         glob["SCENARIO"] = njit(cache=True)(_copy(_scenario, glob, f"_scenario__{tag}"))
