@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import Config, ConfigError, load_config
-from .control import PRESETS, make_controller
+from .control import PRESETS, get_preset, is_file_spec, make_controller
 from .model import WorkspaceError
 from .sim import TRAJECTORIES
 from .studies import Cancelled, DaskError
@@ -245,8 +245,10 @@ def _cmd_map(args: argparse.Namespace) -> int:
     if not names:
         raise ConfigError("--controller: give one name or several, comma-separated")
     for n in names:
-        if n not in PRESETS:
-            raise ConfigError(f"--controller {n!r}: unknown; known: {', '.join(PRESETS)}")
+        try:
+            get_preset(n, presets=PRESETS)
+        except ValueError as exc:
+            raise ConfigError(f"--controller: {exc}") from None
     from .config import make_trajectory
     T = make_trajectory(args.experiment, cfg.mechanism).duration * args.duration_scale
     with _executor(args) as ex:
@@ -285,7 +287,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config) if args.config else Config()
     if args.experiment:
         cfg = dataclasses.replace(cfg, experiment=args.experiment)
-    if args.controller:
+    if args.controller and is_file_spec(args.controller):  # a tuning's best.toml
+        pr = get_preset(args.controller)
+        cfg = dataclasses.replace(cfg.with_gains(pr.controller, pr.gains),
+                                  controller=pr.controller)
+    elif args.controller:
         cfg = dataclasses.replace(cfg, controller=args.controller)
     if args.duration is not None:
         cfg = dataclasses.replace(cfg, duration=args.duration)
@@ -294,8 +300,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if duration == float("inf"):
         raise ConfigError(f"[run] duration: the {cfg.experiment} reference is endless; "
                           "give --duration or [run] duration")
-    name = cfg.controller_id
-    ctrl = make_controller(cfg.controller, cfg.mechanism, cfg.gains_for(cfg.controller))
+    pr = cfg.preset()
+    name = pr.name
+    ctrl = make_controller(cfg.controller, cfg.mechanism, pr.gains)
     sim = Simulator(cfg.mechanism, ctrl, traj, cfg.plant, cfg.disturbance, cfg.sim)
     show = _progress(not args.quiet)
     last = [0.0]
@@ -403,7 +410,8 @@ def _add_run(sub: Any) -> None:
                    help="the reference trajectory (default: the config's, else experiment1)")
     s.add_argument("--controller", metavar="NAME", help=(
         "a controller id or a named gain preset (" + ", ".join(sorted(PRESETS))
-        + "), or a controller of your own: path/to/file.py:ClassName or "
+        + "), a run configuration such as a tuning's best.toml (its controller with its "
+        "gains), or a controller of your own: path/to/file.py:ClassName or "
         "module.name:ClassName (see README)"))
     s.add_argument("--config", help="TOML file (see README)")
     s.add_argument("--duration", type=float, help="seconds (default: the experiment's)")

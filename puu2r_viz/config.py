@@ -13,11 +13,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .control import CONTROLLERS, PRESETS, Gains, get_preset, is_spec, resolve_controller
+from .control import (
+    DEFAULT_CONTROLLER,
+    Gains,
+    Preset,
+    check_spec,
+    gains_tables,
+    get_preset,
+    is_file_spec,
+    is_spec,
+    known_presets,
+    near,
+)
 from .model import MechanismParams
 from .sim import (
     TRAJECTORIES,
-    TRAJECTORY_NAMES,
     DisturbanceConfig,
     PlantConfig,
     SimConfig,
@@ -26,10 +36,6 @@ from .sim import (
     paper_disturbance,
 )
 from .tomlio import dumps_toml, tomllib
-
-EXPERIMENTS = TRAJECTORY_NAMES
-"""Reference trajectories a run can name (the built-in ones; ``sim.TRAJECTORIES`` is the
-registry, which may hold more)."""
 
 
 class ConfigError(ValueError):
@@ -42,7 +48,8 @@ PAYLOAD_IN_PLANT = ("[mechanism] payload: the payload belongs in [plant] (payloa
 
 
 def make_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
-    """The named reference trajectory (one of EXPERIMENTS); ConfigError for another name."""
+    """The named reference trajectory (one of ``sim.TRAJECTORIES``); ConfigError for another
+    name."""
     try:
         return named_trajectory(name, params)
     except ValueError as exc:
@@ -58,7 +65,9 @@ class Config:
         plant: the true plant's differences (payload, mismatch, friction, noise).
         disturbance: external force on the platform.
         gains: per controller id, the gains that replace the defaults.
-        experiment: reference trajectory id (EXPERIMENTS). controller: controller id.
+        experiment: reference trajectory id (``sim.TRAJECTORIES``).
+        controller: a controller spec (``control.get_preset``: an id, a preset, a user
+            ``file.py:Class``); checked for its form here, resolved when used.
         sim: timing and stopping rules. duration: run length (s); None = the trajectory's.
     """
 
@@ -67,7 +76,7 @@ class Config:
     disturbance: DisturbanceConfig = field(default_factory=paper_disturbance)
     gains: tuple[tuple[str, Gains], ...] = ()
     experiment: str = "experiment1"
-    controller: str = "aftsmco"
+    controller: str = DEFAULT_CONTROLLER
     sim: SimConfig = field(default_factory=SimConfig)
     duration: float | None = None
 
@@ -77,38 +86,33 @@ class Config:
         if self.experiment not in TRAJECTORIES:
             raise ConfigError(f"[run] experiment: unknown {self.experiment!r}; "
                               f"known: {', '.join(TRAJECTORIES)}")
-        if is_spec(self.controller):
-            try:  # a user controller: loaded, registered (with its defaults as a preset)
-                resolve_controller(self.controller)
-            except ValueError as exc:
-                raise ConfigError(f"[run] controller: {exc}") from None
-        elif self.controller.strip().lower() not in PRESETS:
-            raise ConfigError(f"[run] controller: unknown {self.controller!r}; "
-                              f"known: {', '.join(PRESETS)} (or path/to/file.py:ClassName)")
+        if is_file_spec(self.controller):
+            raise ConfigError(f"[run] controller: {self.controller!r}: a configuration names "
+                              "a controller id, a preset or file.py:ClassName, not a file")
+        try:  # the form only: a user controller is imported when it is resolved
+            check_spec(self.controller)
+        except ValueError as exc:
+            raise ConfigError(f"[run] controller: {exc}") from None
         if self.duration is not None and not (0 < self.duration <= 3600):
             raise ConfigError(f"[run] duration: must be in (0, 3600] s, got {self.duration!r}")
 
-    @property
-    def controller_id(self) -> str:
-        """The name of ``controller`` in ``PRESETS``: a family id, a preset, or a user
-        controller's ``name``."""
-        return self._key(self.controller)
+    def preset(self, name: str | None = None) -> Preset:
+        """The preset of ``name`` (default: ``controller``) with the configured gains
+        (``[gains.<name>]``) over its own (``control.get_preset``; a user controller's name
+        is known when ``controller`` is its spec)."""
+        try:
+            known = known_presets()
+            if is_spec(self.controller):
+                own = get_preset(self.controller, presets=known)
+                known[own.name] = own
+            return get_preset(name or self.controller, gains=dict(self.gains), presets=known)
+        except ValueError as exc:
+            raise ConfigError(f"[run] controller: {exc}") from None
 
     def gains_for(self, name: str) -> Gains:
-        """The gains of controller or preset ``name`` (or a user spec): the configured ones
-        ([gains.<name>]), else the preset's (a controller id's preset is its defaults)."""
-        key = self._key(name)
-        return dict(self.gains).get(key) or get_preset(key).gains
-
-    @staticmethod
-    def _key(name: str) -> str:
-        """The preset name of a controller id, preset or user spec."""
-        return resolve_controller(name).name if is_spec(name) else name.strip().lower()
-
-    def resolve_controller(self) -> tuple[str, Gains]:
-        """The family id and the gains of ``controller`` (an id, a preset or a user spec)."""
-        key = self._key(self.controller)
-        return get_preset(key).controller, self.gains_for(key)
+        """The gains of controller or preset ``name`` (or a user spec): the configured ones,
+        else the preset's (a controller id's preset is its defaults)."""
+        return self.preset(name).gains
 
     def with_gains(self, name: str, gains: Gains) -> Config:
         """A copy with controller ``name``'s gains replaced."""
@@ -173,21 +177,17 @@ def config_from_dict(data: dict[str, Any], base: Config | None = None) -> Config
     dist = _build("disturbance", DisturbanceConfig.from_dict, _section(data, "disturbance"),
                   base.disturbance)
     run = dict(_section(data, "run"))
+    known = known_presets()
     if isinstance(run.get("controller"), str) and is_spec(run["controller"]):
-        try:  # registers a user controller, so that its [gains.<name>] is known below
-            resolve_controller(run["controller"])
+        try:  # a user controller: its name and gains type, for its [gains.<name>] below
+            user = get_preset(run["controller"], presets=known)
         except ValueError as exc:
             raise ConfigError(f"[run] controller: {exc}") from None
-    gains = dict(base.gains)
-    for name, table in _section(data, "gains").items():
-        if name not in PRESETS:
-            raise ConfigError(f"[gains.{name}]: unknown controller or preset; "
-                              f"known: {', '.join(PRESETS)}")
-        if not isinstance(table, dict):
-            raise ConfigError(f"[gains.{name}]: expected a table")
-        gtype = CONTROLLERS[PRESETS[name].controller].gains_type
-        gains[name] = _build(f"gains.{name}", gtype.from_dict, table,
-                             gains.get(name) or PRESETS[name].gains)
+        known[user.name] = user
+    try:
+        gains = gains_tables(_section(data, "gains"), known, dict(base.gains))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     unknown = sorted(set(run) - _RUN_KEYS)
     if unknown:
         raise ConfigError(f"[run] unknown key(s): {', '.join(unknown)}; known: "
@@ -221,13 +221,8 @@ def load_config(path: str | Path, base: Config | None = None) -> Config:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
     run = data.get("run")
-    ctrl = run.get("controller") if isinstance(run, dict) else None
-    if isinstance(ctrl, str) and is_spec(ctrl):  # a user file relative to the config's folder
-        target, _, cls = ctrl.rpartition(":")
-        near = p.parent / target
-        if target.endswith(".py") and not Path(target).is_absolute() \
-                and not Path(target).exists() and near.exists():
-            run["controller"] = f"{near}:{cls}"
+    if isinstance(run, dict) and isinstance(run.get("controller"), str):
+        run["controller"] = near(run["controller"], p.parent)  # a file next to the config
     try:
         return config_from_dict(data, base)
     except ConfigError as exc:

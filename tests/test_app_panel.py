@@ -21,6 +21,8 @@ from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.app.panel._controller import controller_label
 from puu2r_viz.config import load_config
 from puu2r_viz.control import CONTROLLERS, PRESETS, AFTSMCOGains, PIDGains, SMCGains
+from puu2r_viz.sim import TRAJECTORIES as SIM_TRAJECTORIES
+from puu2r_viz.sim import Hold, named_trajectory
 
 
 @pytest.fixture(scope="module")
@@ -52,10 +54,10 @@ def test_controls_exist(app) -> None:
     p = app.panel
     assert p["run"].run_buttons.options == ("Play", "Pause", "Step", "Reset")
     # every controller and named gain preset, by the names of run --controller
-    assert {controller_label(n) for n in PRESETS} <= set(p["controller"].controller.options)
+    assert {controller_label(n, PRESETS) for n in PRESETS} <= set(
+        p["controller"].controller.options)
     assert {"smc_robust (smc)", "smc_bl (smc)", "SMC (smc)"} <= set(
         p["controller"].controller.options)
-    assert set(p["run"].trajectory.options) == set(TRAJECTORIES.values())
     fields = {f.name for f in dataclasses.fields(CONTROLLERS[app.runner.controller].gains_type)}
     assert {k[0] for k in p["controller"].gain_inputs} == fields
 
@@ -63,8 +65,9 @@ def test_controls_exist(app) -> None:
 def _select_controller(p, name: str) -> None:
     """Pick a controller id or a preset in the menu, by its label."""
     h = p["controller"].controller
-    assert controller_label(name) in h.options, h.options
-    h.value = controller_label(name)
+    label = controller_label(name, p["controller"].runner.presets)
+    assert label in h.options, h.options
+    h.value = label
 
 
 def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
@@ -142,6 +145,24 @@ def test_plant_disturbance_and_impulse_controls(app) -> None:
     p["run"].speed.value = p["run"].speed.min
     assert r.speed == pytest.approx(0.1)
     p["run"].speed.value = 1.0
+
+
+def test_every_registered_reference_can_be_picked_and_is_followed(app) -> None:
+    """Each reference of the sim registry is offered under its own label, and picking it
+    makes the runner follow that trajectory (its samples, not the menu's bookkeeping);
+    'hold' holds where the previous reference was."""
+    p, r = app.panel, app.runner
+    playing = r.playing
+    r.pause()  # 'hold' holds the pose at the time of the pick: keep it still
+    for name, entry in SIM_TRAJECTORIES.items():
+        before = r.trajectory.sample(r.snapshot().t)[0]
+        p["run"].trajectory.value = entry.label
+        want = named_trajectory(name, r.params) if name != "hold" else Hold(tuple(before))
+        for t in (0.0, 0.37, 1.9):
+            np.testing.assert_allclose(r.trajectory.sample(t)[0], want.sample(t)[0], atol=1e-12)
+    p["run"].trajectory.value = SIM_TRAJECTORIES["experiment1"].label
+    if playing:
+        r.play()
 
 
 def test_trajectory_dropdown_and_target(app) -> None:

@@ -1,5 +1,6 @@
 """The package's shape, checked on its source with ast: sizes, private names across
-packages, the model's import graph (issue 12)."""
+packages, layers that import downwards only and no import cycle, function-level imports
+included (issues 12, 17)."""
 
 from __future__ import annotations
 
@@ -88,23 +89,85 @@ def test_no_private_name_imported_across_packages():
     assert not crossing, "\n".join(crossing)
 
 
-def test_model_import_graph_has_no_cycle():
-    graph = {}
-    for path in (PKG / "model").glob("_*.py"):
-        graph[path.stem] = {t[1] for t, _ in _imports(path) if t[:1] == ("model",) and len(t) > 1}
-    seen: dict[str, int] = {}
+LAYERS: tuple[frozenset[str], ...] = (
+    frozenset({"validated", "tomlio", "colors", "metrics"}),
+    frozenset({"model"}),
+    frozenset({""}),
+    frozenset({"control"}),
+    frozenset({"sim"}),
+    frozenset({"plots"}),
+    frozenset({"config"}),
+    frozenset({"studies"}),
+    frozenset({"experiments", "app"}),
+    frozenset({"cli"}),
+    frozenset({"__main__"}),
+)
+"""The layers, lowest first (docs/architecture.md): a module imports its own package and
+the layers below, never a layer above nor a peer of its layer. "" is the package root (the
+model's names re-exported, ``__version__``)."""
 
-    def visit(n: str, stack: tuple[str, ...]) -> None:
-        assert n not in stack, f"import cycle: {' -> '.join(stack + (n,))}"
-        if seen.get(n):
+
+def _module_graph() -> dict[tuple[str, ...], set[tuple[str, ...]]]:
+    """Every package module -> the package modules it imports, at any depth of its code
+    (function-level imports included; ``TYPE_CHECKING`` blocks excluded)."""
+    modules = {_package_of(p): p for p in _sources()}
+    graph: dict[tuple[str, ...], set[tuple[str, ...]]] = {}
+    for mod, path in modules.items():
+        out = set()
+        for target, names in _imports(path):
+            subs = [target + (n,) for n in names if target + (n,) in modules]
+            out.update(subs if len(subs) == len(names) else subs + [target])
+        graph[mod] = out - {mod}
+    return graph
+
+
+def _layer(mod: tuple[str, ...]) -> int:
+    top = mod[0] if mod else ""
+    hits = [i for i, layer in enumerate(LAYERS) if top in layer]
+    assert hits, f"{'.'.join(mod)}: in no layer of LAYERS (add it, and to the docs)"
+    return hits[0]
+
+
+def test_layers_import_downwards_only():
+    upwards = []
+    for mod, targets in _module_graph().items():
+        for t in targets:
+            same_package = (mod[:1] or ("",)) == (t[:1] or ("",))
+            if not same_package and _layer(t) >= _layer(mod):
+                upwards.append(f"{'.'.join(mod) or 'puu2r_viz'} imports "
+                               f"{'.'.join(t) or 'puu2r_viz'}")
+    assert not upwards, "\n".join(sorted(upwards))
+
+
+def test_no_import_cycle_anywhere():
+    graph = _module_graph()
+    done: set[tuple[str, ...]] = set()
+
+    def visit(n: tuple[str, ...], stack: tuple[tuple[str, ...], ...]) -> None:
+        assert n not in stack, "import cycle: " + " -> ".join(
+            ".".join(m) or "puu2r_viz" for m in stack + (n,))
+        if n in done:
             return
         for m in graph.get(n, ()):
             visit(m, stack + (n,))
-        seen[n] = 1
+        done.add(n)
 
     for n in graph:
         visit(n, ())
-    assert "_kinematics" not in graph["_params"]
+    assert ("model", "_kinematics") not in graph[("model", "_params")]
+
+
+def test_the_layer_check_sees_function_level_imports(tmp_path):
+    """The parser finds an import inside a function body, the hiding place of the cycles."""
+    f = tmp_path / "probe.py"
+    f.write_text("def f():\n    from ..config import Config\n    return Config\n")
+    found = []
+    for node in ast.walk(ast.parse(f.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            found.append(node.module)
+    assert found == ["config"]
+    assert ("studies", "_tune") in _module_graph() and ("config",) in _module_graph()[
+        ("studies", "_tune")]  # _tune imports config inside a method
 
 
 def test_matplotlib_only_in_the_plotting_module():

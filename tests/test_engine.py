@@ -19,6 +19,7 @@ from puu2r_viz.control import (
     UserControllerError,
     load_controller,
     make_controller,
+    register_controller,
 )
 from puu2r_viz.model import MechanismParams
 from puu2r_viz.sim import (
@@ -191,7 +192,8 @@ _GOOD = '''
 
 def test_example_controller_runs_and_tracks() -> None:
     cls = load_controller(f"{EXAMPLE}:PDGravity")
-    assert CONTROLLERS["pd_gravity"] is cls
+    assert "pd_gravity" not in CONTROLLERS  # loading registers nothing
+    assert load_controller(f"{EXAMPLE}:PDGravity") is cls  # the file is imported once
     sim = Simulator(P, make_controller(f"{EXAMPLE}:PDGravity", P), experiment1(),
                     PlantConfig(payload=1.0), paper_disturbance())
     assert not sim.compiled
@@ -216,9 +218,12 @@ def test_user_file_errors_name_the_file(tmp_path: Path) -> None:
     with pytest.raises(UserControllerError, match=r"raising\.py: importing it failed: "
                                                   r"RuntimeError: boom"):
         load_controller(f"{raising}:U")
+    taken = _write(tmp_path, _GOOD.format(cls="V", name="pid", body="pass"), "v.py")
     with pytest.raises(UserControllerError, match="taken by"):
-        taken = _write(tmp_path, _GOOD.format(cls="V", name="pid", body="pass"), "v.py")
-        load_controller(f"{taken}:V")
+        make_controller(f"{taken}:V", P)
+    with pytest.raises(UserControllerError, match="taken by"):
+        register_controller(load_controller(f"{taken}:V"))
+    assert CONTROLLERS["pid"].__module__ == "puu2r_viz.control._pid"
 
 
 @pytest.mark.parametrize(("body", "kind", "text", "rows"), [
@@ -241,7 +246,8 @@ def test_user_controller_from_cli_and_config(tmp_path: Path) -> None:
     cfg_file.write_text('[run]\ncontroller = "mine.py:PDGravity"\nduration = 0.2\n\n'
                         '[gains.mine]\nkp = [8000.0, 8000.0, 8000.0, 40.0]\n')
     cfg = load_config(cfg_file)  # the path is relative to the config's folder
-    assert cfg.controller_id == "mine" and cfg.gains_for(cfg.controller).kp[0] == 8000.0
+    assert cfg.preset().name == "mine" and cfg.gains_for(cfg.controller).kp[0] == 8000.0
+    assert "mine" not in CONTROLLERS  # reading a config registers nothing
     out = tmp_path / "out"
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
     r = subprocess.run([sys.executable, "-m", "puu2r_viz", "run", "--config", str(cfg_file),
@@ -262,7 +268,8 @@ def test_user_controller_from_cli_and_config(tmp_path: Path) -> None:
 
 
 def test_user_controller_in_the_app_runner(tmp_path: Path) -> None:
-    """app.py --controller registers the class before the runner starts: the runner offers
+    """app.py --controller registers the class before the runner starts (the entry point
+    does, with ``register_controller``): the runner offers
     it with its gains, steps it, and a failing step is a stopped run, not a dead thread."""
     from app_support import poll
 
@@ -273,7 +280,7 @@ def test_user_controller_in_the_app_runner(tmp_path: Path) -> None:
     f = _write(tmp_path, _GOOD.format(cls="A", name="user_app",
                                       body="if self.calls > 50: raise ValueError('oops')"),
                "app_ctrl.py")
-    name = load_controller(f"{f}:A").name
+    name = register_controller(load_controller(f"{f}:A")).name
     r = SimulationRunner(controller=name, playing=False).start()
     try:
         assert name in r.controller_names() and r.gains().kp[0] == 9000.0

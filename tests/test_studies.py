@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from puu2r_viz.cli import main
-from puu2r_viz.config import Config, config_from_dict, load_config, make_trajectory
-from puu2r_viz.control import PRESETS, SMCGains, get_preset, load_preset, make_controller
+from puu2r_viz.config import load_config, make_trajectory
+from puu2r_viz.control import PRESETS, make_controller
 from puu2r_viz.experiments import check_claims, metrics, result_metrics
 from puu2r_viz.model import MechanismParams
 from puu2r_viz.sim import PlantConfig, SimConfig, Simulator, paper_disturbance
@@ -279,28 +279,6 @@ def test_map_keeps_the_histories_of_its_worst_cells(tmp_path):
         plant = json.loads((d / "settings.json").read_text())["run"]["plant"]
         assert plant[0]["payload"] == float(row["payload_kg"])
         assert plant[0]["disturbance_scale"] == float(row["amplitude"])
-
-
-def test_presets_named_everywhere(tmp_path):
-    assert get_preset("smc_bl").gains.boundary == (0.01, 0.01, 0.01, 0.025)
-    assert isinstance(make_controller("smc_robust", MECH).gains, SMCGains)
-    cfg = config_from_dict({"run": {"controller": "smc_bl"}})
-    fam, g = cfg.resolve_controller()
-    assert fam == "smc" and g == PRESETS["smc_bl"].gains
-    cfg = config_from_dict({"run": {"controller": "smc_bl"}, "gains": {"smc_bl": {"lam": 30.0}}})
-    assert cfg.resolve_controller()[1].lam == (30.0,) * 4
-    assert cfg.resolve_controller()[1].boundary == PRESETS["smc_bl"].gains.boundary
-    assert main(["run", "--controller", "smc_robust", "--duration", "0.05", "--no-figures",
-                 "--quiet", "--out", str(tmp_path / "r")]) == 0
-    f = tmp_path / "mine.toml"
-    f.write_text(Config().with_gains("pid", dataclasses.replace(PRESETS["pid"].gains,
-                                                                kp=1000.0)).to_toml()
-                 .replace('controller = "aftsmco"', 'controller = "pid"'))
-    p = load_preset(f, "pid_mine")
-    assert p.controller == "pid" and p.gains.kp == (1000.0,) * 4 and "pid_mine" in PRESETS
-    with pytest.raises(ValueError, match="own defaults"):
-        from puu2r_viz.control import register_preset
-        register_preset("pid", "smc")
 
 
 def test_claims_judged_against_the_best_surviving_variant():

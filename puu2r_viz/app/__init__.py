@@ -20,6 +20,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..config import Config, load_config
+from ..control import (
+    CONTROLLERS,
+    Preset,
+    get_preset,
+    is_file_spec,
+    is_spec,
+    known_presets,
+    register_controller,
+)
 from ._scene import MeshError as MeshError
 from ._scene import check_meshes
 from ._state import SimulationRunner as SimulationRunner
@@ -71,23 +81,28 @@ def runner_kwargs_from_config(path: str | Path) -> dict[str, Any]:
     """SimulationRunner keyword arguments from a TOML file ([mechanism], [plant],
     [disturbance], [gains.<controller>], [run]) via ``puu2r_viz.config``.
 
-    The file's controller becomes a preset of the controller menu (``config_preset``): a
-    preset's own name, or the file's (``best`` for a tuned ``best.toml``) with its gains.
+    The file's controller is a preset of the controller menu (``control.get_preset`` of the
+    file): a preset's own name, or the file's (``best`` for a tuned ``best.toml``) with its
+    gains, passed to the runner as a value (``presets``). A user controller it names is
+    registered (the menu, the gain book and the sliders read the registry).
 
     Raises:
         ValueError (the config module's ConfigError): a malformed file, with the message.
     """
-    from ..config import load_config
-    from ..control import CONTROLLERS
-    from ._gains import config_preset
-
     cfg = load_config(path)
-    family, gains = cfg.resolve_controller()  # a preset runs as its family with its gains
+    pr = get_preset(str(path)) if is_file_spec(str(path)) else cfg.preset()
+    if not pr.family.__module__.startswith("puu2r_viz."):
+        register_controller(pr.family)
     table = {k: g for k, g in dict(cfg.gains).items() if k in CONTROLLERS}
-    table[family] = gains
-    preset = config_preset(path, cfg.controller_id, family, gains)
+    table[pr.controller] = pr.gains  # a preset runs as its family with its gains
     return dict(params=cfg.mechanism, plant=cfg.plant, disturbance=cfg.disturbance,
-                gains=table, controller=preset, trajectory=cfg.experiment, sim_config=cfg.sim)
+                gains=table, controller=pr.name, presets=_own_preset(pr),
+                trajectory=cfg.experiment, sim_config=cfg.sim)
+
+
+def _own_preset(pr: Preset) -> dict[str, Preset]:
+    """``{name: pr}`` for a preset the registries do not hold (a file's), else nothing."""
+    return {} if known_presets().get(pr.name) == pr else {pr.name: pr}
 
 
 def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path | None = None,
@@ -108,16 +123,12 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
     kwargs: dict[str, Any] = {}
     if config is not None:
         kwargs.update(runner_kwargs_from_config(config))
-    else:
-        try:  # the project's default run setting (the paper's experiment), if available
-            from ..config import Config
-
-            cfg = Config()
-            kwargs.update(plant=cfg.plant, disturbance=cfg.disturbance)
-        except ImportError:
-            pass
+    else:  # the project's default run setting (the paper's experiment)
+        cfg = Config()
+        kwargs.update(plant=cfg.plant, disturbance=cfg.disturbance)
     kwargs.setdefault("loop", False)  # a finite run ends and says so; looping is a choice
-    kwargs.update(runner_kwargs)
+    presets = {**kwargs.get("presets", {}), **runner_kwargs.get("presets", {})}
+    kwargs.update(runner_kwargs, presets=presets)
     check_meshes()  # a broken install says which file, before anything is bound
     runner = SimulationRunner(playing=playing, **kwargs)
     server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -196,21 +207,19 @@ def _app_options(args: argparse.Namespace) -> dict[str, Any] | str:
     if args.config is not None:
         try:
             runner_kwargs_from_config(args.config)
-        except ImportError:
-            return "--config needs puu2r_viz.config, which is missing"
         except (ValueError, TypeError) as exc:
             return str(exc)
     extra: dict[str, Any] = {}
     if args.controller is not None:
-        from ..control import is_spec, resolve_controller
-        from ._gains import resolve_choice
-
-        try:  # registers a user controller before the runner builds its gain table
-            extra["controller"] = (resolve_controller(args.controller).name
-                                   if is_spec(args.controller)
-                                   else resolve_choice(args.controller)[0])
+        try:  # a user controller is registered before the runner builds its gain table
+            pr = get_preset(args.controller)
+            if is_spec(args.controller):
+                register_controller(pr.family)
         except ValueError as exc:
             return f"--controller: {exc}"
+        extra["controller"] = pr.name
+        if _own_preset(pr):  # a best.toml: its gains, a value for the runner
+            extra["presets"] = _own_preset(pr)
     return extra
 
 

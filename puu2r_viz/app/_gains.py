@@ -1,8 +1,9 @@
 """The runner's gain book (per controller id, the gains in use), its controller, preset, gain
 and compare-mode commands, and the preset a run configuration (``--config best.toml``) makes.
 
-The names are ``puu2r_viz.control.PRESETS``'s, the same as ``run --controller`` and
-``[run] controller``: a controller id switches to that family keeping the gains in use for
+The names are ``puu2r_viz.control.PRESETS``'s (plus the runner's own, a configuration's
+``best``), the same as ``run --controller`` and ``[run] controller``, resolved by
+``control.get_preset``: a controller id switches to that family keeping the gains in use for
 it (its defaults until changed), a named preset (``smc_robust``, a loaded ``best``) switches
 to its family with the preset's gains.
 """
@@ -12,10 +13,17 @@ from __future__ import annotations
 import dataclasses
 import threading
 from collections.abc import Callable, Mapping
-from pathlib import Path
 from typing import Any
 
-from ..control import CONTROLLERS, PRESETS, Controller, Gains, make_controller, register_preset
+from ..control import (
+    CONTROLLERS,
+    Controller,
+    Gains,
+    Preset,
+    get_preset,
+    known_presets,
+    make_controller,
+)
 from ..model import MechanismParams
 from ._runstate import RunState
 from ._scenarios import Scenario, Scenarios
@@ -32,53 +40,32 @@ def check_name(name: str) -> str:
     return key
 
 
-def resolve_choice(name: str) -> tuple[str, str, Gains | None]:
+def resolve_choice(name: str, presets: Mapping[str, Preset] | None = None
+                   ) -> tuple[str, str, Gains | None]:
     """(preset name, family id, gains to load or None) of a menu choice: a controller id
-    keeps the gains in use (None), a named preset of ``PRESETS`` brings its gains.
+    keeps the gains in use (None), a named preset brings its gains.
 
+    Args:
+        name: a controller id or a preset of ``presets`` (default ``known_presets()``).
     Raises:
-        ValueError: neither a controller id nor a preset (the message lists them).
+        ValueError: neither a controller id nor a preset (the message lists them), or a
+            controller the app's registry does not hold.
     """
-    key = name.strip().lower()
-    if key in CONTROLLERS:
-        return key, key, None
-    pr = PRESETS.get(key)
-    if pr is None or pr.controller not in CONTROLLERS:
-        raise ValueError(f"unknown controller or preset {name!r}; known: {', '.join(PRESETS)}")
-    return pr.name, pr.controller, pr.gains
-
-
-def config_preset(path: str | Path, key: str, family: str, gains: Gains) -> str:
-    """The preset name under which a run configuration's controller shows in the app.
-
-    ``key`` is the file's ``[run] controller`` (a family id or a preset) and ``gains`` the
-    gains it resolves to. When they are that preset's own gains (no ``[gains.<key>]``),
-    the preset keeps its name (``smc_robust``, ``pid``); otherwise the gains are registered
-    as a preset named after the file (``best`` for ``best.toml``), or ``best.toml`` when the
-    stem names a controller or another preset already.
-    """
-    own = PRESETS.get(key)
-    if own is not None and own.controller == family and own.gains == gains:
-        return key
-    stem = Path(path).stem.strip().lower()
-    for name in (stem, f"{stem}.toml"):
-        taken = PRESETS.get(name)
-        if taken is not None and taken.controller == family and taken.gains == gains:
-            return name  # the same file loaded again
-        if name in CONTROLLERS or (taken is not None and name == stem):
-            continue
-        try:
-            return register_preset(name, family, gains, f"{family} gains from {path}").name
-        except ValueError:  # a stem with characters a preset name cannot hold
-            continue
-    return register_preset("config", family, gains, f"{family} gains from {path}").name
+    pr = get_preset(name, presets=presets)
+    if pr.controller not in CONTROLLERS:
+        raise ValueError(f"controller {pr.controller!r} of {name!r} is not in the app's "
+                         f"registry; known: {', '.join(CONTROLLERS)}")
+    return pr.name, pr.controller, None if pr.is_family else pr.gains
 
 
 class GainBook:
-    """Per controller id, the gains in use (defaults unless replaced), type-checked."""
+    """Per controller id, the gains in use (defaults unless replaced), type-checked, and the
+    presets the menu offers (``known_presets()`` plus ``presets``, e.g. a config's ``best``)."""
 
-    def __init__(self, params: MechanismParams, gains: Mapping[str, Gains] | None = None):
+    def __init__(self, params: MechanismParams, gains: Mapping[str, Gains] | None = None,
+                 presets: Mapping[str, Preset] | None = None):
         self.params = params
+        self.presets: dict[str, Preset] = {**known_presets(), **(presets or {})}
         self._gains: dict[str, Gains] = {n: c.gains_type() for n, c in CONTROLLERS.items()}
         for name, g in (gains or {}).items():
             self.check(name, g)
@@ -101,7 +88,7 @@ class GainBook:
     def choose(self, name: str) -> tuple[str, str]:
         """(preset name, family id) of a controller id or preset; a named preset's gains
         replace the family's here (ValueError for an unknown name)."""
-        key, family, gains = resolve_choice(name)
+        key, family, gains = resolve_choice(name, self.presets)
         if gains is not None:
             self[family] = gains
         return key, family
@@ -137,11 +124,16 @@ class ControllerCommands:
         """The menu's name of what runs: the preset last chosen while the gains in use are
         still its gains, else the family id."""
         with self._lock:
-            pr = PRESETS.get(self._preset)
+            pr = self._book.presets.get(self._preset)
             if (pr is not None and pr.controller == self._controller
                     and self._book[self._controller] == pr.gains):
                 return pr.name
             return self._controller
+
+    @property
+    def presets(self) -> Mapping[str, Preset]:
+        """Every preset the menu offers, by name."""
+        return self._book.presets
 
     def controller_names(self) -> list[str]:
         """Every controller id of the registry."""
@@ -151,13 +143,14 @@ class ControllerCommands:
         """Every name ``set_controller`` takes: each family id followed by its presets."""
         names = []
         for fam in CONTROLLERS:
-            names += [fam] + [n for n, p in PRESETS.items() if p.controller == fam and n != fam]
+            names += [fam] + [n for n, p in self._book.presets.items()
+                              if p.controller == fam and n != fam]
         return names
 
     def set_controller(self, name: str) -> None:
         """Switch the primary controller mid-run; the run goes on from the current state.
 
-        ``name`` is a controller id (its gains in use are kept) or a preset of ``PRESETS``
+        ``name`` is a controller id (its gains in use are kept) or a preset of ``presets``
         (its family, with the preset's gains). The running family is kept as it is (its
         state too): its id changes nothing, its presets only the gains, like a slider. In
         compare mode a controller of the compared set becomes the primary one; another one
@@ -166,7 +159,7 @@ class ControllerCommands:
         Raises:
             ValueError: an unknown name (nothing changed).
         """
-        key, family, gains = resolve_choice(name)
+        key, family, gains = resolve_choice(name, self._book.presets)
         with self._lock:
             if gains is not None:
                 self._book.check(family, gains)
@@ -264,5 +257,5 @@ def replace_gain(gains: Gains, field_name: str, axis: int | None, value: float) 
     return dataclasses.replace(gains, **{field_name: new})
 
 
-__all__ = ["COMPARE_CONTROLLERS", "ControllerCommands", "GainBook", "check_name", "config_preset",
-           "replace_gain", "resolve_choice"]
+__all__ = ["COMPARE_CONTROLLERS", "ControllerCommands", "GainBook", "check_name", "replace_gain",
+           "resolve_choice"]

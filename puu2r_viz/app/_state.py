@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control import Gains
+from ..control import Gains, Preset
 from ..model import MechanismParams, WorkspaceError
 from ..sim import (
     DisturbanceConfig,
@@ -65,33 +65,33 @@ def checked_impulse(impulse: Array, width: float) -> tuple[Array, float]:
 
 
 class SimulationRunner(ControllerCommands, GeometryCommands):
-    """Simulators plus the thread that runs them in (scaled) real time.
-
-    The run state machine is a ``RunState``, the gains a ``GainBook``; the controller, gain
-    and compare commands come from ``ControllerCommands``.
+    """Simulators plus the thread that runs them in (scaled) real time. The run state machine
+    is a ``RunState``, the gains a ``GainBook``; the controller, gain and compare commands
+    come from ``ControllerCommands``.
 
     Args:
         params: the nominal mechanism (the controllers' model; the plant adds ``plant``).
-        controller: id in ``CONTROLLERS`` or a preset of ``PRESETS`` (its family, with the
-            preset's gains over ``gains``). trajectory: id in ``TRAJECTORIES``.
+        controller: id in ``CONTROLLERS`` or a preset of ``PRESETS`` or ``presets`` (its
+            family, with the preset's gains over ``gains``). trajectory: id in ``TRAJECTORIES``.
         plant, disturbance: the true plant and the external disturbance.
-        gains: per controller id, gains replacing the defaults.
+        gains: per controller id, gains replacing the defaults. presets: named presets the
+            menu offers beyond ``control.PRESETS`` (a config's ``best``).
         sim_config: timing, seed, stopping rules. speed: 0.1-4 (simulated s per wall s).
         history_seconds: ring-buffer length per scenario (bounded memory on endless runs).
-        loop: restart a finished finite trajectory instead of pausing at its end.
-        playing: start playing as soon as ``start()`` is called.
+        loop: restart a finished finite trajectory (else pause). playing: play on ``start()``.
     """
 
     def __init__(self, params: MechanismParams | None = None, *, controller: str = "aftsmco",
                  trajectory: str = "experiment1", plant: PlantConfig | None = None,
                  disturbance: DisturbanceConfig | None = None,
-                 gains: Mapping[str, Gains] | None = None, sim_config: SimConfig | None = None,
-                 speed: float = 1.0, history_seconds: float = 30.0, loop: bool = True,
-                 playing: bool = True):
+                 gains: Mapping[str, Gains] | None = None,
+                 presets: Mapping[str, Preset] | None = None,
+                 sim_config: SimConfig | None = None, speed: float = 1.0,
+                 history_seconds: float = 30.0, loop: bool = True, playing: bool = True):
         self.params = params or MechanismParams()
         self.sim_config = sim_config or SimConfig()
         self._lock = threading.RLock()
-        self._book = GainBook(self.params, gains)
+        self._book = GainBook(self.params, gains, presets)
         self._plant = plant or PlantConfig()
         self._disturbance = disturbance if disturbance is not None else paper_disturbance()
         self._capacity = int(round(history_seconds / self.sim_config.dt)) + 2

@@ -18,7 +18,6 @@ import traceback
 from pathlib import Path
 
 from ._base import Controller, Gains
-from ._registry import CONTROLLERS
 
 _LOADED: dict[str, type[Controller]] = {}
 """Spec (as given, and as an absolute path) -> its class, so a file is imported once."""
@@ -26,11 +25,6 @@ _LOADED: dict[str, type[Controller]] = {}
 
 class UserControllerError(ValueError):
     """A user controller that cannot be used: the message names the file and the fix."""
-
-
-def is_spec(name: str) -> bool:
-    """True for ``file.py:Class`` / ``module:Class`` (a user controller), not a built-in id."""
-    return ":" in name
 
 
 def _import_file(path: Path, spec: str):  # type: ignore[no-untyped-def]
@@ -103,14 +97,18 @@ def check_controller_class(cls: object, where: str) -> type[Controller]:
     return cls
 
 
-def load_controller(spec: str) -> type[Controller]:
-    """The class named by ``file.py:Class`` or ``module:Class``, checked and registered in
-    ``CONTROLLERS`` under its ``name`` (so configs, the CLI and the app's menu know it).
+def load_controller(spec: str, base: Path | None = None) -> type[Controller]:
+    """The class named by ``file.py:Class`` or ``module:Class``, checked (imported once; no
+    registry changes: ``get_preset`` resolves a spec to it, the app registers it).
 
+    Args:
+        spec: the spec. base: a folder a relative ``file.py`` may also be found in (a
+            config's own folder).
     Raises:
         UserControllerError: a missing file or class, a syntax or import error, a class
-            that is not a usable Controller, a name taken by another controller.
+            that is not a usable Controller.
     """
+    spec = near(spec, base)
     if spec in _LOADED:
         return _LOADED[spec]
     target, _, cls_name = spec.rpartition(":")
@@ -130,28 +128,18 @@ def load_controller(spec: str) -> type[Controller]:
         raise UserControllerError(f"{where}: no class {cls_name!r}"
                                   + (f"; controllers there: {', '.join(found)}" if found else ""))
     cls = check_controller_class(getattr(module, cls_name), where)
-    other = CONTROLLERS.get(cls.name)
-    if other is not None and (other.__module__, other.__qualname__) != (
-            cls.__module__, cls.__qualname__):
-        raise UserControllerError(f"{where}: controller name {cls.name!r} is taken by "
-                                  f"{other.__module__}.{other.__qualname__}; choose another")
-    CONTROLLERS[cls.name] = cls
-    from ._presets import PRESETS, register_preset
-    if cls.name not in PRESETS:  # its defaults are a preset, like a built-in's
-        register_preset(cls.name, cls.name, None, f"{cls.label}, default gains ({where})")
     _LOADED[spec] = cls
     return cls
 
 
-def resolve_controller(name: str) -> type[Controller]:
-    """A built-in (or registered) controller by id, or a user one by spec (``is_spec``)."""
-    if is_spec(name):
-        return load_controller(name)
-    key = name.strip().lower()
-    if key not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)} "
-                         "(or path/to/file.py:ClassName)")
-    return CONTROLLERS[key]
+def near(spec: str, base: Path | None) -> str:
+    """``spec`` with a relative ``file.py`` found in ``base`` instead of the working folder
+    when it is only there (a config's controller next to the config)."""
+    target, _, cls = spec.rpartition(":")
+    if base is None or not target.endswith(".py") or Path(target).is_absolute() \
+            or Path(target).exists() or not (base / target).exists():
+        return spec
+    return f"{base / target}:{cls}"
 
 
 def source_of(cls: type) -> str:

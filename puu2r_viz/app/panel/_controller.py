@@ -1,5 +1,5 @@
 """The Controller tab: the controller menu (every controller id and named gain preset of
-``puu2r_viz.control.PRESETS``, the names of ``run --controller``) and one slider per gain
+the runner's ``presets``, the names of ``run --controller``) and one slider per gain
 (made from the gains dataclass: its fields, defaults and attribute docstrings)."""
 
 from __future__ import annotations
@@ -7,22 +7,23 @@ from __future__ import annotations
 import dataclasses
 import functools
 import threading
+from collections.abc import Mapping
 from typing import Any
 
 import viser
 
-from ...control import CONTROLLERS, PRESETS, Gains
+from ...control import CONTROLLERS, Gains, Preset
 from .._state import Snapshot, replace_gain
 from ._base import AXES, Component, PanelContext
 from ._gainspec import SliderSpec, field_docs, fmt, number_step, slider_spec
 
 
-def controller_label(name: str) -> str:
-    """The menu label of a controller id, 'AFTSMCO (aftsmco)', or of a named preset with
-    its family, 'smc_robust (smc)'."""
+def controller_label(name: str, presets: Mapping[str, Preset]) -> str:
+    """The menu label of a controller id, 'AFTSMCO (aftsmco)', or of a named preset of
+    ``presets`` with its family, 'smc_robust (smc)'."""
     if name in CONTROLLERS:
         return f"{CONTROLLERS[name].label} ({name})"
-    return f"{name} ({PRESETS[name].controller})"
+    return f"{name} ({presets[name].controller})"
 
 
 GainKey = tuple[str, int | None]
@@ -57,7 +58,8 @@ class ControllerTab(Component):
     def build(self) -> None:
         gui = self.ctx.server.gui
         self.controller = gui.add_dropdown(
-            "Controller", self._options(), initial_value=controller_label(self.runner.preset),
+            "Controller", self._options(),
+            initial_value=controller_label(self.runner.preset, self.runner.presets),
             hint="A controller (its gains in use) or a named gain preset: its family with "
                  "the preset's gains (the names of run --controller).")
         self.controller.on_update(self.callback(self._on_controller))
@@ -71,12 +73,13 @@ class ControllerTab(Component):
 
     def _options(self) -> tuple[str, ...]:
         """The menu: each controller followed by its presets (a label per name)."""
-        self._ctrl_by_label = {controller_label(n): n for n in self.runner.preset_names()}
+        presets = self.runner.presets
+        self._ctrl_by_label = {controller_label(n, presets): n for n in self.runner.preset_names()}
         return tuple(self._ctrl_by_label)
 
     def _show_choice(self, name: str) -> None:
         """The menu shows ``name`` (quietly; a preset registered since is added)."""
-        label = controller_label(name)
+        label = controller_label(name, self.runner.presets)
         if label not in self._ctrl_by_label:
             self.controller.options = self._options()
         if self.controller.value != label:
@@ -214,7 +217,7 @@ class ControllerTab(Component):
 
     # ------------------------------------------------------------------ state
     def sync(self, snap: Snapshot) -> None:
-        self.put(self.controller, controller_label(snap.preset))
+        self.put(self.controller, controller_label(snap.preset, self.runner.presets))
         with self._gain_lock:
             if (self.gain_inputs and self._gain_name == snap.controller
                     and self.restoring([*self.gain_inputs.values(),
