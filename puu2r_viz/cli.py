@@ -20,7 +20,7 @@ from typing import Any
 from .config import Config, ConfigError, load_config
 from .control import PRESETS, get_preset, is_file_spec, make_controller
 from .model import WorkspaceError
-from .sim import TRAJECTORIES
+from .sim import TRAJECTORIES, experiment_titles
 from .studies import Cancelled, DaskError
 
 
@@ -188,9 +188,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if b is None:
         print(f"no feasible trial in {len(res.trials)}; best.toml holds the preset's gains")
     else:
-        print(f"best of {len(res.trials)} trials: #{b['number']}, objective "
-              f"{b['value'] * 1e3:.4g}e-3 (Jc after 1 s {b['cost_after_1s'] * 1e3:.4g}e-3, "
-              f"chattering {b['chattering']:.3g} N/step)")
+        print(f"best of {len(res.trials)} trials: #{b.number}, objective "
+              f"{b.value * 1e3:.4g}e-3 (Jc after 1 s {b.cost_after_1s * 1e3:.4g}e-3, "
+              f"chattering {b.chattering:.3g} N/step)")
     print(f"wrote {out} (study in {url})")
     return 0
 
@@ -345,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_reproduce(sub: Any) -> None:
-    r = sub.add_parser("reproduce", help="Experiments 1 and 2 for every controller: "
+    r = sub.add_parser("reproduce", help=f"{experiment_titles()} for every controller: "
                        "table4.csv/.md, figures, settings.json, sweeps")
     r.add_argument("--out", required=True, help="output folder")
     r.add_argument("--config", help="TOML file ([mechanism], [plant], [disturbance], [run])")

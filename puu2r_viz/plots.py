@@ -215,24 +215,24 @@ def convergence_figure(result: Any) -> Any:
     (a ``studies.TuneResult``)."""
     fig = figure(7, 4)
     ax = fig.subplots()
-    tr = sorted(result.trials, key=lambda r: r["number"])
-    feas = [r for r in tr if r["feasible"]]
-    ax.semilogy([r["number"] for r in feas], [r["value"] * 1e3 for r in feas], ".",
+    tr = sorted(result.trials, key=lambda r: r.number)
+    feas = [r for r in tr if r.feasible]
+    ax.semilogy([r.number for r in feas], [r.value * 1e3 for r in feas], ".",
                 color=_study("trial"), alpha=0.6, label="feasible trial")
-    bad = [r for r in tr if not r["feasible"]]
+    bad = [r for r in tr if not r.feasible]
     if bad:
-        top = max([r["value"] * 1e3 for r in feas], default=10.0) * 1.5
-        ax.plot([r["number"] for r in bad], [top] * len(bad), "x", color=_study("infeasible"),
+        top = max([r.value * 1e3 for r in feas], default=10.0) * 1.5
+        ax.plot([r.number for r in bad], [top] * len(bad), "x", color=_study("infeasible"),
                 label="infeasible (stopped or chattering > 1 N/step)")
     best, cur = [], math.inf
     for r in tr:
-        if r["feasible"]:
-            cur = min(cur, r["value"])
+        if r.feasible:
+            cur = min(cur, r.value)
         best.append(cur * 1e3 if math.isfinite(cur) else np.nan)
-    ax.step([r["number"] for r in tr], best, where="post", color=_study("best"),
+    ax.step([r.number for r in tr], best, where="post", color=_study("best"),
             label="best so far")
-    if tr and tr[0]["feasible"]:
-        ax.axhline(tr[0]["value"] * 1e3, color=_study("preset"), ls=":",
+    if tr and tr[0].feasible:
+        ax.axhline(tr[0].value * 1e3, color=_study("preset"), ls=":",
                    label="the preset's gains")
     ax.set_xlabel("trial")
     ax.set_ylabel("objective: mean whole-run Jc (1e-3 SI)")

@@ -94,12 +94,12 @@ def test_tune_progress_plot_apply_and_save(app, tab, tmp_path) -> None:
     assert set(xs) <= {1, 5, 9} and xs[-1] == budget and xs == sorted(xs)  # generations
     # every plotted point is the best feasible value of the trials finished by then
     for n, best in tab.best_trace:
-        feasible = [t["value"] for t in res.trials if t["number"] < n and t["feasible"]]
+        feasible = [t.value for t in res.trials if t.number < n and t.feasible]
         assert best == min(feasible)
     ys = np.asarray(tab.best_plot.data[1])
-    assert np.all(np.diff(ys) <= 0) and ys[-1] == pytest.approx(res.best["value"] * 1e3)
+    assert np.all(np.diff(ys) <= 0) and ys[-1] == pytest.approx(res.best.value * 1e3)
     # trial 0 is the gains the controller ran with
-    assert res.trials[0]["gains"] == r.gains("pid").to_dict()
+    assert res.trials[0].gains == r.gains("pid").to_dict()
 
     # Apply: handed to the running controller whole, the Controller tab follows
     assert not tab.apply_button.disabled

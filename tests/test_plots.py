@@ -87,6 +87,7 @@ def test_study_figures_draw_without_pyplot_from_threads():
     from concurrent.futures import ThreadPoolExecutor
 
     from puu2r_viz.colors import EXPERIMENT_COLORS, hex_color
+    from puu2r_viz.studies import Trial
 
     def pyplot_figures() -> list[int]:
         pyplot = sys.modules.get("matplotlib.pyplot")
@@ -108,7 +109,8 @@ def test_study_figures_draw_without_pyplot_from_threads():
     lines = plots.sweep_figure(sweep).axes[0].lines
     assert {ln.get_label(): ln.get_color() for ln in lines[:2]} == {
         k: hex_color(EXPERIMENT_COLORS[k]) for k in ("exp1", "exp2")}
-    trials = [{"number": i, "value": v, "feasible": v < 1} for i, v in enumerate([0.5, 9, 0.2])]
+    trials = [Trial(v, v < 1, v, v, 0.1, "", number=i, costs=[], costs_after_1s=[], gains={})
+              for i, v in enumerate([0.5, 9, 0.2])]
     tune = types.SimpleNamespace(trials=trials, preset="pid", controller="pid", budget=3, seed=0)
     best = [ln for ln in plots.convergence_figure(tune).axes[0].lines
             if ln.get_label() == "best so far"][0]

@@ -127,20 +127,20 @@ def _tune(tmp_path, name="pid", budget=4, **kw):
 def test_tune_same_seed_same_result_and_resume(tmp_path):
     a = _tune(tmp_path / "a", budget=5)
     b = _tune(tmp_path / "b", budget=5)
-    assert [t["value"] for t in a.trials] == [t["value"] for t in b.trials]
-    assert [t["gains"] for t in a.trials] == [t["gains"] for t in b.trials]
+    assert [t.value for t in a.trials] == [t.value for t in b.trials]
+    assert [t.gains for t in a.trials] == [t.gains for t in b.trials]
     # trial 0 is the preset's own gains
-    assert a.trials[0]["gains"] == PRESETS["pid"].gains.to_dict()
+    assert a.trials[0].gains == PRESETS["pid"].gains.to_dict()
     # the same storage with a larger budget continues: old trials kept, new ones added
     c = _tune(tmp_path / "a", budget=6)
     assert len(c.trials) == 6
     assert c.trials[:5] == a.trials
-    feas = [t for t in c.trials if t["feasible"]]
-    assert c.best["value"] == min(t["value"] for t in feas)
+    feas = [t for t in c.trials if t.feasible]
+    assert c.best.value == min(t.value for t in feas)
     c.write(tmp_path / "a")
     with open(tmp_path / "a" / "trials.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 6 and float(rows[0]["value"]) == pytest.approx(a.trials[0]["value"])
+    assert len(rows) == 6 and float(rows[0]["value"]) == pytest.approx(a.trials[0].value)
     # best.toml is accepted as is by run --config
     cfg = load_config(tmp_path / "a" / "best.toml")
     assert cfg.controller == "pid" and cfg.gains_for("pid") == c.best_gains

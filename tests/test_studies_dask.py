@@ -65,4 +65,4 @@ def test_tune_on_dask_equals_in_process(tmp_path, cluster):
     kw = dict(duration_scale=SCALE, popsize=4)
     a = tune("smc_bl", 5, f"sqlite:///{tmp_path / 'a.db'}", **kw)
     b = tune("smc_bl", 5, f"sqlite:///{tmp_path / 'b.db'}", executor=cluster, **kw)
-    np.testing.assert_equal(a.trials, b.trials)
+    np.testing.assert_equal([t.to_dict() for t in a.trials], [t.to_dict() for t in b.trials])

@@ -25,7 +25,14 @@ from ..config import Config, make_trajectory
 from ..control import PRESETS, Gains, make_controller
 from ..metrics import Metrics, result_metrics
 from ..model import MechanismParams
-from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator
+from ..sim import (
+    EXPERIMENTS,
+    DisturbanceConfig,
+    PlantConfig,
+    RunResult,
+    SimConfig,
+    Simulator,
+)
 
 TABLE_COLUMNS = ("experiment", "controller", "cost", "cost_after_1s", "rms_x_mm", "rms_y_mm",
                  "rms_z_mm", "rms_alpha_mrad", "max_pos_error_mm", "max_pos_error_after_1s_mm",
@@ -129,8 +136,8 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
                                       noise_pos=(0.0,) * 4, noise_vel=(0.0,) * 4)
     no_dist = DisturbanceConfig()
     rows, ideal_rows, results = [], [], {}
-    for exp in ("experiment1", "experiment2"):
-        T = make_trajectory(exp).duration * duration_scale
+    for exp in EXPERIMENTS:
+        T = EXPERIMENTS[exp].duration * duration_scale
         for v in variants:
             for case, plant, dist, sink in (("paper", cfg.plant, cfg.disturbance, rows),
                                             ("ideal", ideal_plant, no_dist, ideal_rows)):
@@ -173,8 +180,8 @@ def _sweep_rows(cfg: Config, variants: Sequence[Variant], duration_scale: float,
     cases.append(("noise", dataclasses.replace(cfg.plant, noise_pos=(1e-5, 1e-5, 1e-5, 1e-4),
                                                noise_vel=(1e-3, 1e-3, 1e-3, 1e-2))))
     rows = []
-    for exp in ("experiment1", "experiment2"):
-        T = make_trajectory(exp).duration * duration_scale
+    for exp in EXPERIMENTS:
+        T = EXPERIMENTS[exp].duration * duration_scale
         for case, plant in cases:
             for v in variants:
                 say(f"sweep {exp} {case} {v.name}")
@@ -224,7 +231,7 @@ def check_claims(rows: Sequence[dict[str, Any]],
     """
     fams = families or FAMILIES
     res: dict[str, Any] = {}
-    for exp in ("experiment1", "experiment2"):
+    for exp in EXPERIMENTS:
         by = _by(rows, exp)
         if subject not in by:
             continue
@@ -267,7 +274,7 @@ def sweep_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     variants), aftsmco (stopped runs rank last)."""
     out: dict[str, Any] = {}
     for case in sorted({r["case"] for r in rows}):
-        for exp in ("experiment1", "experiment2"):
+        for exp in EXPERIMENTS:
             by = {r["controller"]: r for r in rows if r["case"] == case and r["experiment"] == exp}
             names = [n for fam in FAMILIES.values() for n in fam if n in by]
             if not all(k in by for k in MAIN):
@@ -356,8 +363,8 @@ def _tuned_rows(variants: Sequence[Variant], tuned: dict[str, Any], cfg: Config,
                 say: Callable[[str], None]) -> list[dict[str, Any]]:
     """The rows of table4_tuned: every tuned variant in the paper setting."""
     rows = []
-    for exp in ("experiment1", "experiment2"):
-        T = make_trajectory(exp).duration * duration_scale
+    for exp in EXPERIMENTS:
+        T = EXPERIMENTS[exp].duration * duration_scale
         for v in variants:
             say(f"tuned table: {exp} {v.name}")
             r = run_variant(v, exp, cfg.plant, cfg.disturbance, cfg.mechanism, cfg.sim, T)
@@ -378,17 +385,19 @@ def _write_tuning(path: Path, tuned: dict[str, Any], budget: int) -> dict[str, A
     for row, preset in TUNED_PRESETS:
         r = tuned[row]
         b = r.best
-        tuning[row] = {"preset": preset, "budget": budget, "best": b,
-                       "centre": r.trials[0] if r.trials else None,
+        tuning[row] = {"preset": preset, "budget": budget,
+                       "best": None if b is None else b.to_dict(),
+                       "centre": r.trials[0].to_dict() if r.trials else None,
                        "space": r.space.describe()}
         if b is None:
             lines.append(f"| {row} | {preset} | none feasible | | | | | {len(r.trials)} |")
         else:
-            lines.append(f"| {row} | {preset} | {b['value'] * 1e3:.4g} | yes | "
-                         f"{b['cost_after_1s'] * 1e3:.4g} | {b['chattering']:.3g} | "
-                         f"{b['number']} | {len(r.trials)} |")
+            lines.append(f"| {row} | {preset} | {b.value * 1e3:.4g} | yes | "
+                         f"{b.cost_after_1s * 1e3:.4g} | {b.chattering:.3g} | "
+                         f"{b.number} | {len(r.trials)} |")
     path.write_text(
-        "Objective (1e-3 SI): mean whole-run Jc over exp1, exp2 x payload 0, 1, 2 kg, "
+        "Objective (1e-3 SI): mean whole-run Jc over "
+        f"{', '.join(e.short for e in EXPERIMENTS.values())} x payload 0, 1, 2 kg, "
         "paper F_d, small noise; infeasible if a run stops or chattering > 1 N/step.\n\n"
         + "\n".join(lines) + "\n")
     return tuning

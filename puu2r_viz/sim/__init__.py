@@ -3,6 +3,10 @@
 from ._disturbance import Disturbance as Disturbance
 from ._disturbance import DisturbanceConfig as DisturbanceConfig
 from ._disturbance import paper_disturbance as paper_disturbance
+from ._experiment import EXPERIMENTS as EXPERIMENTS
+from ._experiment import Experiment as Experiment
+from ._experiment import experiment_titles as experiment_titles
+from ._experiment import register_experiment as register_experiment
 from ._simulator import HISTORY_FIELDS as HISTORY_FIELDS
 from ._simulator import History as History
 from ._simulator import PlantConfig as PlantConfig
@@ -11,7 +15,6 @@ from ._simulator import SimConfig as SimConfig
 from ._simulator import Simulator as Simulator
 from ._stops import StopReason as StopReason
 from ._trajectory import TRAJECTORIES as TRAJECTORIES
-from ._trajectory import TRAJECTORY_NAMES as TRAJECTORY_NAMES
 from ._trajectory import Circle as Circle
 from ._trajectory import Hold as Hold
 from ._trajectory import Trajectory as Trajectory

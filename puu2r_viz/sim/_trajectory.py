@@ -257,10 +257,6 @@ register_trajectory("experiment2", "Experiment 2 (circle, 4 pi rad/s)", lambda p
 register_trajectory("pick_and_place", "Pick and place (loop)", lambda p: pick_and_place())
 register_trajectory("hold", "Hold the current pose", lambda p: Hold(pose=p.home))
 
-TRAJECTORY_NAMES = tuple(TRAJECTORIES)
-"""The reference trajectories that configs, the CLI and the app can name (at import)."""
-
-
 def named_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
     """The named reference (one of ``TRAJECTORIES``); ``hold`` holds ``params``' home pose."""
     entry = TRAJECTORIES.get(name)

@@ -10,9 +10,10 @@ GUI's simulation keeps its share of a core (+10 starved the study on this shared
 starts at the first study and stays for the next ones: its imports and the compiled
 kernels load once (2-6 s here under load).
 
-Studies: ``"tune"`` (keywords of ``tune`` except storage/progress/cancel; an in-memory
-Optuna storage: a GUI study is not continued) and ``"map"`` (keywords of
-``robustness_map``; the worker also renders the heat map PNG). Every study reports
+Studies: the kinds of ``STUDY_KINDS`` (``_kinds.py``; the contract is ``StudyKind``):
+``"tune"`` (keywords of ``tune`` except storage/progress/cancel; an in-memory Optuna
+storage: a GUI study is not continued; a ``TuneResult``) and ``"map"`` (keywords of
+``robustness_map``; the worker also renders the heat map: a ``RenderedMap``). Every study reports
 ``StudyEvent``s to the ``on_event`` callback, from a reader thread of this process:
 'progress' while it runs, then exactly one of 'done', 'cancelled' or 'error'. An exception
 in a study, or a worker that dies, is an 'error' event, never an exception in the caller;
@@ -33,10 +34,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from ._batch import Cancelled
+from ._kinds import STUDY_KINDS
 
 log = logging.getLogger("puu2r_viz.studies")
-
-STUDIES = ("tune", "map")
 
 
 class StudyBusy(ValueError):
@@ -49,15 +49,15 @@ class StudyEvent:
 
     Attributes:
         kind: 'progress', 'done', 'cancelled' or 'error'.
-        job: the number ``submit`` returned. study: 'tune' or 'map'.
+        job: the number ``submit`` returned. study: the kind's name ('tune', 'map').
         done, total: work done and asked for ('tune': evaluations, fractional while a
             generation runs; 'map': fraction of the grid's simulated steps, total 1).
         best: 'tune': the best feasible objective so far (nan while none is feasible).
         whole: 'tune': ``done`` evaluations are finished and ``best`` counts them (sent
             after each generation; the other progress events are fractional).
-        result: 'done': a TuneResult, or for 'map' a dict with 'result' (MapResult),
-            'png' (bytes) and 'image' ((H, W, 3) uint8); 'cancelled' of 'tune': the
-            TuneResult of the trials finished before the cancel (None if none).
+        result: 'done': the kind's result dataclass (a TuneResult, a RenderedMap);
+            'cancelled': its partial result (the TuneResult of the trials finished before
+            the cancel), or None.
         text: 'error': the message; 'cancelled': a note.
     """
 
@@ -73,40 +73,6 @@ class StudyEvent:
 
 
 # ---------------------------------------------------------------------- worker side
-def _tune_job(kwargs: dict[str, Any], emit: Callable[..., None],
-              cancel: Callable[[], bool]) -> Any:
-    import optuna
-
-    from ._tune import STUDY_NAME, tune
-
-    storage = optuna.storages.InMemoryStorage()
-
-    def progress(done: float, budget: int, best: float) -> None:
-        emit(done, budget, best, isinstance(done, int))  # int: after a generation's tell
-
-    try:
-        return tune(storage=storage, progress=progress, cancel=cancel, threads=1, **kwargs)
-    except Cancelled as exc:
-        from optuna.trial import TrialState
-        study = optuna.load_study(study_name=STUDY_NAME, storage=storage)
-        n = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
-        # the same study with the budget it has: tune returns at once with its result
-        exc.partial = tune(storage=storage, threads=1, **{**kwargs, "budget": n}) if n else None
-        raise
-
-
-def _map_job(kwargs: dict[str, Any], emit: Callable[..., None],
-             cancel: Callable[[], bool]) -> Any:
-    from .. import plots
-    from ._sweep import robustness_map
-
-    res = robustness_map(progress=lambda f: emit(f, 1.0, math.nan), cancel=cancel, threads=1,
-                         **kwargs)
-    fig = plots.map_figure(res)
-    png, img = plots.png(fig), plots.rgb(fig)
-    return {"result": res, "png": png, "image": img}
-
-
 def _worker_main(jobs: Any, events: Any, cancel: Any, nice: int) -> None:
     """The worker process: studies from ``jobs`` one after the other, events to ``events``.
 
@@ -128,8 +94,7 @@ def _worker_main(jobs: Any, events: Any, cancel: Any, nice: int) -> None:
             events.put(StudyEvent("progress", _job, _study, float(done), float(total),
                                   float(best), bool(whole)))
         try:
-            fn = _tune_job if study == "tune" else _map_job
-            result = fn(kwargs, emit, cancel.is_set)
+            result = STUDY_KINDS[study].run(kwargs, emit, cancel.is_set)
             events.put(StudyEvent("done", job, study, result=result))
         except Cancelled as exc:
             events.put(StudyEvent("cancelled", job, study, result=getattr(exc, "partial", None),
@@ -152,7 +117,7 @@ class BackgroundStudies:
         nice: niceness added to the worker (lower CPU priority than the caller).
 
     Attributes:
-        study: the running study ('tune', 'map') or None.
+        study: the running study's kind name ('tune', 'map') or None.
     """
 
     POLL = 0.25
@@ -183,7 +148,7 @@ class BackgroundStudies:
         return p.pid if p is not None and p.is_alive() else None
 
     def submit(self, study: str, **kwargs: Any) -> int:
-        """Start ``study`` ('tune' or 'map') with the keywords of its library function.
+        """Start ``study`` (a kind of ``STUDY_KINDS``) with its library function's keywords.
 
         Returns:
             the job number its events carry.
@@ -191,8 +156,8 @@ class BackgroundStudies:
             StudyBusy: another study runs (nothing changed). ValueError: unknown study or
             the object is closed.
         """
-        if study not in STUDIES:
-            raise ValueError(f"unknown study {study!r}; known: {', '.join(STUDIES)}")
+        if study not in STUDY_KINDS:
+            raise ValueError(f"unknown study {study!r}; known: {', '.join(STUDY_KINDS)}")
         with self._lock:
             if self._closed.is_set():
                 raise ValueError("the study worker is closed")
@@ -296,4 +261,4 @@ class BackgroundStudies:
                 self._closed.wait(self.POLL)
 
 
-__all__ = ["STUDIES", "BackgroundStudies", "StudyBusy", "StudyEvent"]
+__all__ = ["BackgroundStudies", "StudyBusy", "StudyEvent"]

@@ -47,7 +47,7 @@ class Scenario:
     """Where a run happens.
 
     Attributes:
-        experiment: trajectory id (puu2r_viz.config.EXPERIMENTS).
+        experiment: trajectory id (``sim.TRAJECTORIES``).
         plant: the true plant (payload, mismatch, noise), unknown to the controller.
         disturbance: external force on the platform.
         duration: run length (s); None = the trajectory's.

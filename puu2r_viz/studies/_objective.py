@@ -1,6 +1,7 @@
 """The one objective every family is tuned against (MECHANISM.md "Fair comparison").
 
-Mean whole-run Jc over Experiments 1 and 2 at payloads 0, 1 and 2 kg (unknown to the
+Mean whole-run Jc over the paper's experiments (``sim.EXPERIMENTS``: Experiments 1 and 2)
+at payloads 0, 1 and 2 kg (unknown to the
 controller), the paper's disturbance and a small measurement noise (10 um and 0.1 mrad on
 the pose, 1 mm/s and 10 mrad/s on the velocity). A candidate is infeasible when a run stops
 or when its mean chattering index exceeds 1 N per step; infeasible candidates get
@@ -17,12 +18,11 @@ import numpy as np
 
 from ..control import Gains
 from ..model import MechanismParams
-from ..sim import PlantConfig, SimConfig, paper_disturbance
+from ..sim import EXPERIMENTS, PlantConfig, SimConfig, paper_disturbance
 from ._batch import Job, Outcome, ProgressFn, Scenario, evaluate
 
 PAYLOADS = (0.0, 1.0, 2.0)
 """Payloads of the objective (kg)."""
-EXPERIMENTS = ("experiment1", "experiment2")
 NOISE_POS = (1e-5, 1e-5, 1e-5, 1e-4)
 """Pose measurement noise std (m, m, m, rad)."""
 NOISE_VEL = (1e-3, 1e-3, 1e-3, 1e-2)
@@ -34,23 +34,22 @@ PENALTY = 1.0
 
 
 def objective_scenarios(duration_scale: float = 1.0) -> list[Scenario]:
-    """The 6 scenarios of the objective (``duration_scale`` < 1 shortens them: tests)."""
-    from ..config import make_trajectory
+    """The scenarios of the objective, every experiment x every payload (6), labelled
+    'exp1 0kg' (``duration_scale`` < 1 shortens them: tests)."""
     out = []
-    for exp in EXPERIMENTS:
-        T = make_trajectory(exp).duration
+    for exp in EXPERIMENTS.values():
         for p in PAYLOADS:
-            out.append(Scenario(exp, PlantConfig(payload=p, noise_pos=NOISE_POS,
-                                                 noise_vel=NOISE_VEL),
+            out.append(Scenario(exp.trajectory, PlantConfig(payload=p, noise_pos=NOISE_POS,
+                                                            noise_vel=NOISE_VEL),
                                 paper_disturbance(),
-                                None if duration_scale == 1.0 else T * duration_scale,
-                                f"{'exp1' if exp.endswith('1') else 'exp2'} {p:g}kg"))
+                                None if duration_scale == 1.0 else exp.duration * duration_scale,
+                                f"{exp.short} {p:g}kg"))
     return out
 
 
 @dataclass(frozen=True)
-class Evaluation:
-    """A candidate's score.
+class Score:
+    """A candidate's score on the objective.
 
     Attributes:
         value: the objective minimised (mean Jc, or the penalty when infeasible).
@@ -58,7 +57,6 @@ class Evaluation:
         cost: mean whole-run Jc over the scenarios (also when infeasible).
         cost_after_1s: mean Jc after 1 s. chattering: mean chattering index (N/step).
         reason: why infeasible ('' when feasible).
-        outcomes: per scenario (objective_scenarios order).
     """
 
     value: float
@@ -67,6 +65,13 @@ class Evaluation:
     cost_after_1s: float
     chattering: float
     reason: str
+
+
+@dataclass(frozen=True)
+class Evaluation(Score):
+    """A candidate's score with its runs. outcomes: per scenario (objective_scenarios
+    order)."""
+
     outcomes: tuple[Outcome, ...]
 
 

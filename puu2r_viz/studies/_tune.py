@@ -20,13 +20,14 @@ from typing import Any
 
 from ..control import Gains
 from ..model import MechanismParams
-from ..sim import SimConfig
+from ..sim import EXPERIMENTS, SimConfig
 from ._batch import ProgressFn, Scenario
-from ._objective import Evaluation, evaluate_candidates, objective_scenarios
+from ._objective import Evaluation, Score, evaluate_candidates, objective_scenarios
 from ._space import SearchSpace, search_space
 
 STUDY_NAME = "puu2r-tune"
-OBJECTIVE_ID = "mean whole-run Jc, exp1+exp2, payload 0/1/2 kg, paper F_d, small noise"
+OBJECTIVE_ID = (f"mean whole-run Jc, {'+'.join(e.short for e in EXPERIMENTS.values())}, "
+                "payload 0/1/2 kg, paper F_d, small noise")
 
 
 class StudyError(ValueError):
@@ -39,15 +40,37 @@ TuneProgress = Callable[[float, int, float], None]
 (fractional, ``best`` of the generations before) while one runs."""
 
 
+@dataclass(frozen=True)
+class Trial(Score):
+    """One finished evaluation of a tuning: its ``Score`` and (stored with its Optuna trial
+    as ``to_dict()``):
+
+    Attributes:
+        number: the Optuna trial number (0: the centre). costs, costs_after_1s: Jc per
+            scenario (the result's ``labels`` order). gains: ``Gains.to_dict()``.
+    """
+
+    number: int
+    costs: list[float]
+    costs_after_1s: list[float]
+    gains: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Trial:
+        return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls)})
+
+
 @dataclass
 class TuneResult:
     """A finished (or interrupted) tuning.
 
     Attributes:
         preset: what was tuned. controller: its family id. space: the search space.
-        budget: evaluations asked for. trials: one dict per finished trial (number,
-            value, feasible, cost, cost_after_1s, chattering, reason, per-scenario costs,
-            gains). best: the best feasible trial's dict (None if none feasible).
+        budget: evaluations asked for. trials: every finished ``Trial``, by number.
+        best: the best feasible trial (None if none feasible).
         best_gains: its gains (the centre if none feasible). storage: the storage URL.
     """
 
@@ -55,8 +78,8 @@ class TuneResult:
     controller: str
     space: SearchSpace
     budget: int
-    trials: list[dict[str, Any]]
-    best: dict[str, Any] | None
+    trials: list[Trial]
+    best: Trial | None
     best_gains: Gains
     storage: str
     seed: int
@@ -79,9 +102,9 @@ class TuneResult:
         head = f"# tuned by: {how}\n# objective: {OBJECTIVE_ID}\n"
         if self.best is not None:
             b = self.best
-            head += (f"# best trial {b['number']} of {len(self.trials)}: objective "
-                     f"{b['value']:.6g}, Jc after 1 s {b['cost_after_1s']:.6g}, chattering "
-                     f"{b['chattering']:.4g} N/step\n")
+            head += (f"# best trial {b.number} of {len(self.trials)}: objective "
+                     f"{b.value:.6g}, Jc after 1 s {b.cost_after_1s:.6g}, chattering "
+                     f"{b.chattering:.4g} N/step\n")
         else:
             head += "# no feasible trial: these are the gains it started from (trial 0)\n"
         return head + self.best_config(base).to_toml()
@@ -112,20 +135,20 @@ def _flat_gains(g: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _write_trials(path: Path, trials: Sequence[dict[str, Any]], labels: Sequence[str]) -> None:
+def _write_trials(path: Path, trials: Sequence[Trial], labels: Sequence[str]) -> None:
     cols = ["number", "value", "feasible", "cost", "cost_after_1s", "chattering_N", "reason"]
     cols += [f"cost[{lab}]" for lab in labels] + [f"cost_after_1s[{lab}]" for lab in labels]
-    gcols = list(_flat_gains(trials[0]["gains"])) if trials else []
+    gcols = list(_flat_gains(trials[0].gains)) if trials else []
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(cols + gcols)
         for t in trials:
-            g = _flat_gains(t["gains"])
-            w.writerow([t["number"], f"{t['value']:.9g}", t["feasible"], f"{t['cost']:.9g}",
-                        f"{t['cost_after_1s']:.9g}", f"{t['chattering']:.6g}", t["reason"]]
-                       + [f"{c:.9g}" for c in t["costs"]]
-                       + [f"{c:.9g}" for c in t["costs_after_1s"]]
+            g = _flat_gains(t.gains)
+            w.writerow([t.number, f"{t.value:.9g}", t.feasible, f"{t.cost:.9g}",
+                        f"{t.cost_after_1s:.9g}", f"{t.chattering:.6g}", t.reason]
+                       + [f"{c:.9g}" for c in t.costs]
+                       + [f"{c:.9g}" for c in t.costs_after_1s]
                        + [g[c] for c in gcols])
     tmp.replace(path)
 
@@ -143,12 +166,11 @@ def open_storage(url: str):  # noqa: ANN201
         raise StudyError(f"--storage {url}: cannot open ({msg})") from None
 
 
-def _record(trial_number: int, ev: Evaluation, gains: Gains) -> dict[str, Any]:
-    return {"number": trial_number, "value": ev.value, "feasible": ev.feasible,
-            "cost": ev.cost, "cost_after_1s": ev.cost_after_1s, "chattering": ev.chattering,
-            "reason": ev.reason, "costs": [o.metrics.cost for o in ev.outcomes],
-            "costs_after_1s": [o.metrics.cost_after_1s for o in ev.outcomes],
-            "gains": gains.to_dict()}
+def _record(trial_number: int, ev: Evaluation, gains: Gains) -> Trial:
+    score = {f.name: getattr(ev, f.name) for f in dataclasses.fields(Score)}
+    return Trial(**score, number=trial_number, costs=[o.metrics.cost for o in ev.outcomes],
+                 costs_after_1s=[o.metrics.cost_after_1s for o in ev.outcomes],
+                 gains=gains.to_dict())
 
 
 def _signature(space: SearchSpace, seed: int, duration_scale: float, popsize: int) -> dict:
@@ -208,9 +230,9 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
 
     _run_generations(study, space, budget, pop, evaluate, progress)
     recs = _records(study)
-    feas = [r for r in recs if r["feasible"]]
-    best_rec = min(feas, key=lambda r: (r["value"], r["number"])) if feas else None
-    best_gains = (type(space.centre).from_dict(best_rec["gains"]) if best_rec
+    feas = [r for r in recs if r.feasible]
+    best_rec = min(feas, key=lambda r: (r.value, r.number)) if feas else None
+    best_gains = (type(space.centre).from_dict(best_rec.gains) if best_rec
                   else space.centre)
     return TuneResult(space.preset, space.controller, space, budget, recs, best_rec,
                       best_gains, storage if isinstance(storage, str) else "", seed,
@@ -257,13 +279,13 @@ def _finished(study) -> list[Any]:  # noqa: ANN001
     return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
 
 
-def _records(study) -> list[dict[str, Any]]:  # noqa: ANN001
+def _records(study) -> list[Trial]:  # noqa: ANN001
     """The record of every finished trial."""
-    return [t.user_attrs["record"] for t in _finished(study)]
+    return [Trial.from_dict(t.user_attrs["record"]) for t in _finished(study)]
 
 
 def _best_value(study) -> float:  # noqa: ANN001
-    vals = [r["value"] for r in _records(study) if r["feasible"]]
+    vals = [r.value for r in _records(study) if r.feasible]
     return min(vals) if vals else math.nan
 
 
@@ -292,7 +314,7 @@ def _run_generations(study, space: SearchSpace, budget: int, pop: int,  # noqa: 
                     progress(base + min(frac, 0.999) * k, budget, b)  # whole: after tell
             evs = evaluate(cands, tick)
             for t, ev, g in zip(asked, evs, cands, strict=True):
-                t.set_user_attr("record", _record(t.number, ev, g))
+                t.set_user_attr("record", _record(t.number, ev, g).to_dict())
                 study.tell(t, ev.value)
         except BaseException:  # Ctrl-C or cancel anywhere in a generation: no RUNNING left
             _fail_unfinished(study)  # (also one created by an ask the signal interrupted)

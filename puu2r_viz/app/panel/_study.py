@@ -20,7 +20,15 @@ import viser
 
 from ...colors import controller_color, hex_color
 from ...control import CONTROLLERS
-from ...studies import BackgroundStudies, StudyEvent, search_space
+from ...sim import EXPERIMENTS, experiment_titles
+from ...studies import (
+    STUDY_KINDS,
+    BackgroundStudies,
+    MapStudy,
+    StudyEvent,
+    TuneStudy,
+    search_space,
+)
 from .._state import Snapshot
 from ._base import Component, Field, PanelContext, md_text
 
@@ -34,8 +42,10 @@ a different objective)."""
 MAP_POINTS = Field("grid", "Grid", "points per axis", 2, 16, 1)
 MAP_PAYLOAD = Field("max payload", "Payload up to", "kg", 0.5, 3.0, 0.1)
 MAP_AMPLITUDE = Field("max amplitude", "Amplitude up to", "x paper F_d", 1.0, 40.0, 1.0)
-MAP_DURATION = Field("map run length", "Run length", "s", 0.2, 10.0, 0.1)
-"""Simulated time of each map cell on Experiment 1 (its full run is 10 s)."""
+MAP_EXPERIMENT = EXPERIMENTS["experiment1"]
+"""The experiment every map cell runs (``sim.EXPERIMENTS``)."""
+MAP_DURATION = Field("map run length", "Run length", "s", 0.2, MAP_EXPERIMENT.duration, 0.1)
+"""Simulated time of each map cell on MAP_EXPERIMENT (at most its full run)."""
 
 DEFAULT_BUDGET = 21
 """Trial 0 and two CMA-ES generations of AFTSMCO (10 each): about a minute here (README)."""
@@ -44,7 +54,7 @@ DEFAULT_MAP = (6, 3.0, 20.0, 3.0)
 """Grid points per axis, max payload (kg), max amplitude (x F_d), run length (s)."""
 
 INTRO = ("<small>Tuning uses the objective of `python -m puu2r_viz tune` (mean whole-run "
-         "Jc on Experiments 1 and 2 at payloads 0, 1, 2 kg, paper F_d, small noise), "
+         f"Jc on {experiment_titles()} at payloads 0, 1, 2 kg, paper F_d, small noise), "
          "CMA-ES around the **current** gains of the controller selected in the Controller "
          "tab. It runs in a background process at low priority: the live run goes on. One "
          "study at a time; it keeps running when the browser tab closes.</small>")
@@ -136,9 +146,9 @@ class StudyTab(Component):
             self.map_payload = MAP_PAYLOAD.add(gui, p)
             self.map_amplitude = MAP_AMPLITUDE.add(gui, a)
             self.map_duration = MAP_DURATION.add(gui, d)
-            gui.add_markdown("<small>Payload x disturbance amplitude on Experiment 1 with the "
-                             "current gains (exact plant, no noise); hatched cells stopped."
-                             "</small>")
+            gui.add_markdown(f"<small>Payload x disturbance amplitude on {MAP_EXPERIMENT.title}"
+                             " with the current gains (exact plant, no noise); hatched cells "
+                             "stopped.</small>")
             self.map_button = gui.add_button(self._map_label(name), icon=viser.Icon.GRID_DOTS)
             self.map_button.on_click(self.callback(self._on_map))
             self.map_image = gui.add_image(np.full((2, 2, 3), 255, np.uint8), format="png",
@@ -181,10 +191,10 @@ class StudyTab(Component):
         with self._lock:
             cold = self.background.worker_pid is None
             self.background.submit(
-                "tune", preset=name, budget=int(budget), centre=centre, seed=self.seed,
+                TuneStudy.name, preset=name, budget=int(budget), centre=centre, seed=self.seed,
                 mechanism=self.runner.params, sim=self.runner.sim_config,
                 duration_scale=float(scale), popsize=self.popsize)
-            self._study = {"kind": "tune", "controller": name, "budget": int(budget),
+            self._study = {"kind": TuneStudy.name, "controller": name, "budget": int(budget),
                            "scale": float(scale), "t0": time.monotonic(), "done": 0.0,
                            "best": math.nan}
             self.best_trace = []
@@ -205,10 +215,10 @@ class StudyTab(Component):
         with self._lock:
             cold = self.background.worker_pid is None
             self.background.submit(
-                "map", controllers=[(name, gains)], payloads=payloads, amplitudes=amps,
-                experiment="experiment1", duration=float(duration),
+                MapStudy.name, controllers=[(name, gains)], payloads=payloads, amplitudes=amps,
+                experiment=MAP_EXPERIMENT.trajectory, duration=float(duration),
                 mechanism=self.runner.params, sim=self.runner.sim_config)
-            self._study = {"kind": "map", "controller": name, "t0": time.monotonic(),
+            self._study = {"kind": MapStudy.name, "controller": name, "t0": time.monotonic(),
                            "grid": f"{int(n)} x {int(n)}", "duration": float(duration)}
             self._start_widgets(name, f"Map of {md_text(_label(name))}", cold)
 
@@ -236,8 +246,8 @@ class StudyTab(Component):
         where = ("" if res.controller == self.runner.controller else
                  f" (used when {_label(res.controller)} is selected)")
         self.ctx.notify(event, "Gains applied",
-                        f"{_label(res.controller)}: trial {res.best['number']}, objective "
-                        f"{_cost(res.best['value'])}{where}")
+                        f"{_label(res.controller)}: trial {res.best.number}, objective "
+                        f"{_cost(res.best.value)}{where}")
 
     def gains_toml(self) -> str:
         """The last result as a config TOML (the app's mechanism, plant, disturbance and
@@ -274,20 +284,18 @@ class StudyTab(Component):
             wall = time.monotonic() - st.get("t0", time.monotonic())
             name = _label(st.get("controller", ""))
             if ev.kind == "error":
-                text = f"{'tuning' if ev.study == 'tune' else 'map'} of {name} failed: " \
-                       f"{ev.text}"
+                text = f"{STUDY_KINDS[ev.study].label} of {name} failed: {ev.text}"
                 self.status.content = f"**Error:** {md_text(text)}"
                 self.ctx.gui_error = (text, time.monotonic())
                 self.ctx.notify(None, "Study failed", text, color="red")
-            elif ev.study == "tune":
-                self._tune_finished(st, ev, name, wall)
             else:
-                self._map_finished(st, ev, name, wall)
+                finished = {TuneStudy.name: self._tune_finished, MapStudy.name: self._map_finished}
+                finished[ev.study](st, ev, name, wall)
 
     def _progress(self, st: dict[str, Any], ev: StudyEvent) -> None:
         self.progress.value = float(min(100.0, 100.0 * ev.done / max(ev.total, 1e-12)))
         name = md_text(_label(st.get("controller", "")))
-        if ev.study != "tune":
+        if ev.study == MapStudy.name:
             self.status.content = f"Map of {name} ({st.get('grid')}): {100 * ev.done:.0f} %"
             return
         st["done"], st["best"] = ev.done, ev.best
@@ -311,11 +319,11 @@ class StudyTab(Component):
                                                        if ev.kind == "cancelled" else ""))
             b, t0 = res.best, res.trials[0] if res.trials else None
             if b is not None:
-                info = (f"Best of {len(res.trials)}: trial {b['number']}, objective "
-                        f"{_cost(b['value'])} (the starting gains: "
-                        f"{_cost(t0['value']) if t0 and t0['feasible'] else 'infeasible'}"
-                        f"), Jc after 1 s {_cost(b['cost_after_1s'])}, chattering "
-                        f"{b['chattering']:.3g} "
+                info = (f"Best of {len(res.trials)}: trial {b.number}, objective "
+                        f"{_cost(b.value)} (the starting gains: "
+                        f"{_cost(t0.value) if t0 and t0.feasible else 'infeasible'}"
+                        f"), Jc after 1 s {_cost(b.cost_after_1s)}, chattering "
+                        f"{b.chattering:.3g} "
                         "N/step.")
             else:
                 info = f"No feasible trial among {len(res.trials)}: nothing to apply."
@@ -323,7 +331,7 @@ class StudyTab(Component):
             if ev.kind == "done":
                 self.progress.value = 100.0
         self._show_result_buttons()
-        best = res.best["value"] if res is not None and res.best is not None else math.nan
+        best = res.best.value if res is not None and res.best is not None else math.nan
         self.status.content = (f"Tuning {md_text(name)} {how} in {wall:.0f} s"
                                + (f": {len(res.trials)} evaluations, best {_cost(best)}"
                                   if res is not None else ": no finished evaluation"))
@@ -334,9 +342,9 @@ class StudyTab(Component):
         if ev.kind != "done":
             self.status.content = f"Map of {md_text(name)} cancelled"
             return
-        out = ev.result
-        self.map_result, self.map_png = out["result"], out["png"]
-        self.map_image.image = out["image"]
+        out = ev.result  # a RenderedMap
+        self.map_result, self.map_png = out.result, out.png
+        self.map_image.image = out.image
         self.map_image.visible = True
         stopped = int(self.map_result.stopped_mask().sum())
         cells = self.map_result.cost.size
