@@ -58,7 +58,7 @@ def nominal_known(P, X, Xd, V, M, CV, G, ws):
     """``nominal_one`` when ws already holds the kinematics of X (the compiled loop's)."""
     mass_one(P, X, ws[0], ws[3], ws[4], M)
     cv_one(P, X, Xd, V, ws[2], ws[0], ws[3], ws[4], CV)
-    gravity_one(P, G)
+    gravity_one(P, ws[0], G)
 
 
 @njit(cache=True)

@@ -37,6 +37,11 @@ from ._kinematics import (
     twist_rate_from_joint_accelerations as twist_rate_from_joint_accelerations,
 )
 from ._kinematics import workspace_margins as workspace_margins
+from ._layouts import LAYOUTS as LAYOUTS
+from ._layouts import Layout as Layout
+from ._layouts import LayoutKind as LayoutKind
+from ._layouts import constraint_margin as constraint_margin
+from ._layouts import layout_kind as layout_kind
 from ._params import MechanismParams as MechanismParams
 from ._reach import KinematicsBatch as KinematicsBatch
 from ._reach import as_poses as as_poses

@@ -7,6 +7,9 @@ numpy's per-call overhead on 4x4 arrays would cap a single run near real time.
 
 Conventions (shared/MECHANISM.md): chains i = 0..3 are the paper's 1..4; bar of chain
 i is 0 for chains 0, 1 and 1 for chains 2, 3; R1 = p + Rz(alpha)(0, e, 0), R2 = p - ....
+Each chain's rail (c_i, u_i), attachment B_i - R_bar, arm length L_i, assembly mode sigma_i
+and stroke side are read from its block of the parameter vector (``_layout``: the layout,
+``_layouts.Layout``), so every kernel holds for any layout; u_i is any unit vector.
 Status codes per state (``_status``): ST_OK; ST_DISCRIMINANT + i negative discriminant on
 chain i; ST_STROKE + i slider i beyond its stroke; ST_SINGULAR a singular mass matrix.
 ``detail`` carries the amount (sqrt(-D) or the overshoot, in m).
@@ -17,19 +20,37 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._layout import P_E, P_G, P_IZZ, P_L, P_M1, P_M2, P_M3, P_M4, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ._layout import (
+    C_ATTACH,
+    C_DIR,
+    C_LEN,
+    C_RAIL,
+    C_SIDE,
+    C_SIGMA,
+    CHAIN_STRIDE,
+    P_CHAINS,
+    P_E,
+    P_G,
+    P_IZZ,
+    P_M1,
+    P_M2,
+    P_M3,
+    P_M4,
+    P_QMAX,
+    P_QMIN,
+)
 from ._status import ST_DISCRIMINANT, ST_OK, ST_SINGULAR, ST_STROKE
 
 N_ROWS = 38
 """Rows of the stacked body Jacobian (see ``body_rows``)."""
 
-SIGMA = np.array([-1.0, 1.0, 1.0, -1.0])
 BAR_OF_CHAIN = np.array([0, 0, 1, 1])
-U_AXIS = np.array([0, 1, 0, 1])  # rail direction index: chain 0 +X, 1 +Y, 2 +X, 3 +Y
-FIRST_U_AXIS = np.array([0, 1, 1, 0])  # U-joint first axis: X, Y, Y, X
-OFF_SIGN = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])  # (x: r, y: s)
-RAIL_ZERO = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [-1.0, 0.0, 0.0]])  # * W
-STROKE_NEG = np.array([True, False, False, True])
+
+
+@njit(cache=True, inline="always")
+def chain(i):
+    """Index of chain i's block in the parameter vector (``_layout``)."""
+    return P_CHAINS + CHAIN_STRIDE * i
 
 
 @njit(cache=True)
@@ -91,7 +112,7 @@ def kin_lite(P, X, q, J, H, Bpts, Apts, Rpts):
 def _kin(P, X, q, J, H, Bpts, Apts, Rpts, with_H):
     """``kin_one``; H is left untouched unless with_H. Scalars only on the way (no
     temporaries: an allocation costs as much as the arithmetic of a chain)."""
-    W, L, e = P[P_W], P[P_L], P[P_E]
+    e = P[P_E]
     sa, ca = np.sin(X[3]), np.cos(X[3])
     for bar in range(2):
         sgn = 1.0 if bar == 0 else -1.0
@@ -104,14 +125,16 @@ def _kin(P, X, q, J, H, Bpts, Apts, Rpts, with_H):
         bar = BAR_OF_CHAIN[i]
         sgn = 1.0 if bar == 0 else -1.0
         drx, dry = -sgn * e * ca, -sgn * e * sa  # d(R_bar - p)/d alpha
-        Bpts[i, 0] = Rpts[bar, 0] + OFF_SIGN[i, 0] * P[P_R]
-        Bpts[i, 1] = Rpts[bar, 1] + OFF_SIGN[i, 1] * P[P_S]
-        Bpts[i, 2] = Rpts[bar, 2]
-        dx = Bpts[i, 0] - W * RAIL_ZERO[i, 0]
-        dy = Bpts[i, 1] - W * RAIL_ZERO[i, 1]
-        dz = Bpts[i, 2]
-        ua = U_AXIS[i]
-        g = dx if ua == 0 else dy
+        o = chain(i)
+        L = P[o + C_LEN]
+        ux, uy, uz = P[o + C_DIR], P[o + C_DIR + 1], P[o + C_DIR + 2]
+        Bpts[i, 0] = Rpts[bar, 0] + P[o + C_ATTACH]
+        Bpts[i, 1] = Rpts[bar, 1] + P[o + C_ATTACH + 1]
+        Bpts[i, 2] = Rpts[bar, 2] + P[o + C_ATTACH + 2]
+        dx = Bpts[i, 0] - P[o + C_RAIL]
+        dy = Bpts[i, 1] - P[o + C_RAIL + 1]
+        dz = Bpts[i, 2] - P[o + C_RAIL + 2]
+        g = ux * dx + uy * dy + uz * dz
         D = g * g - (dx * dx + dy * dy + dz * dz) + L * L
         if not D > 0.0:  # also NaN, from overflow at absurd poses
             if status == ST_OK or status >= ST_STROKE:  # a broken chain outranks a stroke
@@ -120,23 +143,23 @@ def _kin(P, X, q, J, H, Bpts, Apts, Rpts, with_H):
             q[i] = np.nan
             continue
         sq = np.sqrt(D)
-        sg = SIGMA[i]
+        sg = P[o + C_SIGMA]
         qi = g + sg * sq
         q[i] = qi
-        for k in range(3):
-            Apts[i, k] = W * RAIL_ZERO[i, k]
-        Apts[i, ua] += qi
+        Apts[i, 0] = P[o + C_RAIL] + qi * ux
+        Apts[i, 1] = P[o + C_RAIL + 1] + qi * uy
+        Apts[i, 2] = P[o + C_RAIL + 2] + qi * uz
         # g = u.d, d_X = [I3 | dr], DX = 2 g gX - 2 d_X^T d; J = gX + sg DX / (2 sq)
-        gX3 = drx if ua == 0 else dry
+        gX3 = ux * drx + uy * dry  # dr has no z
         c = sg / (2.0 * sq)
-        J[i, 0] = (1.0 - ua) + c * (2.0 * g * (1.0 - ua) - 2.0 * dx)
-        J[i, 1] = ua + c * (2.0 * g * ua - 2.0 * dy)
-        J[i, 2] = c * (-2.0 * dz)
+        J[i, 0] = ux + c * (2.0 * g * ux - 2.0 * dx)
+        J[i, 1] = uy + c * (2.0 * g * uy - 2.0 * dy)
+        J[i, 2] = uz + c * (2.0 * g * uz - 2.0 * dz)
         J[i, 3] = gX3 + c * (2.0 * g * gX3 - 2.0 * (dx * drx + dy * dry))
         if with_H:
-            _hessian_row(i, sa, ca, e, dx, dy, dz, g, D, sq, sg, H)
+            _hessian_row(i, sa, ca, e, ux, uy, uz, dx, dy, dz, g, D, sq, sg, H)
         if status == 0:
-            if STROKE_NEG[i]:
+            if P[o + C_SIDE] < 0.0:
                 lo = -P[P_QMAX]
                 hi = -P[P_QMIN]
             else:
@@ -152,19 +175,18 @@ def _kin(P, X, q, J, H, Bpts, Apts, Rpts, with_H):
 
 
 @njit(cache=True)
-def _hessian_row(i, sa, ca, e, dx, dy, dz, g, D, sq, sg, H):
+def _hessian_row(i, sa, ca, e, ux, uy, uz, dx, dy, dz, g, D, sq, sg, H):
     """H[i] (4, 4) of chain i from the IK's intermediate terms (see ``_kin``)."""
-    ua = U_AXIS[i]
     sgn = 1.0 if BAR_OF_CHAIN[i] == 0 else -1.0
     dr = np.array([-sgn * e * ca, -sgn * e * sa, 0.0])
     ddr = np.array([sgn * e * sa, -sgn * e * ca, 0.0])
     d = np.array([dx, dy, dz])
-    gX = np.array([1.0 - ua, float(ua), 0.0, dr[ua]])
+    gX = np.array([ux, uy, uz, ux * dr[0] + uy * dr[1]])
     DX = np.empty(4)
     for k in range(3):
         DX[k] = 2.0 * g * gX[k] - 2.0 * d[k]
     DX[3] = 2.0 * g * gX[3] - 2.0 * (d[0] * dr[0] + d[1] * dr[1])
-    ddr_u = ddr[ua]
+    ddr_u = ux * ddr[0] + uy * ddr[1]
     # D_XX = 2 gX gX^T + 2 g g_XX - 2 d_X^T d_X - 2 (d . ddr) e_a e_a^T
     for j in range(4):
         for k in range(4):
@@ -196,7 +218,7 @@ def _hessian_row(i, sa, ca, e, dx, dy, dz, g, D, sq, sg, H):
 @njit(cache=True)
 def mass_one(P, X, J, Bpts, Apts, M):
     """Task mass matrix M (4, 4) at X from its kinematics (``kin_lite``: J, points)."""
-    e, L, m3, m4 = P[P_E], P[P_L], P[P_M3], P[P_M4]
+    e, m3, m4 = P[P_E], P[P_M3], P[P_M4]
     mt = P[P_M1] + 2.0 * P[P_M2] + 4.0 * m3 / 3.0
     for j in range(4):
         for k in range(4):
@@ -208,13 +230,15 @@ def mass_one(P, X, J, Bpts, Apts, M):
     for i in range(4):
         sgn = 1.0 if BAR_OF_CHAIN[i] == 0 else -1.0
         drx, dry = -sgn * e * ca, -sgn * e * sa
-        ua = U_AXIS[i]
+        o = chain(i)
+        L = P[o + C_LEN]
+        ux, uy, uz = P[o + C_DIR], P[o + C_DIR + 1], P[o + C_DIR + 2]
         nx = (Bpts[i, 0] - Apts[i, 0]) / L
         ny = (Bpts[i, 1] - Apts[i, 1]) / L
         nz = (Bpts[i, 2] - Apts[i, 2]) / L
-        n_ua = nx if ua == 0 else ny
-        # r: row ua of [I3 | dr]; w = [I3 | dr]^T n - n_ua J_i
-        r = (1.0 - ua, float(ua), 0.0, drx if ua == 0 else dry)
+        n_ua = nx * ux + ny * uy + nz * uz
+        # r = u^T [I3 | dr]; w = [I3 | dr]^T n - (n.u) J_i
+        r = (ux, uy, uz, ux * drx + uy * dry)
         w = (nx - n_ua * J[i, 0], ny - n_ua * J[i, 1], nz - n_ua * J[i, 2],
              drx * nx + dry * ny - n_ua * J[i, 3])
         for j in range(4):
@@ -227,33 +251,42 @@ def mass_one(P, X, J, Bpts, Apts, M):
 
 
 @njit(cache=True)
-def gravity_one(P, G):
-    """G (4): gravity on the platform, the bars and half of each arm (the rest rides the
-    sliders, which move horizontally), all along z."""
+def gravity_one(P, J, G):
+    """G (4) at the pose of Jacobian J (4, 4): gravity on the platform, the bars and the
+    upper half of each arm along z; the sliders and the lower halves ride the rails, so
+    they weigh g (m4 + m3/2) u_i.z J_i (nothing on horizontal rails)."""
     G[0], G[1], G[3] = 0.0, 0.0, 0.0
     G[2] = P[P_G] * (P[P_M1] + 2.0 * P[P_M2] + 2.0 * P[P_M3])
+    for i in range(4):
+        uz = P[chain(i) + C_DIR + 2]
+        if uz != 0.0:
+            k = P[P_G] * (P[P_M4] + 0.5 * P[P_M3]) * uz
+            for j in range(4):
+                G[j] += k * J[i, j]
 
 
 @njit(cache=True, inline="always")
 def _jdot_v(P, i, X, Xd, v, q, J, Bpts, drx, dry, ddrx, ddry):
     """Xd^T H_i v = (d/dt J_i) . v of chain i, without H (the terms of ``_kin``)."""
-    W, ua, sg = P[P_W], U_AXIS[i], SIGMA[i]
-    dx = Bpts[i, 0] - W * RAIL_ZERO[i, 0]
-    dy = Bpts[i, 1] - W * RAIL_ZERO[i, 1]
-    dz = Bpts[i, 2]
-    g = dx if ua == 0 else dy
+    o = chain(i)
+    sg = P[o + C_SIGMA]
+    ux, uy, uz = P[o + C_DIR], P[o + C_DIR + 1], P[o + C_DIR + 2]
+    dx = Bpts[i, 0] - P[o + C_RAIL]
+    dy = Bpts[i, 1] - P[o + C_RAIL + 1]
+    dz = Bpts[i, 2] - P[o + C_RAIL + 2]
+    g = ux * dx + uy * dy + uz * dz
     sq = sg * (q[i] - g)
-    gX3 = drx if ua == 0 else dry
-    ddr_u = ddrx if ua == 0 else ddry
+    gX3 = ux * drx + uy * dry
+    ddr_u = ux * ddrx + uy * ddry
     # DX = 2 g gX - 2 d_X^T d; Ddot = DX . Xd; dDX . v as in the module's derivation
-    DX0 = 2.0 * g * (1.0 - ua) - 2.0 * dx
-    DX1 = 2.0 * g * ua - 2.0 * dy
-    DX2 = -2.0 * dz
+    DX0 = 2.0 * g * ux - 2.0 * dx
+    DX1 = 2.0 * g * uy - 2.0 * dy
+    DX2 = 2.0 * g * uz - 2.0 * dz
     DX3 = 2.0 * g * gX3 - 2.0 * (dx * drx + dy * dry)
     DXv = DX0 * v[0] + DX1 * v[1] + DX2 * v[2] + DX3 * v[3]
     DXxd = DX0 * Xd[0] + DX1 * Xd[1] + DX2 * Xd[2] + DX3 * Xd[3]
-    gdot = (Xd[0] if ua == 0 else Xd[1]) + gX3 * Xd[3]
-    gXv = (v[0] if ua == 0 else v[1]) + gX3 * v[3]
+    gdot = (ux * Xd[0] + uy * Xd[1] + uz * Xd[2]) + gX3 * Xd[3]
+    gXv = (ux * v[0] + uy * v[1] + uz * v[2]) + gX3 * v[3]
     ddx, ddy, ddz = Xd[0] + drx * Xd[3], Xd[1] + dry * Xd[3], Xd[2]
     ww = Xd[3] * v[3]
     dDXv = (2.0 * gdot * gXv + 2.0 * g * ddr_u * ww
@@ -267,40 +300,43 @@ def cv_one(P, X, Xd, v, q, J, Bpts, Apts, out):
     """out (4) = C(X, Xd) v, the virtual-work Coriolis matrix of ``rows_one`` times v, from
     the kinematics of X (``kin_lite``). Bars and platform contribute nothing (their rows'
     Adot v cancel between the two bars); per chain, with jdv = (d/dt J_i) . v:
-    slider m4 J_i jdv; arm COM (m3 / 4) (JB + e_ua J_i)^T y with y = ddr Xd3 v3 + e_ua jdv;
-    arm rotation (m3 L / 12) (JB - e_ua J_i)^T z with z = (I - n n^T) Ndot v - nd (n . N v),
-    N = (JB - e_ua J_i) / L, nd = N Xd (w = n x nd, so d/dt w . v needs no nd x nd)."""
-    e, L, m3, m4 = P[P_E], P[P_L], P[P_M3], P[P_M4]
+    slider m4 J_i jdv; arm COM (m3 / 4) (JB + u_i J_i)^T y with y = ddr Xd3 v3 + u_i jdv;
+    arm rotation (m3 L / 12) (JB - u_i J_i)^T z with z = (I - n n^T) Ndot v - nd (n . N v),
+    N = (JB - u_i J_i) / L, nd = N Xd (w = n x nd, so d/dt w . v needs no nd x nd)."""
+    e, m3, m4 = P[P_E], P[P_M3], P[P_M4]
     sa, ca = np.sin(X[3]), np.cos(X[3])
-    ia = m3 * L / 12.0
     for k in range(4):
         out[k] = 0.0
     ww = Xd[3] * v[3]
     for i in range(4):
         sgn = 1.0 if BAR_OF_CHAIN[i] == 0 else -1.0
         drx, dry, ddrx, ddry = -sgn * e * ca, -sgn * e * sa, sgn * e * sa, -sgn * e * ca
-        ua = U_AXIS[i]
+        o = chain(i)
+        L = P[o + C_LEN]
+        ia = m3 * L / 12.0
+        ex, ey, ez = P[o + C_DIR], P[o + C_DIR + 1], P[o + C_DIR + 2]  # u_i
         jdv = _jdot_v(P, i, X, Xd, v, q, J, Bpts, drx, dry, ddrx, ddry)
         jv = J[i, 0] * v[0] + J[i, 1] * v[1] + J[i, 2] * v[2] + J[i, 3] * v[3]
         jx = J[i, 0] * Xd[0] + J[i, 1] * Xd[1] + J[i, 2] * Xd[2] + J[i, 3] * Xd[3]
         nx = (Bpts[i, 0] - Apts[i, 0]) / L
         ny = (Bpts[i, 1] - Apts[i, 1]) / L
         nz = (Bpts[i, 2] - Apts[i, 2]) / L
-        ex, ey = 1.0 - ua, float(ua)  # e_ua
-        yx, yy, yz = ddrx * ww + ex * jdv, ddry * ww + ey * jdv, 0.0
+        yx, yy, yz = ddrx * ww + ex * jdv, ddry * ww + ey * jdv, ez * jdv
         # L N v, L nd, L Ndot v
-        nvx, nvy, nvz = v[0] + drx * v[3] - ex * jv, v[1] + dry * v[3] - ey * jv, v[2]
+        nvx, nvy, nvz = (v[0] + drx * v[3] - ex * jv, v[1] + dry * v[3] - ey * jv,
+                         v[2] - ez * jv)
         ndx = (Xd[0] + drx * Xd[3] - ex * jx) / L
         ndy = (Xd[1] + dry * Xd[3] - ey * jx) / L
-        ndz = Xd[2] / L
-        zx, zy, zz = (yx - 2.0 * ex * jdv) / L, (yy - 2.0 * ey * jdv) / L, 0.0
+        ndz = (Xd[2] - ez * jx) / L
+        zx, zy, zz = ((yx - 2.0 * ex * jdv) / L, (yy - 2.0 * ey * jdv) / L,
+                      (yz - 2.0 * ez * jdv) / L)
         nNv = (nx * nvx + ny * nvy + nz * nvz) / L
         nNdv = nx * zx + ny * zy + nz * zz
         zx -= nx * nNdv + ndx * nNv
         zy -= ny * nNdv + ndy * nNv
         zz -= nz * nNdv + ndz * nNv
-        y_ua = yx if ua == 0 else yy
-        z_ua = zx if ua == 0 else zy
+        y_ua = ex * yx + ey * yy + ez * yz
+        z_ua = ex * zx + ey * zy + ez * zz
         qm = 0.25 * m3
         out[0] += m4 * J[i, 0] * jdv + qm * (yx + J[i, 0] * y_ua) + ia * (zx - J[i, 0] * z_ua)
         out[1] += m4 * J[i, 1] * jdv + qm * (yy + J[i, 1] * y_ua) + ia * (zy - J[i, 1] * z_ua)
@@ -317,7 +353,6 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
     COM velocity (m2); 10-13 slider i speed along its rail (m4); 14-25 arm i COM
     velocity (m3); 26-37 arm i angular velocity w = n x dn/dt (m3 L^2/12).
     """
-    L = P[P_L]
     R = np.empty((2, 3))
     dR = np.empty((2, 3))
     ddR = np.empty((2, 3))
@@ -349,7 +384,8 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
             w[base + k] = P[P_M2]
     for i in range(4):
         bar = BAR_OF_CHAIN[i]
-        ua = U_AXIS[i]
+        o = chain(i)
+        L = P[o + C_LEN]
         dr = dR[bar]
         ddr = ddR[bar]
         for j in range(4):
@@ -370,8 +406,8 @@ def rows_one(P, X, Xd, J, H, Bpts, Apts, A, Ad, w):
         for k in range(3):
             n[k] = (Bpts[i, k] - Apts[i, k]) / L
             for c in range(4):
-                ua_j = J[i, c] if k == ua else 0.0
-                ua_jd = Jd[c] if k == ua else 0.0
+                ua_j = P[o + C_DIR + k] * J[i, c]  # u_i J_i
+                ua_jd = P[o + C_DIR + k] * Jd[c]
                 A[14 + 3 * i + k, c] = 0.5 * (JB[k, c] + ua_j)
                 Ad[14 + 3 * i + k, c] = 0.5 * (JBd[k, c] + ua_jd)
                 N[k, c] = (JB[k, c] - ua_j) / L
@@ -466,7 +502,7 @@ def dyn_batch(P, X, Xd, J, M, C, G, status, detail):
         if broken_chain(st):
             continue
         mass_one(P, X[n], J[n], Bp, Ap, M[n])
-        gravity_one(P, G[n])
+        gravity_one(P, J[n], G[n])
         for k in range(4):
             unit[:] = 0.0
             unit[k] = 1.0
@@ -519,7 +555,7 @@ def xdd_known(P, X, Xd, tau, Fd, visc, coul, out, ws):
     J, H, q, Bp, Ap, Rp, M, CV, G, rhs = ws
     mass_one(P, X, J, Bp, Ap, M)
     cv_one(P, X, Xd, Xd, q, J, Bp, Ap, CV)
-    gravity_one(P, G)
+    gravity_one(P, J, G)
     for j in range(4):
         rhs[j] = Fd[j] - G[j] - CV[j]
     for i in range(4):

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _kernels as K
+from ._layouts import BAR_OF_CHAIN, PINWHEEL_DIRECTIONS, PINWHEEL_FIRST_AXES, constraint_margin
 from ._params import MechanismParams
 from ._reach import KinematicsBatch as _Kin
 from ._reach import WorkspaceError as WorkspaceError
@@ -24,10 +25,12 @@ from ._status import ST_DISCRIMINANT, ST_OK, ST_STROKE, ST_STROKE_LAST
 
 Array = NDArray[np.float64]
 
-RAIL_DIRECTIONS: Array = np.eye(3)[K.U_AXIS]
-"""(4, 3) unit direction u_i of each rail in the base frame."""
-FIRST_U_AXES: Array = np.eye(3)[K.FIRST_U_AXIS]
-"""(4, 3) first axis a_i of both U joints of arm i (X, Y, Y, X), fixed horizontal."""
+RAIL_DIRECTIONS: Array = PINWHEEL_DIRECTIONS
+"""(4, 3) unit direction u_i of each rail of the default (pinwheel) layout; any layout's:
+``params.chains.u``."""
+FIRST_U_AXES: Array = PINWHEEL_FIRST_AXES
+"""(4, 3) first axis a_i of both U joints of arm i (X, Y, Y, X) of the default layout; any
+layout's: ``params.chains.a``."""
 
 
 class ForwardKinematicsError(WorkspaceError):
@@ -170,9 +173,10 @@ def _six(params: MechanismParams, X: ArrayLike) -> tuple[Array, Array]:
     """(J6 (..., 6, 6), H6 (..., 6, 6, 6)) at pose X (..., 4)."""
     Xa, kin = _checked(params, X)
     shp = Xa.shape[:-1]
-    n = (kin.B - kin.A) / params.L  # (N, 4, 3)
-    rho = (kin.R - Xa.reshape(-1, 4)[:, None, :3])[:, K.BAR_OF_CHAIN]  # (N, 4, 3) R_j - p
-    u = RAIL_DIRECTIONS
+    Li = params.chains.L[:, None]
+    n = (kin.B - kin.A) / Li  # (N, 4, 3)
+    rho = (kin.R - Xa.reshape(-1, 4)[:, None, :3])[:, BAR_OF_CHAIN]  # (N, 4, 3) R_j - p
+    u = params.chains.u
     kappa = np.einsum("nik,ik->ni", n, u)  # n . u
     rows = np.concatenate([n, np.cross(rho, n)], axis=-1) / kappa[..., None]  # (N, 4, 6)
     N = len(kappa)
@@ -188,7 +192,7 @@ def _six(params: MechanismParams, X: ArrayLike) -> tuple[Array, Array]:
         rho_d = np.cross(w, rho)  # (N, 4, 3)
         Bd = v + rho_d
         qd = rows[..., k]  # (N, 4)
-        nd = (Bd - qd[..., None] * u) / params.L
+        nd = (Bd - qd[..., None] * u) / Li
         nd_u = np.einsum("nik,ik->ni", nd, u)
         drow = np.concatenate([nd, np.cross(rho_d, n) + np.cross(rho, nd)], axis=-1)
         H6[:, :4, k, :] = (drow - rows * nd_u[..., None]) / kappa[..., None]
@@ -267,8 +271,8 @@ def mechanism_points(params: MechanismParams, X: ArrayLike) -> MechanismPoints:
     """All joint points and U-joint axes of pose X (..., 4); raises WorkspaceError."""
     Xa, kin = _checked(params, X)
     shp = Xa.shape[:-1]
-    n = (kin.B - kin.A) / params.L
-    a = np.broadcast_to(FIRST_U_AXES, n.shape)
+    n = (kin.B - kin.A) / params.chains.L[:, None]
+    a = np.broadcast_to(params.chains.a, n.shape)
     b = np.cross(a, n)
     b /= np.linalg.norm(b, axis=-1, keepdims=True)
     return MechanismPoints(
@@ -350,8 +354,9 @@ def body_kinematics(params: MechanismParams, X: ArrayLike, Xdot: ArrayLike | Non
     jvd[..., 1, :, :] = Ad[..., 4:7, :]
     jvd[..., 2, :, :] = Ad[..., 7:10, :]
     for i in range(4):
-        jv[..., 3 + i, :, :] = RAIL_DIRECTIONS[i][:, None] * A[..., 10 + i, None, :]
-        jvd[..., 3 + i, :, :] = RAIL_DIRECTIONS[i][:, None] * Ad[..., 10 + i, None, :]
+        u = params.chains.u[i]
+        jv[..., 3 + i, :, :] = u[:, None] * A[..., 10 + i, None, :]
+        jvd[..., 3 + i, :, :] = u[:, None] * Ad[..., 10 + i, None, :]
         jv[..., 7 + i, :, :] = A[..., 14 + 3 * i:17 + 3 * i, :]
         jvd[..., 7 + i, :, :] = Ad[..., 14 + 3 * i:17 + 3 * i, :]
         jw[..., 7 + i, :, :] = A[..., 26 + 3 * i:29 + 3 * i, :]
@@ -408,8 +413,9 @@ def workspace_margins(params: MechanismParams, X: ArrayLike) -> WorkspaceMargins
     q = np.where(np.isfinite(kin.q), kin.q, 0.0)
     stroke = np.minimum(q - lim[:, 0], lim[:, 1] - q)
     B, A = kin.B, kin.A
-    n = (B - A) / params.L
-    kappa = np.abs(np.einsum("nik,ik->ni", n, RAIL_DIRECTIONS)) * params.L  # = sqrt(D)
+    Li = params.chains.L
+    n = (B - A) / Li[:, None]
+    kappa = np.abs(np.einsum("nik,ik->ni", n, params.chains.u)) * Li  # = sqrt(D)
     disc = np.where(np.isfinite(kin.q), kappa, 0.0)
     stroke = np.where(np.isfinite(kin.q), stroke, -np.inf)
     cond = np.full(len(q), np.inf)
@@ -419,14 +425,7 @@ def workspace_margins(params: MechanismParams, X: ArrayLike) -> WorkspaceMargins
         Jn = kin.J[ok].copy()
         Jn[..., 3] /= params.e
         cond[ok] = np.linalg.cond(Jn)
-        a = FIRST_U_AXES
-        b = np.cross(a, n[ok])
-        b /= np.linalg.norm(b, axis=-1, keepdims=True)
-        c = np.cross(a, b)  # (k, 4, 3) constraint couples
-        Cm = np.zeros((ok.size, 4, 4))
-        Cm[..., :3] = c
-        Cm[:, 2:, 3] = c[:, 2:, 2]
-        cons[ok] = np.linalg.svd(Cm, compute_uv=False)[..., -1]
+        cons[ok] = constraint_margin(params.chains.a, n[ok])
     reach = (kin.status == ST_OK)
     return WorkspaceMargins(stroke.reshape(shp + (4,)), disc.reshape(shp + (4,)),
                             cond.reshape(shp), cons.reshape(shp), reach.reshape(shp))

@@ -20,7 +20,23 @@ from ..tomlio import dumps_toml, tomllib
 from ._layout import (  # re-exported: the vector's layout
     N_PARAMS as N_PARAMS,
 )
-from ._layout import P_E, P_G, P_IZZ, P_L, P_M1, P_M2, P_M3, P_M4, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ._layout import (
+    P_CHAINS,
+    P_E,
+    P_G,
+    P_IZZ,
+    P_L,
+    P_M1,
+    P_M2,
+    P_M3,
+    P_M4,
+    P_QMAX,
+    P_QMIN,
+    P_R,
+    P_S,
+    P_W,
+)
+from ._layouts import MIN_CONSTRAINT_MARGIN, Layout, constraint_margin, layout_kind
 from ._reach import describe_status, kinematics_batch
 
 
@@ -63,10 +79,18 @@ class MechanismParams:
     """Gravitational acceleration along -Z (m/s^2)."""
     home: tuple[float, float, float, float] = field(default=(0.0, 0.0, -0.30, 0.0))
     """Home pose X0 = (x, y, z, alpha) (m, m, m, rad)."""
+    layout: str = "pinwheel"
+    """Arrangement of the rails, a name in ``LAYOUTS`` (the paper's "pinwheel" by default)."""
+    rail_tilt: float = math.radians(15.0)
+    """Tilt of each rail about its own horizontal normal, working side down (rad); read by
+    the "roof" layout only."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
+            if f.name == "layout":
+                layout_kind(value)
+                continue
             if f.name == "home":
                 if not isinstance(value, (tuple, list)) or len(value) != 4:
                     raise ValueError(f"home: expected 4 numbers (x, y, z, alpha), got {value!r}")
@@ -93,24 +117,61 @@ class MechanismParams:
                 f"got {self.stroke_min!r}, {self.stroke_max!r}"
             )
 
+        if not abs(self.rail_tilt) < 0.5 * math.pi:
+            raise ValueError(f"rail_tilt: must be inside (-pi/2, pi/2) rad, got {self.rail_tilt!r}")
+        self.chains  # noqa: B018  (builds and checks the layout)
         self._check_home_reachable()
+
+    @cached_property
+    def chains(self) -> Layout:
+        """The per-chain layout (rails, arms, attachments, axes) of these dimensions."""
+        return layout_kind(self.layout).build(self)
 
     def _check_home_reachable(self) -> None:
         kin = kinematics_batch(self, self.home_pose)
-        if kin.status[0]:
-            _, _, msg = describe_status(self, int(kin.status[0]), float(kin.detail[0]))
+        st = int(kin.status[0])
+        if st and describe_status(self, st, 0.0)[1] == "stroke":
+            self._check_assembly_modes(kin.B[0])
+        if st:
+            _, _, msg = describe_status(self, st, float(kin.detail[0]))
             raise ValueError(f"home: the home pose {self.home} is outside the workspace of this "
                              f"geometry ({msg})")
+        n = (kin.B[0] - kin.A[0]) / self.chains.L[:, None]
+        margin = float(constraint_margin(self.chains.a, n))
+        if not margin >= MIN_CONSTRAINT_MARGIN:
+            raise ValueError(
+                f"layout: the bars of layout {self.layout!r} cannot translate: the matrix of "
+                f"the constraint couples of its first U-joint axes is singular at home "
+                f"(smallest singular value {margin:.2e} < {MIN_CONSTRAINT_MARGIN:g})")
+
+    def _check_assembly_modes(self, B: NDArray[np.float64]) -> None:
+        """A chain whose working root leaves its stroke at home while the other root is inside
+        it: the layout's assembly mode (not the dimensions) is at fault; say so."""
+        ch, lim = self.chains, self.stroke_limits()
+        for i in range(4):
+            d = B[i] - ch.c[i]
+            g = float(d @ ch.u[i])
+            sq = math.sqrt(max(g * g - float(d @ d) + ch.L[i] ** 2, 0.0))
+            q, other = g + ch.sigma[i] * sq, g - ch.sigma[i] * sq
+            lo, hi = lim[i]
+            if not lo <= q <= hi and lo <= other <= hi:
+                raise ValueError(
+                    f"layout: the assembly mode sigma = {ch.sigma[i]:+.0f} of chain {i + 1} of "
+                    f"layout {self.layout!r} has no solution at home inside the stroke (q = "
+                    f"{q:.4f} m outside [{lo:.3f}, {hi:.3f}] m; the other mode gives "
+                    f"q = {other:.4f} m)")
 
     @cached_property
     def vector(self) -> NDArray[np.float64]:
-        """The parameters as the flat (13,) float64 vector the numba kernels read."""
+        """The parameters as the flat (N_PARAMS,) float64 vector the numba kernels read: the
+        scalars at the P_* indices, then the layout's chain blocks (``Layout.vector``)."""
         v = np.empty(N_PARAMS)
         v[[P_W, P_L, P_E, P_R, P_S]] = self.W, self.L, self.e, self.r, self.s
         v[[P_QMIN, P_QMAX]] = self.stroke_min, self.stroke_max
         v[P_M1] = self.m_platform + self.payload
         v[[P_IZZ, P_M2, P_M3, P_M4, P_G]] = (
             self.izz_platform, self.m_bar, self.m_arm, self.m_slider, self.gravity)
+        v[P_CHAINS:] = self.chains.vector()
         v.flags.writeable = False
         return v
 
@@ -120,9 +181,9 @@ class MechanismParams:
         return np.array(self.home, dtype=float)
 
     def stroke_limits(self) -> NDArray[np.float64]:
-        """(4, 2) array of [q_min, q_max] per rail (m)."""
+        """(4, 2) array of [q_min, q_max] per rail (m), on each rail's stroke side."""
         lo, hi = self.stroke_min, self.stroke_max
-        return np.array([[-hi, -lo], [lo, hi], [lo, hi], [-hi, -lo]])
+        return np.array([[lo, hi] if side > 0 else [-hi, -lo] for side in self.chains.stroke_side])
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict of all fields (home as a list), e.g. for TOML or JSON."""
