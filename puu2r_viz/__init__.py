@@ -9,8 +9,8 @@ The model's public names are re-exported here.
 __version__ = "0.1.0"
 
 from .model import BODY_NAMES as BODY_NAMES
-from .model import LAYOUTS as LAYOUTS
 from .model import FIRST_U_AXES as FIRST_U_AXES
+from .model import LAYOUTS as LAYOUTS
 from .model import RAIL_DIRECTIONS as RAIL_DIRECTIONS
 from .model import BodyKinematics as BodyKinematics
 from .model import DynamicsTerms as DynamicsTerms

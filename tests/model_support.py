@@ -1,23 +1,24 @@
 """Independent derivations the model tests compare against (written from MECHANISM.md).
 
-Nothing here calls the package's kinematics or dynamics: these are the second routes.
+Nothing here calls the package's kinematics or dynamics: these are the second routes. They
+read a layout's data (rails, attachments, arm lengths, modes: ``params.chains``) only.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from puu2r_viz.model import MechanismParams
+from puu2r_viz.model import LAYOUTS, MechanismParams
 
-SIGMA = np.array([-1.0, 1.0, 1.0, -1.0])
-U = np.array([[1.0, 0, 0], [0, 1.0, 0], [1.0, 0, 0], [0, 1.0, 0]])
-CZERO = np.array([[0, 1.0, 0], [1.0, 0, 0], [0, -1.0, 0], [-1.0, 0, 0]])
 BAR = [0, 0, 1, 1]
+LAYOUT_PARAMS = {name: dataclasses.replace(MechanismParams(), layout=name) for name in LAYOUTS}
+"""The default dimensions in every named layout."""
 
 
 def offsets(p: MechanismParams) -> np.ndarray:
-    r, s = p.r, p.s
-    return np.array([[-r, s, 0], [r, s, 0], [r, -s, 0], [-r, -s, 0]])
+    return np.array(p.chains.attachment)
 
 
 def rot_z(a: float) -> np.ndarray:
@@ -41,12 +42,13 @@ def general_points(p: MechanismParams, pos: np.ndarray, Rm: np.ndarray):
     """R joints, B, A, q of a platform at position pos with rotation Rm (may tilt)."""
     R = np.array([pos + Rm @ [0, p.e, 0], pos - Rm @ [0, p.e, 0]])
     B = R[BAR] + offsets(p)
-    C = p.W * CZERO
+    ch = p.chains
+    C, U = np.array(ch.rail_zero), np.array(ch.rail_direction)
     q = np.empty(4)
     for i in range(4):
         d = B[i] - C[i]
         du = d @ U[i]
-        q[i] = du + SIGMA[i] * np.sqrt(du**2 - d @ d + p.L**2)
+        q[i] = du + ch.sigma[i] * np.sqrt(du**2 - d @ d + ch.arm_length[i] ** 2)
     A = C + q[:, None] * U
     return R, B, A, q
 
@@ -72,10 +74,11 @@ def kinetic_energy_points(p: MechanismParams, X, Xd, h: float = 1e-6) -> float:
 
 
 def potential_energy_points(p: MechanismParams, X) -> float:
-    """Gravity potential from body heights (sliders on z = 0, arm COM at mid-length)."""
+    """Gravity potential from body heights (sliders at A, arm COM at mid-length)."""
     R, B, A, q = points(p, X)
     m1 = p.m_platform + p.payload
-    z = m1 * X[2] + p.m_bar * R[:, 2].sum() + p.m_arm * 0.5 * (A[:, 2] + B[:, 2]).sum()
+    z = (m1 * X[2] + p.m_bar * R[:, 2].sum() + p.m_arm * 0.5 * (A[:, 2] + B[:, 2]).sum()
+         + p.m_slider * A[:, 2].sum())
     return float(p.gravity * z)
 
 

@@ -6,13 +6,15 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from model_support import box_poses, circle, expm_so3, general_points, points
+from model_support import LAYOUT_PARAMS, box_poses, circle, expm_so3, general_points, points
 
 import puu2r_viz as pv
 
 P = pv.MechanismParams()
 RNG = np.random.default_rng(7)
 POSES = box_poses(RNG, 40)
+EVERY = pytest.mark.parametrize("p", list(LAYOUT_PARAMS.values()), ids=list(LAYOUT_PARAMS))
+"""Run a test on every named layout (the default dimensions; the box is reachable in each)."""
 
 
 def fd(f, x, h=1e-6):
@@ -33,29 +35,32 @@ def test_home_check_values():
     assert m.constraint == pytest.approx(0.32, abs=0.01)
 
 
-def test_closure_and_independent_ik():
-    q = pv.inverse_kinematics(P, POSES)
-    pts = pv.mechanism_points(P, POSES)
-    np.testing.assert_allclose(np.linalg.norm(pts.B - pts.A, axis=-1), P.L, atol=1e-12)
+@EVERY
+def test_closure_and_independent_ik(p):
+    q = pv.inverse_kinematics(p, POSES)
+    pts = pv.mechanism_points(p, POSES)
+    np.testing.assert_allclose(np.linalg.norm(pts.B - pts.A, axis=-1), p.L, atol=1e-12)
     for X, qi in zip(POSES, q, strict=True):
-        np.testing.assert_allclose(qi, points(P, X)[3], atol=1e-12)
+        np.testing.assert_allclose(qi, points(p, X)[3], atol=1e-12)
     # the working mode's sliders sit on the outer side of each bar point
     np.testing.assert_allclose(np.linalg.norm(pts.n, axis=-1), 1.0, atol=1e-12)
 
 
-@settings(max_examples=200, deadline=None)
+@EVERY
+@settings(max_examples=100, deadline=None)
 @given(st.floats(-0.12, 0.12), st.floats(-0.12, 0.12), st.floats(-0.35, -0.25),
        st.floats(-0.5, 0.5))
-def test_fk_inverts_ik(x, y, z, a):
+def test_fk_inverts_ik(p, x, y, z, a):
     X = np.array([x, y, z, a])
-    Xf = pv.forward_kinematics(P, pv.inverse_kinematics(P, X))
+    Xf = pv.forward_kinematics(p, pv.inverse_kinematics(p, X))
     np.testing.assert_allclose(Xf, X, atol=1e-10)
 
 
-def test_fk_batch_and_guess():
-    q = pv.inverse_kinematics(P, POSES)
-    np.testing.assert_allclose(pv.forward_kinematics(P, q), POSES, atol=1e-10)
-    np.testing.assert_allclose(pv.forward_kinematics(P, q[3], guess=POSES[3] + 0.01), POSES[3],
+@EVERY
+def test_fk_batch_and_guess(p):
+    q = pv.inverse_kinematics(p, POSES)
+    np.testing.assert_allclose(pv.forward_kinematics(p, q), POSES, atol=1e-10)
+    np.testing.assert_allclose(pv.forward_kinematics(p, q[3], guess=POSES[3] + 0.01), POSES[3],
                                atol=1e-10)
 
 
@@ -64,28 +69,30 @@ def test_fk_no_solution_raises():
         pv.forward_kinematics(P, np.array([-0.06, 0.06, 0.06, -0.06]))
 
 
-def test_jacobian_and_hessian_against_finite_differences():
+@EVERY
+def test_jacobian_and_hessian_against_finite_differences(p):
     for X in POSES[:15]:
-        J = pv.jacobian(P, X)
-        np.testing.assert_allclose(J, fd(lambda x: points(P, x)[3], X), atol=1e-7)
-        H = pv.hessian(P, X)
-        np.testing.assert_allclose(H, fd(lambda x: pv.jacobian(P, x), X, 1e-5), atol=1e-6)
+        J = pv.jacobian(p, X)
+        np.testing.assert_allclose(J, fd(lambda x: points(p, x)[3], X), atol=1e-7)
+        H = pv.hessian(p, X)
+        np.testing.assert_allclose(H, fd(lambda x: pv.jacobian(p, x), X, 1e-5), atol=1e-6)
         np.testing.assert_allclose(H, np.swapaxes(H, 1, 2), atol=1e-12)
 
 
-def test_joint_rates_and_accelerations_along_trajectory():
+@EVERY
+def test_joint_rates_and_accelerations_along_trajectory(p):
     w = 4 * np.pi
     t, h = np.linspace(0.0, 0.5, 7), 1e-4
     X, Xd, Xdd = circle(t, w)
-    q = lambda tt: pv.inverse_kinematics(P, circle(tt, w)[0])  # noqa: E731
+    q = lambda tt: pv.inverse_kinematics(p, circle(tt, w)[0])  # noqa: E731
     qd_fd = (q(t + h) - q(t - h)) / (2 * h)
     qdd_fd = (q(t + h) - 2 * q(t) + q(t - h)) / h**2
-    np.testing.assert_allclose(pv.joint_velocity(P, X, Xd), qd_fd, atol=1e-6)
-    np.testing.assert_allclose(pv.joint_acceleration(P, X, Xd, Xdd), qdd_fd, atol=2e-4)
-    np.testing.assert_allclose(pv.task_velocity(P, X, qd_fd), Xd, atol=1e-6)
-    np.testing.assert_allclose(pv.task_acceleration(P, X, Xd, qdd_fd), Xdd, atol=5e-3)
-    Jd_fd = (pv.jacobian(P, circle(t + h, w)[0]) - pv.jacobian(P, circle(t - h, w)[0])) / (2 * h)
-    np.testing.assert_allclose(pv.jacobian_dot(P, X, Xd), Jd_fd, atol=1e-5)
+    np.testing.assert_allclose(pv.joint_velocity(p, X, Xd), qd_fd, atol=1e-6)
+    np.testing.assert_allclose(pv.joint_acceleration(p, X, Xd, Xdd), qdd_fd, atol=2e-4)
+    np.testing.assert_allclose(pv.task_velocity(p, X, qd_fd), Xd, atol=1e-6)
+    np.testing.assert_allclose(pv.task_acceleration(p, X, Xd, qdd_fd), Xdd, atol=5e-3)
+    Jd_fd = (pv.jacobian(p, circle(t + h, w)[0]) - pv.jacobian(p, circle(t - h, w)[0])) / (2 * h)
+    np.testing.assert_allclose(pv.jacobian_dot(p, X, Xd), Jd_fd, atol=1e-5)
 
 
 def _twist_pose(X, t6, h):
@@ -94,16 +101,16 @@ def _twist_pose(X, t6, h):
     return X[:3] + h * t6[:3], expm_so3(h * t6[3:]) @ rot_z(X[3])
 
 
-def _q_general(X, t6, h):
-    return general_points(P, *_twist_pose(X, t6, h))[3]
+def _q_general(p, X, t6, h):
+    return general_points(p, *_twist_pose(X, t6, h))[3]
 
 
-def _j6_general(pos, Rm):
+def _j6_general(p, pos, Rm):
     """The 6x6 rows [n, rho x n] / (n.u) at a general (possibly tilted) platform pose."""
-    R, B, A, q = general_points(P, pos, Rm)
-    n = (B - A) / P.L
+    R, B, A, q = general_points(p, pos, Rm)
+    n = (B - A) / np.array(p.chains.arm_length)[:, None]
     rho = R[[0, 0, 1, 1]] - pos
-    u = np.array([[1.0, 0, 0], [0, 1, 0], [1, 0, 0], [0, 1, 0]])
+    u = np.array(p.chains.rail_direction)
     k = np.sum(n * u, 1)
     J6 = np.zeros((6, 6))
     J6[:4] = np.concatenate([n, np.cross(rho, n)], 1) / k[:, None]
@@ -111,46 +118,49 @@ def _j6_general(pos, Rm):
     return J6
 
 
-def test_jacobian6_against_finite_differences_including_tilt():
+@EVERY
+def test_jacobian6_against_finite_differences_including_tilt(p):
     E = np.eye(6)
     h = 1e-6
     for X in POSES[:10]:
-        J6 = pv.jacobian6(P, X)
+        J6 = pv.jacobian6(p, X)
         for k in range(6):
-            dq = (_q_general(X, E[k], h) - _q_general(X, E[k], -h)) / (2 * h)
+            dq = (_q_general(p, X, E[k], h) - _q_general(p, X, E[k], -h)) / (2 * h)
             np.testing.assert_allclose(J6[:4, k], dq, atol=1e-7)
-        np.testing.assert_allclose(J6, _j6_general(*_twist_pose(X, E[0], 0.0)), atol=1e-12)
-        H6 = pv.hessian6(P, X)
+        np.testing.assert_allclose(J6, _j6_general(p, *_twist_pose(X, E[0], 0.0)), atol=1e-12)
+        H6 = pv.hessian6(p, X)
         for k in range(6):
-            dJ = (_j6_general(*_twist_pose(X, E[k], 1e-6))
-                  - _j6_general(*_twist_pose(X, E[k], -1e-6))) / 2e-6
+            dJ = (_j6_general(p, *_twist_pose(X, E[k], 1e-6))
+                  - _j6_general(p, *_twist_pose(X, E[k], -1e-6))) / 2e-6
             np.testing.assert_allclose(H6[:, k, :], dJ, atol=1e-6)
 
 
-def test_six_by_six_agrees_with_reduced_form():
+@EVERY
+def test_six_by_six_agrees_with_reduced_form(p):
     w = np.pi
     t = np.linspace(0, 2, 9)
     X, Xd, Xdd = circle(t, w)
-    qd = pv.joint_velocity(P, X, Xd)
-    qdd = pv.joint_acceleration(P, X, Xd, Xdd)
-    tw = pv.twist_from_joint_rates(P, X, qd)
+    qd = pv.joint_velocity(p, X, Xd)
+    qdd = pv.joint_acceleration(p, X, Xd, Xdd)
+    tw = pv.twist_from_joint_rates(p, X, qd)
     np.testing.assert_allclose(tw, pv.task_to_twist(Xd), atol=1e-12)
-    twd = pv.twist_rate_from_joint_accelerations(P, X, tw, qdd)
+    twd = pv.twist_rate_from_joint_accelerations(p, X, tw, qdd)
     np.testing.assert_allclose(twd, pv.task_to_twist(Xdd), atol=1e-10)
-    J6 = pv.jacobian6(P, X)
+    J6 = pv.jacobian6(p, X)
     S = np.zeros((6, 4))
     S[[0, 1, 2, 5], [0, 1, 2, 3]] = 1
-    np.testing.assert_allclose((J6 @ S)[:, :4], pv.jacobian(P, X), atol=1e-12)
+    np.testing.assert_allclose((J6 @ S)[:, :4], pv.jacobian(p, X), atol=1e-12)
     np.testing.assert_allclose((J6 @ S)[:, 4:], 0.0, atol=1e-12)
 
 
-def test_body_motion_against_finite_differences():
+@EVERY
+def test_body_motion_against_finite_differences(p):
     w, h = 4 * np.pi, 1e-5
     t = np.linspace(0.05, 0.45, 5)
     X, Xd, Xdd = circle(t, w)
-    bk = pv.body_kinematics(P, X, Xd, Xdd)
-    pos = lambda tt: pv.body_kinematics(P, circle(tt, w)[0]).position  # noqa: E731
-    rot = lambda tt: pv.body_kinematics(P, circle(tt, w)[0]).rotation  # noqa: E731
+    bk = pv.body_kinematics(p, X, Xd, Xdd)
+    pos = lambda tt: pv.body_kinematics(p, circle(tt, w)[0]).position  # noqa: E731
+    rot = lambda tt: pv.body_kinematics(p, circle(tt, w)[0]).rotation  # noqa: E731
     np.testing.assert_allclose(bk.velocity, (pos(t + h) - pos(t - h)) / (2 * h), atol=1e-6)
     np.testing.assert_allclose(bk.acceleration, (pos(t + h) - 2 * pos(t) + pos(t - h)) / h**2,
                                atol=1e-3)
@@ -162,7 +172,7 @@ def test_body_motion_against_finite_differences():
     n = bk.rotation[:, 7:, :, 2]
     nd = Rd[:, 7:, :, 2]
     np.testing.assert_allclose(bk.angular_velocity[:, 7:], np.cross(n, nd), atol=1e-6)
-    wa = lambda tt: pv.body_kinematics(P, *circle(tt, w)[:2]).angular_velocity  # noqa: E731
+    wa = lambda tt: pv.body_kinematics(p, *circle(tt, w)[:2]).angular_velocity  # noqa: E731
     np.testing.assert_allclose(bk.angular_acceleration, (wa(t + h) - wa(t - h)) / (2 * h),
                                atol=1e-4)
     # bars and sliders do not rotate
@@ -175,9 +185,9 @@ def _rev(point, axis):
     return np.concatenate([axis, np.cross(point, axis)])  # (w; v at the origin)
 
 
-def _mobility(X, first_axes):
+def _mobility(p, X, first_axes):
     """Dimension of the joint-rate space satisfying the loop closures; bar rotation rates."""
-    pts = pv.mechanism_points(P, X)
+    pts = pv.mechanism_points(p, X)
     ez = np.array([0, 0, 1.0])
     cols_chain = []
     for i in range(4):
@@ -185,7 +195,7 @@ def _mobility(X, first_axes):
         b = np.cross(a, pts.n[i])
         b /= np.linalg.norm(b)
         cols_chain.append(np.stack([
-            np.concatenate([np.zeros(3), pv.RAIL_DIRECTIONS[i]]),   # P
+            np.concatenate([np.zeros(3), np.array(p.chains.rail_direction[i])]),  # P
             _rev(pts.A[i], a), _rev(pts.A[i], b),                   # lower U: a in slider
             _rev(pts.B[i], b), _rev(pts.B[i], a),                   # upper U: a in bar
         ], 1))
@@ -213,17 +223,19 @@ def _mobility(X, first_axes):
     return nu - rank, np.abs(bar_w).max() if null.size else 0.0
 
 
-def test_mobility_is_four_and_bars_translate():
+@EVERY
+def test_mobility_is_four_and_bars_translate(p):
     for X in POSES[:10]:
-        dof, bar_w = _mobility(X, pv.FIRST_U_AXES)
+        dof, bar_w = _mobility(p, X, np.array(p.chains.first_axis))
         assert dof == 4
         assert bar_w < 1e-9
 
 
-def test_vertical_first_axes_would_give_six():
+@EVERY
+def test_vertical_first_axes_would_give_six(p):
     vertical = np.tile([0, 0, 1.0], (4, 1))
     for X in POSES[:5]:
-        dof, bar_w = _mobility(X, vertical)
+        dof, bar_w = _mobility(p, X, vertical)
         assert dof == 6
         assert bar_w > 1e-3
 
@@ -252,14 +264,15 @@ def test_outside_workspace_raises_with_chain_and_amount():
         pv.inverse_kinematics(P, [0, -0.3, 0])
 
 
-def test_margins_never_nan_and_flag_edges():
+@EVERY
+def test_margins_never_nan_and_flag_edges(p):
     g = np.stack(np.meshgrid(np.linspace(-0.3, 0.3, 13), np.linspace(-0.3, 0.3, 13),
                              [-0.3], [0.0, 0.5], indexing="ij"), -1).reshape(-1, 4)
-    m = pv.workspace_margins(P, g)
+    m = pv.workspace_margins(p, g)
     for f in (m.stroke, m.discriminant, m.condition, m.constraint):
         assert not np.any(np.isnan(f))
     assert m.reachable.any() and not m.reachable.all()
-    box = pv.workspace_margins(P, POSES)
+    box = pv.workspace_margins(p, POSES)
     assert box.reachable.all() and box.constraint.min() > 0.08
     assert (box.stroke > 0).all()
 
