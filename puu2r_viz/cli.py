@@ -1,4 +1,4 @@
-"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, app}``.
+"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, export-mjcf, app}``.
 
 Errors in the input (config, flags, an unreachable trajectory) print one line to stderr
 and exit with status 2; nothing is written.
@@ -343,6 +343,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_mjcf(args: argparse.Namespace) -> int:
+    from .model import save_mjcf
+
+    params = (load_config(args.config) if args.config else Config()).mechanism
+    if args.layout:
+        params = dataclasses.replace(params, layout=args.layout)
+    out = save_mjcf(params, args.out)
+    print(f"wrote {out} (layout {params.layout})")
+    return 0
+
+
+def _add_export(sub: Any) -> None:
+    x = sub.add_parser("export-mjcf", help="the mechanism (any layout and dimensions) as a "
+                       "MuJoCo MJCF model: closed chains as connect equalities, motors")
+    x.add_argument("--config", help="TOML file: its [mechanism] table (default: the paper's)")
+    x.add_argument("--layout", help="a layout name, replacing the config's (pinwheel, "
+                   "parallel, roof)")
+    x.add_argument("--out", required=True, help="the XML file to write")
+    x.set_defaults(func=_cmd_export_mjcf)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m puu2r_viz", description=(
         "2-(PUU)2R mechanism: reproduce the paper's experiments, run one simulation, "
@@ -351,6 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_studies(sub)
     _add_run(sub)
+    _add_export(sub)
     a = sub.add_parser("app", help="start the browser app (same flags as app.py)",
                        add_help=False)
     a.set_defaults(func=None)

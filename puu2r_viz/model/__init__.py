@@ -42,6 +42,8 @@ from ._layouts import Layout as Layout
 from ._layouts import LayoutKind as LayoutKind
 from ._layouts import constraint_margin as constraint_margin
 from ._layouts import layout_kind as layout_kind
+from ._mjcf import mjcf_xml as mjcf_xml
+from ._mjcf import save_mjcf as save_mjcf
 from ._params import MechanismParams as MechanismParams
 from ._reach import KinematicsBatch as KinematicsBatch
 from ._reach import as_poses as as_poses
