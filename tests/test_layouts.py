@@ -114,3 +114,17 @@ def test_unreachable_home_is_refused_with_the_reason():
 def test_layout_fields_are_checked_by_name(field, value, msg):
     with pytest.raises(ValueError, match=msg):
         dataclasses.replace(P.chains, **{field: value})
+
+
+@pytest.mark.parametrize("name", list(LAYOUT_PARAMS))
+def test_the_simulator_and_a_model_based_controller_run_on_every_layout(name):
+    """The plant (RK4 of the forward dynamics) and the controllers' nominal model (the
+    compiled control laws) read the same layout: computed torque tracks Experiment 1."""
+    from puu2r_viz.control import make_controller
+    from puu2r_viz.sim import PlantConfig, Simulator, experiment1
+
+    p = LAYOUT_PARAMS[name]
+    res = Simulator(p, make_controller("ctc", p), experiment1(), PlantConfig()).run(1.0)
+    assert res.stops[0] is None
+    late = res.t > 0.5
+    assert np.abs(res["error"][late, 0, :3]).max() < 2e-5  # m (about 2 um seen)
