@@ -128,3 +128,13 @@ def test_the_simulator_and_a_model_based_controller_run_on_every_layout(name):
     assert res.stops[0] is None
     late = res.t > 0.5
     assert np.abs(res["error"][late, 0, :3]).max() < 2e-5  # m (about 2 um seen)
+
+
+def test_layout_and_tilt_round_trip_through_toml(tmp_path):
+    p = dataclasses.replace(P, layout="roof", rail_tilt=0.2)
+    f = tmp_path / "m.toml"
+    p.save_toml(f)
+    assert 'layout = "roof"' in f.read_text()
+    q = pv.MechanismParams.load_toml(f)
+    assert q == p
+    np.testing.assert_array_equal(q.vector, p.vector)
