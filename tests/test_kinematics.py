@@ -47,7 +47,7 @@ def test_closure_and_independent_ik(p):
 
 
 @EVERY
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(st.floats(-0.12, 0.12), st.floats(-0.12, 0.12), st.floats(-0.35, -0.25),
        st.floats(-0.5, 0.5))
 def test_fk_inverts_ik(p, x, y, z, a):
