@@ -196,7 +196,7 @@ def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, m
         K: steps in this chunk (``run_chunk_parallel``: the same over numba's threads).
         share: no measurement noise and the nominal geometry is the plants' (the
             kinematics of each state are then computed once per step, see ``_scenario``).
-        Pn: (13,) nominal parameter vector; P (B, 13) the true plants'.
+        Pn: (N_PARAMS,) nominal parameter vector; P (B, N_PARAMS) the true plants'.
         visc, coul, limit: (B,) friction (N s/m, N) and force limits (N).
         max_pos, max_ang: divergence limits (m, rad). dt: control period; h: RK4 step (s).
         gk, meta, cstate: the controller's packed gains (n, B, 4), int flags (m,) and

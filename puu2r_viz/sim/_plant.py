@@ -176,7 +176,8 @@ def plant_step(P, Xm, F, X, Xd, Fd, visc, coul, h, limit, Xr, max_pos, max_ang, 
     """Advance a flat batch of B scenarios by one control period.
 
     Args:
-        P: (B, 13) true plant parameter vector per scenario. Xm: (B, 4) measured poses (for J).
+        P: (B, N_PARAMS) true plant parameter vector per scenario (``model._layout``).
+        Xm: (B, 4) measured poses (for J).
         F: (B, 4) commanded task force. X, Xd: (B, 4) true state.
         Fd: (S, 3, B, 4) disturbance at t, t + h/2 and t + h of each of S substeps (or
             (S, 3, 1, 4), the same for every scenario).

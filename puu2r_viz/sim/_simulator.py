@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from ..control import Controller, Gains, LoopSpec
 from ..model import MechanismParams, WorkspaceError, inverse_kinematics
-from ..model._layout import P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W
+from ..model._layout import GEOMETRY_INDICES
 from ..model._status import ST_CONTROLLER, ST_OK
 from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
@@ -205,9 +205,6 @@ class SimConfig(Validated):
         if not 1e-5 <= self.dt <= 0.02:
             raise ValueError(f"dt: must be in [1e-5, 0.02] s, got {self.dt!r}")
 
-
-GEOMETRY = (P_E, P_L, P_QMAX, P_QMIN, P_R, P_S, P_W)
-"""Entries of the parameter vector the kinematics read (``model._kernels.kin_one``)."""
 
 CHUNK = 500
 """Most control periods per call of the compiled loop (Python samples the reference, the
@@ -415,7 +412,7 @@ class Simulator:
         self._hw, self._hwi = hardware_options(self._plants, self.config.dt,
                                                self.config.dt / int(self.config.substeps))
         self._encoders = bool(self._hwi[:, HWI_ENCODERS].any())
-        geo = list(GEOMETRY)
+        geo = list(GEOMETRY_INDICES)  # what the kinematics read, the layout included
         self._same_geometry = bool(np.all(self._P[:, geo] == self.nominal.vector[geo]))
 
     @property
