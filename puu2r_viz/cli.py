@@ -22,7 +22,7 @@ from typing import Any
 from .config import Config, ConfigError, load_config
 from .control import PRESETS, get_preset, is_file_spec, make_controller
 from .model import WorkspaceError
-from .sim import PLANT_PRESETS, TRAJECTORIES, experiment_titles
+from .sim import PLANT_FIELD_LABELS, PLANT_PRESETS, TRAJECTORIES, experiment_titles
 
 
 class _Parser(argparse.ArgumentParser):
@@ -83,7 +83,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments import reproduce, reproduce_tuned
     from .studies import Cancelled
 
-    cfg = load_config(args.config) if args.config else Config()
+    cfg = _study_config(args)
     if not args.tuned:
         if args.budget is not None or args.dask:
             raise ConfigError("--budget and --dask go with --tuned")
@@ -101,7 +101,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
                     duration_scale=args.duration_scale, sweeps=not args.no_sweeps,
                     figures=not args.no_figures, executor=ex, threads=args.threads,
                     progress=_progress(not args.quiet),
-                    tune_progress=lambda row: _tune_bar(args, f"tune {row}"), cancel=cancel)
+                    tune_progress=lambda row: _tune_bar(args, f"tune {row}"), cancel=cancel,
+                    objective_plant=_objective_plant(args))
             except Cancelled:
                 print(f"interrupted: the finished trials are kept in {args.out}/tune; the "
                       "same command continues", file=sys.stderr)
@@ -167,7 +168,24 @@ def _tune_bar(args: argparse.Namespace, label: str):  # noqa: ANN202
 
 
 def _study_config(args: argparse.Namespace) -> Config:
-    return load_config(args.config) if args.config else Config()
+    """--config (or the defaults), its plant with the --plant preset's hardware fields."""
+    cfg = load_config(args.config) if args.config else Config()
+    if getattr(args, "plant", None):
+        cfg = dataclasses.replace(cfg, plant=cfg.plant.with_preset(args.plant))
+    return cfg
+
+
+def _objective_plant(args: argparse.Namespace):  # noqa: ANN202
+    """The plant of the tuning objective: --plant's preset over the ideal plant, or None."""
+    from .sim import PlantConfig
+    return PlantConfig().with_preset(args.plant) if getattr(args, "plant", None) else None
+
+
+def _plant_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plant", choices=list(PLANT_PRESETS), help=(
+        "a named plant: its hardware fields (encoders, velocity estimator, delay, actuators, "
+        "friction) over the config's plant (payload and noise kept); the tuning objective "
+        "runs on it too; see README"))
 
 
 def _centre(cfg: Config, name: str):  # noqa: ANN202
@@ -195,7 +213,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             res = tune(name, args.budget, storage, seed=args.seed, centre=_centre(cfg, name),
                        mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=args.duration_scale,
                        popsize=args.population, executor=ex, threads=args.threads,
-                       progress=_tune_bar(args, f"tune {name}"), cancel=cancel)
+                       progress=_tune_bar(args, f"tune {name}"), cancel=cancel,
+                       plant=_objective_plant(args))
         except (KeyboardInterrupt, Cancelled):
             print(f"interrupted: the finished trials are kept in {url}; the same command "
                   "continues the study", file=sys.stderr)
@@ -248,7 +267,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         res = sweep(args.controller, args.gain, args.points, gains=_centre(cfg, args.controller),
                     mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=args.duration_scale,
                     executor=ex, threads=args.threads,
-                    progress=_bar_fraction(args, f"sweep {args.controller}.{args.gain}"))
+                    progress=_bar_fraction(args, f"sweep {args.controller}.{args.gain}"),
+                    plant=_objective_plant(args))
     res.write(args.out)
     print(f"wrote {Path(args.out) / 'sweep.csv'} and sweep.png")
     return 0
@@ -256,11 +276,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 @_study_command
 def _cmd_map(args: argparse.Namespace) -> int:
-    from .studies import parse_grid, robustness_map
+    from .studies import parse_axis, robustness_map
 
     cfg = _study_config(args)
-    P = parse_grid(args.payload, "--payload")
-    A = parse_grid(args.amplitude, "--amplitude")
+    x = parse_axis(args.x, "--x", "disturbance_scale") if args.x else \
+        parse_axis(args.amplitude, "--amplitude", "disturbance_scale")
+    y = parse_axis(args.y, "--y", "payload") if args.y else \
+        parse_axis(args.payload, "--payload", "payload")
     names = [n.strip() for n in args.controller.split(",") if n.strip()]
     if not names:
         raise ConfigError("--controller: give one name or several, comma-separated")
@@ -272,7 +294,7 @@ def _cmd_map(args: argparse.Namespace) -> int:
     from .config import make_trajectory
     T = make_trajectory(args.experiment, cfg.mechanism).duration * args.duration_scale
     with _executor(args) as ex:
-        res = robustness_map([(n, _centre(cfg, n)) for n in names], P, A,
+        res = robustness_map([(n, _centre(cfg, n)) for n in names], x, y,
                              experiment=args.experiment, plant=cfg.plant,
                              disturbance=cfg.disturbance, duration=T, mechanism=cfg.mechanism,
                              sim=cfg.sim, executor=ex, threads=args.threads,
@@ -295,6 +317,7 @@ def _study_flags(p: argparse.ArgumentParser, tune_like: bool = True) -> None:
                    help="shorten every run by this factor (smoke tests); default 1")
     p.add_argument("--config", help="TOML file: [gains.<name>] sets the gains, plus "
                    "[mechanism], [plant], [disturbance], [run] seed")
+    _plant_flag(p)
     if tune_like:
         p.add_argument("--seed", type=int, default=0, help="CMA-ES seed (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -408,6 +431,7 @@ def _add_reproduce(sub: Any) -> None:
     r.add_argument("--workers", type=int, default=None, help="processes of --dask local")
     r.add_argument("--threads", type=int, default=None,
                    help="numba threads per chunk (default: every core, 1 per Dask worker)")
+    _plant_flag(r)
     r.set_defaults(func=_cmd_reproduce)
 
 
@@ -431,12 +455,19 @@ def _add_studies(sub: Any) -> None:
     w.add_argument("--out", required=True, help="output folder: sweep.csv, sweep.png")
     _study_flags(w, tune_like=False)
     w.set_defaults(func=_cmd_sweep)
-    m = sub.add_parser("map", help="payload x disturbance-amplitude robustness map: "
-                       "map.csv, map.png")
+    m = sub.add_parser("map", help="robustness map over two plant fields (payload x "
+                       "disturbance amplitude by default): map.csv, map.png")
     m.add_argument("--controller", required=True, help="NAME[,NAME...] (same colour scale)")
-    m.add_argument("--payload", default="0:3:16", help="START:STOP:COUNT in kg (0:3:16)")
+    m.add_argument("--x", help="the horizontal axis, FIELD:START:STOP:COUNT over a plant "
+                   "field (" + ", ".join(PLANT_FIELD_LABELS) + "; default "
+                   "disturbance_scale, the --amplitude grid)")
+    m.add_argument("--y", help="the vertical axis, FIELD:START:STOP:COUNT (default payload, "
+                   "the --payload grid)")
+    m.add_argument("--payload", default="0:3:16",
+                   help="START:STOP:COUNT in kg (0:3:16): the y axis when --y is not given")
     m.add_argument("--amplitude", default="0:20:16",
-                   help="START:STOP:COUNT, factors on the paper's F_d (0:20:16)")
+                   help="START:STOP:COUNT, factors on the paper's F_d (0:20:16): the x axis "
+                        "when --x is not given")
     m.add_argument("--experiment", default="experiment1", choices=list(TRAJECTORIES),
                    help="the reference of every cell (default experiment1)")
     m.add_argument("--out", required=True, help="output folder: map.csv, map.png")
@@ -459,9 +490,7 @@ def _add_run(sub: Any) -> None:
         "module.name:ClassName (see README)"))
     s.add_argument("--config", help="TOML file (see README)")
     s.add_argument("--duration", type=float, help="seconds (default: the experiment's)")
-    s.add_argument("--plant", choices=list(PLANT_PRESETS), help=(
-        "a named plant: its hardware fields (encoders, velocity estimator, delay, actuators, "
-        "friction) over the config's plant (payload and noise kept); see README"))
+    _plant_flag(s)
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--no-figures", action="store_true",
                    help="skip the PNG figures (faster: matplotlib is not loaded)")

@@ -309,7 +309,7 @@ def _mark_stopped(ax: Any, result: Any, c: int, pe: NDArray[np.float64],
     """Hatch controller c's stopped cells and write the stop kind's letter on them."""
     from matplotlib.patches import Rectangle
 
-    P, A = np.asarray(result.payloads), np.asarray(result.amplitudes)
+    P, A = np.asarray(result.y.values), np.asarray(result.x.values)
     for i in range(len(P)):
         for j in range(len(A)):
             kind = result.stop_kinds[c][i][j]
@@ -330,7 +330,7 @@ def map_figure(result: Any) -> Any:
     C = len(result.names)
     fig = figure(4.2 * C + 1.2, 7.6)
     axes = fig.subplots(2, C, squeeze=False)
-    pe, ae = _cell_edges(np.asarray(result.payloads)), _cell_edges(np.asarray(result.amplitudes))
+    pe, ae = _cell_edges(np.asarray(result.y.values)), _cell_edges(np.asarray(result.x.values))
     for row, key, title in ((0, "cost", "Jc whole run"), (1, "cost_after_1s", "Jc after 1 s")):
         data = np.asarray(getattr(result, key)) * 1e3
         ok = ~result.stopped_mask() & np.isfinite(data) & (data > 0)
@@ -343,8 +343,8 @@ def map_figure(result: Any) -> Any:
                                cmap="viridis", shading="flat")
             _mark_stopped(ax, result, c, pe, ae)
             ax.set_title(f"{name}: {title}", fontsize=10)
-            ax.set_xlabel("disturbance amplitude (x paper F_d)")
-            ax.set_ylabel("payload (kg)")
+            ax.set_xlabel(result.x.label)
+            ax.set_ylabel(result.y.label)
         fig.colorbar(im, ax=list(axes[row]), label=f"{title} (1e-3 SI, log scale)")
     kinds = sorted({k for c in result.stop_kinds for r in c for k in r if k})
     legend = ", ".join(f"{STOP_MARK.get(k, '?')} = {k}" for k in kinds)

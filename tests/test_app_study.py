@@ -158,8 +158,9 @@ def test_map_of_the_current_gains(app, tab) -> None:
     m = tab.map_result
     assert m is not None, tab.status.content
     assert m.names == ["pid"] and m.cost.shape == (1, 2, 2)
-    np.testing.assert_allclose(m.payloads, [0.0, 2.0])
-    np.testing.assert_allclose(m.amplitudes, [0.0, 3.0])
+    np.testing.assert_allclose(m.y.values, [0.0, 2.0])
+    np.testing.assert_allclose(m.x.values, [0.0, 3.0])
+    assert (m.x.field, m.y.field) == ("disturbance_scale", "payload")
     # a cell is the cost of one run with the current gains (no noise: batch-independent)
     mech = r.params
     single = Simulator(mech, make_controller("pid", mech, gains), make_trajectory("experiment1"),

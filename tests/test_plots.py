@@ -69,13 +69,13 @@ def test_view_png_gets_a_legend_and_replay_an_overlay(runs):
 
 
 def _map_result():
-    from puu2r_viz.studies import MapResult
+    from puu2r_viz.studies import MapAxis, MapResult
 
-    P, A = np.array([0.0, 1.0]), np.array([0.0, 5.0, 10.0])
+    P, A = MapAxis("payload", (0.0, 1.0)), MapAxis("disturbance_scale", (0.0, 5.0, 10.0))
     cost = np.array([[[1, 2, 3], [2, 3, 4]], [[1, 1, 2], [1, 2, 9]]], dtype=float) * 1e-3
     kinds = [[["", "", ""], ["", "", "diverged"]], [["", "", ""], ["", "", ""]]]
     stop_t = np.where(np.array([[[bool(k) for k in r] for r in c] for c in kinds]), 0.5, np.nan)
-    return MapResult(["pid", "aftsmco"], "experiment1", P, A, cost, cost / 2, cost * 0,
+    return MapResult(["pid", "aftsmco"], "experiment1", A, P, cost, cost / 2, cost * 0,
                      cost * 0, kinds, stop_t, [[[""] * 3] * 2] * 2)
 
 

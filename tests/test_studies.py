@@ -20,6 +20,7 @@ from puu2r_viz.sim import PlantConfig, SimConfig, Simulator, paper_disturbance
 from puu2r_viz.studies import (
     Cancelled,
     Job,
+    MapAxis,
     Scenario,
     StudyError,
     evaluate,
@@ -197,7 +198,8 @@ def test_sweep_and_map_outputs(tmp_path):
         assert len(list(csv.DictReader(f))) == 3
     with pytest.raises(ValueError, match="known: kp, ki, kd"):
         sweep("pid", "kq", 3, scenarios=scen)
-    m = robustness_map([("pid", None), ("smc_disturbance", None)], [0.0, 2.0], [0.0, 1.0],
+    m = robustness_map([("pid", None), ("smc_disturbance", None)],
+                       MapAxis("disturbance_scale", (0.0, 1.0)), MapAxis("payload", (0.0, 2.0)),
                        duration=0.6)
     assert m.cost.shape == (2, 2, 2)
     assert m.stop_kinds[1][1] == ["diverged", "diverged"]  # 2 kg: smc sized for F_d alone
@@ -222,7 +224,8 @@ def test_map_in_one_batch_equals_one_batch_per_amplitude():
     dist = dataclasses.replace(paper_disturbance(), noise_std=(1.0, 1.0, 1.0, 0.02))
     P, A, T = [0.0, 1.5, 3.0], [0.0, 4.0, 60.0], 0.4
     sim = SimConfig(max_position_error=0.01)
-    m = robustness_map([("aftsmco", None)], P, A, plant=plant, disturbance=dist, duration=T,
+    x, y = MapAxis("disturbance_scale", A), MapAxis("payload", P)
+    m = robustness_map([("aftsmco", None)], x, y, plant=plant, disturbance=dist, duration=T,
                        sim=sim)
     jobs = [Job("aftsmco", PRESETS["aftsmco"].gains,
                 Scenario("experiment1", dataclasses.replace(plant, payload=p), dist.scaled(a), T))
@@ -239,9 +242,25 @@ def test_map_in_one_batch_equals_one_batch_per_amplitude():
                       ("chattering", "chattering_N")):
         np.testing.assert_allclose(getattr(m, f).ravel(), [getattr(o.metrics, metric)
                                                            for o in old], rtol=1e-9, err_msg=f)
-    again = robustness_map([("aftsmco", None)], P, A, plant=plant, disturbance=dist,
+    again = robustness_map([("aftsmco", None)], x, y, plant=plant, disturbance=dist,
                            duration=T, sim=sim, chunk_size=2, threads=1)
     np.testing.assert_array_equal(again.cost, m.cost)
+
+
+def test_a_map_spans_any_two_plant_fields():
+    """``map --x delay_steps:... --y encoder_resolution:...``: each cell is the run of a plant
+    with those two values (and the rest of the base plant), as run alone."""
+    base = PlantConfig(payload=1.0)
+    m = robustness_map([("pid", None)], MapAxis("delay_steps", (0.0, 2.0)),
+                       MapAxis("encoder_resolution", (0.0, 1e-5)), plant=base, duration=0.3)
+    assert m.cost.shape == (1, 2, 2) and m.x.label == "control delay (periods)"
+    for i, res in enumerate((0.0, 1e-5)):
+        for j, delay in enumerate((0, 2)):
+            plant = dataclasses.replace(base, delay_steps=delay, encoder_resolution=res)
+            one = Simulator(MECH, make_controller("pid", MECH), make_trajectory("experiment1"),
+                            plant, paper_disturbance()).run(0.3)
+            assert m.cost[0, i, j] == pytest.approx(result_metrics(one).cost, rel=1e-12)
+    assert len({float(c) for c in m.cost.ravel()}) == 4  # every field moves the cost
 
 
 def test_map_keeps_the_histories_of_its_worst_cells(tmp_path):
@@ -260,8 +279,8 @@ def test_map_keeps_the_histories_of_its_worst_cells(tmp_path):
         mine = [r for r in rows if r["controller"] == name]
         mine.sort(key=lambda r: (0, float(r["stop_time"])) if r["stopped"]
                   else (1, -float(r["cost"])))
-        want += [(f"{name}_payload{float(r['payload_kg']):g}kg_amp{float(r['amplitude']):g}", r)
-                 for r in mine[:2]]
+        want += [(f"{name}_payload{float(r['payload']):g}_"
+                  f"disturbance_scale{float(r['disturbance_scale']):g}", r) for r in mine[:2]]
     assert kept == sorted(w for w, _ in want)
     assert any(r["stopped"] == "diverged" for _, r in want)  # smc at 2 kg
     for label, row in want:
@@ -277,8 +296,8 @@ def test_map_keeps_the_histories_of_its_worst_cells(tmp_path):
         assert saved["metrics"]["cost"] == pytest.approx(float(row["cost"]), rel=1e-8)
         assert (saved["stopped"] is None) == (not row["stopped"])
         plant = json.loads((d / "settings.json").read_text())["run"]["plant"]
-        assert plant[0]["payload"] == float(row["payload_kg"])
-        assert plant[0]["disturbance_scale"] == float(row["amplitude"])
+        assert plant[0]["payload"] == float(row["payload"])
+        assert plant[0]["disturbance_scale"] == float(row["disturbance_scale"])
 
 
 def test_claims_judged_against_the_best_surviving_variant():
@@ -301,6 +320,10 @@ def test_claims_judged_against_the_best_surviving_variant():
     (["map", "--controller", "pid", "--payload", "0:3"], "START:STOP:COUNT"),
     (["map", "--controller", "pid", "--payload", "0:3:x"], "numbers"),
     (["map", "--controller", "pid", "--amplitude", "0:3:0"], "COUNT"),
+    (["map", "--controller", "pid", "--x", "delay_steps:0:1:3"],
+     "delay_steps: expected a whole number, got 0.5"),
+    (["map", "--controller", "pid", "--x", "seed:0:1:2"], "not a plant field a map can span"),
+    (["map", "--controller", "pid", "--y", "disturbance_scale:0:1:2"], "both 'disturbance_scale'"),
     (["map", "--controller", "pid,lqr"], "lqr"),
     (["sweep", "--controller", "pid", "--gain", "kq"], "known: kp, ki, kd"),
     (["map", "--controller", "pid", "--keep-history", "33"], "keep_history"),

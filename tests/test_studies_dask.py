@@ -14,6 +14,7 @@ from puu2r_viz.studies import (  # noqa: E402
     DaskExecutor,
     InProcess,
     Job,
+    MapAxis,
     evaluate,
     objective_scenarios,
     robustness_map,
@@ -52,10 +53,10 @@ def test_map_on_dask_equals_in_process(cluster):
     """A 4 x 5 map (one disturbance, per-scenario scale) in chunks of 16: in-process on every
     core and on the cluster's single-threaded workers, every cell bit-equal."""
     kw = dict(duration=0.3, chunk_size=16)
-    a = robustness_map([("pid", None)], [0.0, 1.0, 2.0, 3.0], [0.0, 5.0, 10.0, 20.0, 40.0],
-                       **kw)
-    b = robustness_map([("pid", None)], [0.0, 1.0, 2.0, 3.0], [0.0, 5.0, 10.0, 20.0, 40.0],
-                       executor=cluster, **kw)
+    x = MapAxis("disturbance_scale", (0.0, 5.0, 10.0, 20.0, 40.0))
+    y = MapAxis("payload", (0.0, 1.0, 2.0, 3.0))
+    a = robustness_map([("pid", None)], x, y, **kw)
+    b = robustness_map([("pid", None)], x, y, executor=cluster, **kw)
     for f in ("cost", "cost_after_1s", "chattering", "stop_times"):
         np.testing.assert_equal(getattr(a, f), getattr(b, f))
     assert a.stop_kinds == b.stop_kinds

@@ -13,6 +13,7 @@ from puu2r_viz.studies import (
     STUDY_KINDS,
     BackgroundStudies,
     Cancelled,
+    MapAxis,
     RenderedMap,
     StudyKind,
     TuneResult,
@@ -36,8 +37,9 @@ def test_tune_kind_returns_a_tune_result_and_reports_whole_generations() -> None
 
 def test_map_kind_renders_what_it_computed() -> None:
     seen = []
-    out = STUDY_KINDS["map"].run(dict(controllers=[("pid", None)], payloads=[0.0, 1.0],
-                                      amplitudes=[0.0, 1.0], duration=0.05),
+    out = STUDY_KINDS["map"].run(dict(controllers=[("pid", None)],
+                                      x=MapAxis("disturbance_scale", (0.0, 1.0)),
+                                      y=MapAxis("payload", (0.0, 1.0)), duration=0.05),
                                  lambda *a: seen.append(a), lambda: False)
     assert isinstance(out, RenderedMap) and out.result.cost.shape[-2:] == (2, 2)
     png = np.asarray(Image.open(io.BytesIO(out.png)).convert("RGB"))

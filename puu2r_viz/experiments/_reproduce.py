@@ -312,17 +312,20 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
                     figures: bool = True, executor=None, threads: int | None = None,  # noqa: ANN001
                     progress: Callable[[str], None] | None = None,
                     tune_progress=None,  # noqa: ANN001
-                    cancel: Callable[[], bool] | None = None) -> dict[str, Any]:
+                    cancel: Callable[[], bool] | None = None,
+                    objective_plant: PlantConfig | None = None) -> dict[str, Any]:
     """The default table (``reproduce``) and the fair one: every family of TUNED_PRESETS
     tuned at the same ``budget`` (studies in out/tune/<row>/, continued when rerun), then
     run in the paper setting: table4_tuned.csv/.md, tuning.md, summary.json with the claims
-    judged on both tables. cancel: polled while tuning (``studies.tune``)."""
+    judged on both tables. cancel: polled while tuning (``studies.tune``).
+    objective_plant: the plant of the tuning objective (default the ideal one; the
+    hardware plant for ``reproduce --plant hardware``, whose tables run on config.plant)."""
     out = Path(out)
     cfg = config or Config()
     say = progress or (lambda msg: None)
     summary = reproduce(out, cfg, duration_scale, sweeps, figures, progress)
     tuned = _tune_families(out, budget, cfg, seed, duration_scale, executor, threads, say,
-                           tune_progress, cancel)
+                           tune_progress, cancel, objective_plant)
     variants = [Variant(row, tuned[row].controller, tuned[row].best_gains)
                 for row, _ in TUNED_PRESETS]
     variants += tuned_ablations(tuned["aftsmco"].best_gains, tuned["smc"].best_gains.k)
@@ -340,7 +343,8 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
 
 def _tune_families(out: Path, budget: int, cfg: Config, seed: int, duration_scale: float,
                    executor, threads: int | None, say: Callable[[str], None],  # noqa: ANN001
-                   tune_progress, cancel: Callable[[], bool] | None) -> dict[str, Any]:  # noqa: ANN001
+                   tune_progress, cancel: Callable[[], bool] | None,  # noqa: ANN001
+                   plant: PlantConfig | None = None) -> dict[str, Any]:
     """Every row of TUNED_PRESETS tuned at ``budget`` (out/tune/<row>/): row -> TuneResult."""
     from ..studies import tune
     tuned: dict[str, Any] = {}
@@ -352,7 +356,7 @@ def _tune_families(out: Path, budget: int, cfg: Config, seed: int, duration_scal
                    mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=duration_scale,
                    executor=executor, threads=threads,
                    progress=None if tune_progress is None else tune_progress(row),
-                   cancel=cancel)
+                   cancel=cancel, plant=plant)
         res.write(d)
         tuned[row] = res
     return tuned

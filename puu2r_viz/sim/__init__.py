@@ -8,6 +8,7 @@ from ._experiment import Experiment as Experiment
 from ._experiment import experiment_titles as experiment_titles
 from ._experiment import register_experiment as register_experiment
 from ._simulator import HISTORY_FIELDS as HISTORY_FIELDS
+from ._simulator import PLANT_FIELD_LABELS as PLANT_FIELD_LABELS
 from ._simulator import PLANT_PRESETS as PLANT_PRESETS
 from ._simulator import History as History
 from ._simulator import PlantConfig as PlantConfig

@@ -147,6 +147,19 @@ class PlantConfig(Validated):
             m_arm=nominal.m_arm * k, m_slider=nominal.m_slider * k + self.reflected_mass)
 
 
+PLANT_FIELD_LABELS: dict[str, str] = {
+    "payload": "payload (kg)", "disturbance_scale": "disturbance amplitude (x paper F_d)",
+    "mass_mismatch": "mass mismatch (relative)", "viscous": "viscous friction (N s/m)",
+    "coulomb": "Coulomb friction (N)", "noise_pos": "pose noise std (m, rad)",
+    "noise_vel": "velocity noise std (m/s, rad/s)",
+    "encoder_resolution": "encoder resolution (m/count)",
+    "velocity_bandwidth": "velocity estimator bandwidth (Hz)",
+    "delay_steps": "control delay (periods)", "actuator_bandwidth": "current loop (Hz)",
+    "reflected_mass": "reflected mass (kg)"}
+"""The numeric PlantConfig fields with their labels and units (a robustness map's axes; a
+per-axis or per-actuator field takes one value on all four there)."""
+
+
 HARDWARE = PlantConfig(
     encoder_resolution=(1e-6,) * 4, velocity_estimator="difference", velocity_bandwidth=250.0,
     delay_steps=1, actuator_bandwidth=1000.0, reflected_mass=0.8, coulomb=2.0, viscous=2.0)

@@ -11,6 +11,7 @@ any feasible Jc: a run stops at 5 cm), so CMA-ES still sees a slope towards feas
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -33,14 +34,18 @@ PENALTY = 1.0
 """Base objective of an infeasible candidate (above any feasible Jc)."""
 
 
-def objective_scenarios(duration_scale: float = 1.0) -> list[Scenario]:
+def objective_scenarios(duration_scale: float = 1.0,
+                        plant: PlantConfig | None = None) -> list[Scenario]:
     """The scenarios of the objective, every experiment x every payload (6), labelled
-    'exp1 0kg' (``duration_scale`` < 1 shortens them: tests)."""
+    'exp1 0kg' (``duration_scale`` < 1 shortens them: tests). ``plant``: the plant they
+    run on (default the ideal one; e.g. ``PlantConfig().with_preset('hardware')``), its
+    payload and noise set by the objective."""
+    base = plant or PlantConfig()
     out = []
     for exp in EXPERIMENTS.values():
         for p in PAYLOADS:
-            out.append(Scenario(exp.trajectory, PlantConfig(payload=p, noise_pos=NOISE_POS,
-                                                            noise_vel=NOISE_VEL),
+            out.append(Scenario(exp.trajectory, dataclasses.replace(
+                                    base, payload=p, noise_pos=NOISE_POS, noise_vel=NOISE_VEL),
                                 paper_disturbance(),
                                 None if duration_scale == 1.0 else exp.duration * duration_scale,
                                 f"{exp.short} {p:g}kg"))

@@ -1,4 +1,5 @@
-"""Sensitivity sweeps (cost against one gain) and robustness maps (payload x disturbance)."""
+"""Sensitivity sweeps (cost against one gain) and robustness maps (any two plant fields:
+payload x disturbance amplitude by default)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,14 @@ import numpy as np
 
 from ..control import Gains, get_preset
 from ..model import MechanismParams
-from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, paper_disturbance
+from ..sim import (
+    PLANT_FIELD_LABELS,
+    DisturbanceConfig,
+    PlantConfig,
+    RunResult,
+    SimConfig,
+    paper_disturbance,
+)
 from ._batch import Job, Outcome, ProgressFn, Scenario, evaluate, histories
 from ._objective import Evaluation, evaluate_candidates, objective_scenarios
 from ._space import search_space
@@ -38,6 +46,48 @@ def parse_grid(text: str, name: str) -> np.ndarray:
     if n > 1000:
         raise ValueError(f"{name}: at most 1000 points, got {n}")
     return np.linspace(a, b, n)
+
+
+@dataclass(frozen=True)
+class MapAxis:
+    """One axis of a robustness map: a PlantConfig field and its values (SI, the field's
+    unit; ``PLANT_FIELD_LABELS``). Values a field refuses (a fractional delay, a negative
+    resolution) are refused when the map builds its plants, with the field's reason."""
+
+    field: str
+    values: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if self.field not in PLANT_FIELD_LABELS:
+            raise ValueError(f"map axis: {self.field!r} is not a plant field a map can span; "
+                             f"known: {', '.join(PLANT_FIELD_LABELS)}")
+        vals = tuple(float(v) for v in np.ravel(self.values))
+        if not vals or not all(np.isfinite(vals)):
+            raise ValueError(f"map axis {self.field}: give one finite value or more")
+        object.__setattr__(self, "values", vals)
+
+    @property
+    def label(self) -> str:
+        return PLANT_FIELD_LABELS[self.field]
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+
+def parse_axis(text: str, name: str, default_field: str) -> MapAxis:
+    """'FIELD:START:STOP:COUNT' (or 'START:STOP:COUNT' for ``default_field``) -> MapAxis;
+    ValueError naming ``name`` (the flag) for anything else."""
+    parts = str(text).split(":")
+    field = default_field if len(parts) == 3 else parts[0].strip()
+    grid = text if len(parts) == 3 else ":".join(parts[1:])
+    if len(parts) not in (3, 4):
+        raise ValueError(f"{name}: expected [FIELD:]START:STOP:COUNT (e.g. "
+                         f"delay_steps:0:5:6), got {text!r}")
+    values = parse_grid(grid, name)
+    try:
+        return MapAxis(field, tuple(values))
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc}") from None
 
 
 @dataclass
@@ -101,8 +151,10 @@ def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = No
           scenarios: Sequence[Scenario] | None = None, duration_scale: float = 1.0,
           executor=None, chunk_size: int = 64, threads: int | None = None,  # noqa: ANN001
           progress: ProgressFn | None = None,
-          cancel: Callable[[], bool] | None = None) -> SweepResult:
-    """The objective's scenarios at ``points`` values of one gain field, the others fixed.
+          cancel: Callable[[], bool] | None = None,
+          plant: PlantConfig | None = None) -> SweepResult:
+    """The objective's scenarios (on ``plant``, default the ideal one) at ``points`` values
+    of one gain field, the others fixed.
 
     Each gain over its tuning range (``search_space``): a log gain default x 10^-2 ...
     10^2 (log grid), a linear or offset one (the exponents g2, g1) over its range.
@@ -132,7 +184,7 @@ def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = No
         centre_value = float(np.atleast_1d(getattr(c, field))[0])
         factors, log = values / centre_value, p.kind == "ratio"
     cands = [space.gains(x) for x in xs]
-    scen = list(scenarios or objective_scenarios(duration_scale))
+    scen = list(scenarios or objective_scenarios(duration_scale, plant))
     evs = evaluate_candidates(space.controller, cands, scen, mechanism, sim, executor,
                               chunk_size, threads, progress, cancel)
     return SweepResult(space.preset, space.controller, field, np.asarray(values),
@@ -142,18 +194,19 @@ def sweep(preset: str, field: str, points: int = 13, *, gains: Gains | None = No
 
 @dataclass
 class MapResult:
-    """Robustness map: per controller c, payload i, amplitude j (arrays (C, P, A)).
+    """Robustness map: per controller c, y value i, x value j (arrays (C, len(y), len(x))).
 
     Attributes:
-        names: controller / preset names. payloads (kg), amplitudes (x the base F_d).
+        names: controller / preset names. x, y: the axes (plant fields and values; the
+            default map is x disturbance amplitude, y payload).
         cost, cost_after_1s, max_pos_error_after_1s_mm, chattering: metrics (up to the
             stop for a stopped cell). stop_kinds, stop_messages: '' for a complete run.
     """
 
     names: list[str]
     experiment: str
-    payloads: np.ndarray
-    amplitudes: np.ndarray
+    x: MapAxis
+    y: MapAxis
     cost: np.ndarray
     cost_after_1s: np.ndarray
     max_pos_error_after_1s_mm: np.ndarray
@@ -165,8 +218,9 @@ class MapResult:
     """The full runs kept (``keep_history``), by cell label (``cell_label``)."""
 
     def cell_label(self, c: int, i: int, j: int) -> str:
-        """A cell's name, e.g. 'aftsmco_payload1.5kg_amp12' (a folder name)."""
-        return f"{self.names[c]}_payload{self.payloads[i]:g}kg_amp{self.amplitudes[j]:g}"
+        """A cell's name, e.g. 'aftsmco_payload1.5_disturbance_scale12' (a folder name)."""
+        return (f"{self.names[c]}_{self.y.field}{self.y.values[i]:g}_"
+                f"{self.x.field}{self.x.values[j]:g}")
 
     def worst_cells(self, n: int) -> list[tuple[int, int, int]]:
         """Per controller, its n worst cells (c, i, j): stopped ones first (earliest stop
@@ -179,7 +233,7 @@ class MapResult:
 
         out: list[tuple[int, int, int]] = []
         for c in range(len(self.names)):
-            cells = [(c, i, j) for i, j in np.ndindex(len(self.payloads), len(self.amplitudes))]
+            cells = [(c, i, j) for i, j in np.ndindex(len(self.y), len(self.x))]
             out += sorted(cells, key=badness)[:n]
         return out
 
@@ -191,14 +245,14 @@ class MapResult:
         out.mkdir(parents=True, exist_ok=True)
         with open(out / "map.csv", "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["controller", "experiment", "payload_kg", "amplitude", "cost",
+            w.writerow(["controller", "experiment", self.y.field, self.x.field, "cost",
                         "cost_after_1s", "max_pos_error_after_1s_mm", "chattering_N",
                         "stopped", "stop_time", "message"])
             for c, name in enumerate(self.names):
-                for i, pl in enumerate(self.payloads):
-                    for j, am in enumerate(self.amplitudes):
+                for i, yv in enumerate(self.y.values):
+                    for j, xv in enumerate(self.x.values):
                         st = self.stop_times[c, i, j]
-                        w.writerow([name, self.experiment, f"{pl:.6g}", f"{am:.6g}",
+                        w.writerow([name, self.experiment, f"{yv:.6g}", f"{xv:.6g}",
                                     f"{self.cost[c, i, j]:.9g}",
                                     f"{self.cost_after_1s[c, i, j]:.9g}",
                                     f"{self.max_pos_error_after_1s_mm[c, i, j]:.6g}",
@@ -211,10 +265,10 @@ class MapResult:
         save(map_figure(self), out / "map.png")
 
 
-def _map_result(names: list[str], experiment: str, P: np.ndarray, A: np.ndarray,
+def _map_result(names: list[str], experiment: str, x: MapAxis, y: MapAxis,
                 outs: list[Outcome]) -> MapResult:
-    """The map of outcomes ordered controller, payload, amplitude."""
-    shape = (len(names), len(P), len(A))
+    """The map of outcomes ordered controller, y, x."""
+    shape = (len(names), len(y), len(x))
 
     def arr(f: Callable[[Outcome], float]) -> np.ndarray:
         return np.array([f(o) for o in outs]).reshape(shape)
@@ -223,7 +277,7 @@ def _map_result(names: list[str], experiment: str, P: np.ndarray, A: np.ndarray,
         return np.array([f(o) for o in outs], dtype=object).reshape(shape).tolist()
 
     return MapResult(
-        names, experiment, P, A, arr(lambda o: o.metrics.cost),
+        names, experiment, x, y, arr(lambda o: o.metrics.cost),
         arr(lambda o: o.metrics.cost_after_1s),
         arr(lambda o: o.metrics.max_pos_error_after_1s_mm),
         arr(lambda o: o.metrics.chattering_N), nested(lambda o: o.stop.kind if o.stop else ""),
@@ -235,8 +289,13 @@ MAX_KEPT = 32
 """Most full runs a map keeps per controller (about 3.5 MB per 10 s run)."""
 
 
-def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Sequence[float],
-                   amplitudes: Sequence[float], *, experiment: str = "experiment1",
+def _cell_plant(base: PlantConfig, x: MapAxis, xv: float, y: MapAxis, yv: float) -> PlantConfig:
+    """``base`` with the cell's two field values (ValueError with the field's reason)."""
+    return dataclasses.replace(base, **{a.field: v for a, v in ((x, xv), (y, yv))})
+
+
+def robustness_map(controllers: Sequence[tuple[str, Gains | None]], x: MapAxis, y: MapAxis,
+                   *, experiment: str = "experiment1",
                    plant: PlantConfig | None = None,
                    disturbance: DisturbanceConfig | None = None,
                    duration: float | None = None, mechanism: MechanismParams | None = None,
@@ -244,11 +303,12 @@ def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Se
                    chunk_size: int = 64, threads: int | None = None,
                    progress: ProgressFn | None = None,
                    cancel: Callable[[], bool] | None = None, keep_history: int = 0) -> MapResult:
-    """Cost of each controller over a payload x disturbance-amplitude grid.
+    """Cost of each controller over a grid of two plant fields (``MapAxis``: payload,
+    disturbance_scale, delay_steps, encoder_resolution, ...).
 
     Args:
         controllers: (preset or controller name, gains or None for the preset's) pairs.
-        payloads: kg (>= 0). amplitudes: factors (>= 0) on ``disturbance`` (default the
+        x, y: the axes; disturbance_scale is a factor on ``disturbance`` (default the
             paper's F_d). plant: the rest of the true plant (default: exact, no noise).
         keep_history: keep the full runs of each controller's this many worst cells
             (``MapResult.worst_cells``; run again in this process, 0-32), in
@@ -259,27 +319,23 @@ def robustness_map(controllers: Sequence[tuple[str, Gains | None]], payloads: Se
                          f"got {keep_history}")
     base_plant = plant or PlantConfig()
     base_dist = disturbance or paper_disturbance()
-    P, A = np.asarray(payloads, dtype=float), np.asarray(amplitudes, dtype=float)
-    if P.ndim != 1 or A.ndim != 1 or not len(P) or not len(A):
-        raise ValueError("payloads and amplitudes: non-empty 1-D grids")
-    if (P < 0).any() or (A < 0).any():
-        raise ValueError("payloads and amplitudes must be >= 0")
+    if x.field == y.field:
+        raise ValueError(f"map axes: x and y are both {x.field!r}; give two different fields")
+    # the plants first: a value a field refuses stops the map before anything runs; the
+    # amplitude is each scenario's disturbance_scale, so a controller's whole grid shares
+    # one disturbance: one batch (cut in chunks), not one batch per amplitude
+    plants = [[_cell_plant(base_plant, x, xv, y, yv) for xv in x.values] for yv in y.values]
     entries = []
     for name, g in controllers:
         pr = get_preset(name)
         entries.append((name, pr.controller, g if g is not None else pr.gains))
-    # the amplitude is each scenario's disturbance_scale, so the whole grid of a controller
-    # shares one disturbance: one batch (cut in chunks), not one batch per amplitude
-    plants = [[dataclasses.replace(base_plant, payload=float(p),
-                                   disturbance_scale=base_plant.disturbance_scale * float(a))
-               for a in A] for p in P]
     jobs = [Job(fam, g, Scenario(experiment, plants[i][j], base_dist, duration))
-            for _, fam, g in entries for i in range(len(P)) for j in range(len(A))]
+            for _, fam, g in entries for i in range(len(y)) for j in range(len(x))]
     outs = evaluate(jobs, mechanism, sim, executor, chunk_size, threads, progress, cancel)
-    res = _map_result([e[0] for e in entries], experiment, P, A, outs)
+    res = _map_result([e[0] for e in entries], experiment, x, y, outs)
     if keep_history:
         cells = res.worst_cells(keep_history)
-        runs = histories([jobs[(c * len(P) + i) * len(A) + j] for c, i, j in cells],
+        runs = histories([jobs[(c * len(y) + i) * len(x) + j] for c, i, j in cells],
                          mechanism, sim, threads if executor is None else None)
         res.histories = {res.cell_label(*cell): r for cell, r in zip(cells, runs, strict=True)}
     return res

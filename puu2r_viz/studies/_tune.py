@@ -20,7 +20,7 @@ from typing import Any
 
 from ..control import Gains
 from ..model import MechanismParams
-from ..sim import EXPERIMENTS, SimConfig
+from ..sim import EXPERIMENTS, PlantConfig, SimConfig
 from ._batch import ProgressFn, Scenario
 from ._objective import Evaluation, Score, evaluate_candidates, objective_scenarios
 from ._space import SearchSpace, search_space
@@ -173,10 +173,14 @@ def _record(trial_number: int, ev: Evaluation, gains: Gains) -> Trial:
                  gains=gains.to_dict())
 
 
-def _signature(space: SearchSpace, seed: int, duration_scale: float, popsize: int) -> dict:
-    return {"preset": space.preset, "controller": space.controller, "seed": seed,
-            "objective": OBJECTIVE_ID, "duration_scale": duration_scale, "popsize": popsize,
-            "space": space.describe(), "centre": json.dumps(space.centre.to_dict())}
+def _signature(space: SearchSpace, seed: int, duration_scale: float, popsize: int,
+               plant: PlantConfig | None = None) -> dict:
+    sig = {"preset": space.preset, "controller": space.controller, "seed": seed,
+           "objective": OBJECTIVE_ID, "duration_scale": duration_scale, "popsize": popsize,
+           "space": space.describe(), "centre": json.dumps(space.centre.to_dict())}
+    if plant is not None and plant != PlantConfig():  # the ideal plant's studies stay as they were
+        sig["plant"] = json.dumps(plant.to_dict())
+    return sig
 
 
 def _fail_unfinished(study) -> None:  # noqa: ANN001
@@ -196,7 +200,8 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
          sim: SimConfig | None = None, scenarios: Sequence[Scenario] | None = None,
          duration_scale: float = 1.0, popsize: int | None = None, executor=None,  # noqa: ANN001
          chunk_size: int = 64, threads: int | None = None, progress: TuneProgress | None = None,
-         cancel: Callable[[], bool] | None = None) -> TuneResult:
+         cancel: Callable[[], bool] | None = None, plant: PlantConfig | None = None
+         ) -> TuneResult:
     """Tune ``preset``'s gains until ``budget`` evaluations are finished in ``storage``.
 
     Args:
@@ -206,7 +211,9 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
         storage: Optuna storage URL (e.g. sqlite:///DIR/study.db); continued if it exists.
         seed: CMA-ES seed; the same seed on a fresh storage gives the same trials.
         centre: gains of the family to centre the space on (default: the preset's).
-        scenarios: the objective's scenarios (default ``objective_scenarios(duration_scale)``).
+        scenarios: the objective's scenarios (default ``objective_scenarios(duration_scale,
+            plant)``). plant: the objective's plant (default the ideal one); a study
+            remembers it, so its storage is not continued on another plant.
         popsize: CMA-ES population (default 4 + 3 ln n), evaluated as one batch.
         executor: InProcess (default) or DaskExecutor; progress, cancel: see TuneProgress
             and ``evaluate`` (from a background thread: cancel() is polled every 0.5 s of
@@ -221,8 +228,9 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
     pop = popsize or default_popsize(space)
     if not isinstance(pop, int) or pop < 4:
         raise ValueError(f"population: must be a whole number >= 4, got {pop!r}")
-    scen = list(scenarios or objective_scenarios(duration_scale))
-    study = _open_study(storage, space, _signature(space, seed, duration_scale, pop), seed, pop)
+    scen = list(scenarios or objective_scenarios(duration_scale, plant))
+    study = _open_study(storage, space, _signature(space, seed, duration_scale, pop, plant),
+                        seed, pop)
 
     def evaluate(cands: list[Gains], tick: ProgressFn) -> list[Evaluation]:
         return evaluate_candidates(space.controller, cands, scen, mechanism, sim, executor,

@@ -24,6 +24,7 @@ from ...sim import EXPERIMENTS, experiment_titles
 from ...studies import (
     STUDY_KINDS,
     BackgroundStudies,
+    MapAxis,
     MapStudy,
     StudyEvent,
     TuneStudy,
@@ -215,7 +216,8 @@ class StudyTab(Component):
         with self._lock:
             cold = self.background.worker_pid is None
             self.background.submit(
-                MapStudy.name, controllers=[(name, gains)], payloads=payloads, amplitudes=amps,
+                MapStudy.name, controllers=[(name, gains)],
+                x=MapAxis("disturbance_scale", tuple(amps)), y=MapAxis("payload", tuple(payloads)),
                 experiment=MAP_EXPERIMENT.trajectory, duration=float(duration),
                 mechanism=self.runner.params, sim=self.runner.sim_config)
             self._study = {"kind": MapStudy.name, "controller": name, "t0": time.monotonic(),
