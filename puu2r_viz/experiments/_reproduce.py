@@ -42,7 +42,7 @@ class Variant:
 
 TABLE_PRESETS = (("pid", "pid"), ("smc", "smc_disturbance"), ("smc_robust", "smc_robust"),
                  ("smc_bl", "smc_bl"), ("aftsmco", "aftsmco"), ("tsm", "tsm_sized"),
-                 ("tsmo", "tsmo_sized"), ("ctc", "ctc"))
+                 ("tsmo", "tsmo_sized"), ("ctc", "ctc"), ("sta", "sta"), ("adrc", "adrc"))
 """Table rows (row name, gain preset of ``puu2r_viz.control.PRESETS``): ``smc`` is the
 switching gain sized for the disturbance alone, the ablations tsm and tsmo have their fixed
 switching gain sized like the dominant SMC (smc_robust's K / M^)."""
@@ -280,13 +280,17 @@ def sweep_claims(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 TUNED_PRESETS = (("pid", "pid"), ("smc", "smc_robust"), ("smc_bl", "smc_bl"),
-                 ("aftsmco", "aftsmco"), ("aftsmco_no_ks", "aftsmco_no_ks"))
+                 ("aftsmco", "aftsmco"), ("aftsmco_no_ks", "aftsmco_no_ks"), ("sta", "sta"),
+                 ("adrc", "adrc"))
 """Rows of the tuned table and the preset each is tuned from: SMC with sign (centred on
 smc_robust, the sign variant that survives the payload) and with a boundary layer; AFTSMCO
 as implemented and without its linear reaching term ks s (MECHANISM.md's form)."""
 
 TUNED_FAMILIES = {"pid": ("pid",), "smc": ("smc", "smc_bl"),
                   "aftsmco": ("aftsmco", "aftsmco_no_ks")}
+MODERN_FAMILIES = {"sta": ("sta",), "adrc": ("adrc",)}
+"""The field's modern alternatives, tuned alike: super-twisting SMC and linear ADRC (the
+claims against them are judged apart from the paper's, ``tuned_claims_modern``)."""
 
 
 def tuned_ablations(aftsmco: Gains, smc_k: Sequence[float]) -> list[Variant]:
@@ -326,6 +330,8 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
     summary["tuned_rows"] = rows
     summary["tuned_claims"] = check_claims(rows, TUNED_FAMILIES, "aftsmco")
     summary["tuned_claims_no_ks"] = check_claims(rows, TUNED_FAMILIES, "aftsmco_no_ks")
+    summary["tuned_claims_modern"] = check_claims(rows, {**TUNED_FAMILIES, **MODERN_FAMILIES},
+                                                  "aftsmco")
     summary["tuning"] = tuning
     summary["budget"] = budget
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
