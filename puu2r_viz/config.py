@@ -109,11 +109,6 @@ class Config:
         except ValueError as exc:
             raise ConfigError(f"[run] controller: {exc}") from None
 
-    def gains_for(self, name: str) -> Gains:
-        """The gains of controller or preset ``name`` (or a user spec): the configured ones,
-        else the preset's (a controller id's preset is its defaults)."""
-        return self.preset(name).gains
-
     def with_gains(self, name: str, gains: Gains) -> Config:
         """A copy with controller ``name``'s gains replaced."""
         d = dict(self.gains)

@@ -441,7 +441,7 @@ def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_pat
     best = tmp_path / "best.toml"
     best.write_text("[gains.aftsmco]\nk1 = 250.0\nks = [300.0, 300.0, 300.0, 2.0]\n"
                     "[run]\ncontroller = 'aftsmco'\n")
-    want = load_config(best).gains_for("aftsmco")  # the config module's reading
+    want = load_config(best).preset("aftsmco").gains  # the config module's reading
     assert want.k1 == (250.0,) * 4 and want != AFTSMCOGains()
     user = tmp_path / "mine.py"
     user.write_text(_USER)

@@ -118,7 +118,7 @@ def test_tune_progress_plot_apply_and_save(app, tab, tmp_path) -> None:
     path = tmp_path / name
     path.write_bytes(content)
     cfg = load_config(path)
-    assert cfg.controller == "pid" and cfg.gains_for("pid") == res.best_gains
+    assert cfg.controller == "pid" and cfg.preset("pid").gains == res.best_gains
     assert cfg.plant == r.plant and cfg.disturbance == r.disturbance
     assert runner_kwargs_from_config(path)["gains"]["pid"] == res.best_gains
     assert main(["run", "--config", str(path), "--duration", "0.05", "--no-figures",

@@ -36,7 +36,7 @@ def test_example_config_round_trip(tmp_path):
     f.write_text(EXAMPLE)
     cfg = load_config(f)
     assert cfg.plant.payload == 0.5 and cfg.controller == "pid" and cfg.duration == 0.3
-    assert cfg.gains_for("pid").kp == (9000.0, 9000.0, 9000.0, 50.0)
+    assert cfg.preset("pid").gains.kp == (9000.0, 9000.0, 9000.0, 50.0)
     assert cfg.disturbance.amplitude == (1.0, 1.0, 0.0, 0.0) and cfg.sim.seed == 3
     g = tmp_path / "again.toml"
     g.write_text(cfg.to_toml())

@@ -90,5 +90,5 @@ def test_a_config_naming_a_user_file_registers_nothing(tmp_path: Path) -> None:
         Config(controller="mine.py:")
     cfg = config_from_dict({"run": {"controller": f"{tmp_path / 'mine.py'}:PDGravity"},
                             "gains": {"mine_r": {"kp": 7000.0}}})
-    assert cfg.preset().name == "mine_r" and cfg.gains_for("mine_r").kp[0] == 7000.0
+    assert cfg.preset().name == "mine_r" and cfg.preset("mine_r").gains.kp[0] == 7000.0
     assert "mine_r" not in CONTROLLERS and "mine_r" not in PRESETS

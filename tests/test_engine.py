@@ -246,7 +246,7 @@ def test_user_controller_from_cli_and_config(tmp_path: Path) -> None:
     cfg_file.write_text('[run]\ncontroller = "mine.py:PDGravity"\nduration = 0.2\n\n'
                         '[gains.mine]\nkp = [8000.0, 8000.0, 8000.0, 40.0]\n')
     cfg = load_config(cfg_file)  # the path is relative to the config's folder
-    assert cfg.preset().name == "mine" and cfg.gains_for(cfg.controller).kp[0] == 8000.0
+    assert cfg.preset().name == "mine" and cfg.preset(cfg.controller).gains.kp[0] == 8000.0
     assert "mine" not in CONTROLLERS  # reading a config registers nothing
     out = tmp_path / "out"
     env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
@@ -283,7 +283,7 @@ def test_user_controller_in_the_app_runner(tmp_path: Path) -> None:
     name = register_controller(load_controller(f"{f}:A")).name
     r = SimulationRunner(controller=name, playing=False).start()
     try:
-        assert name in r.controller_names() and r.gains().kp[0] == 9000.0
+        assert name in r.preset_names() and r.gains().kp[0] == 9000.0
         r.set_gains(dataclasses.replace(r.gains(), kp=(8000.0,) * 4))
         r.step(60)
         assert poll(lambda: r.snapshot().state == "stopped", 10.0, 0.02)

@@ -82,7 +82,7 @@ def test_config_either_valid_or_a_config_error(section, key, value):
         assert section.split(".")[0] in str(exc) or "section" in str(exc)
     else:
         # an accepted config builds a simulator whose first steps are finite
-        ctrl = make_controller(cfg.controller, cfg.mechanism, cfg.gains_for(cfg.controller))
+        ctrl = make_controller(cfg.controller, cfg.mechanism, cfg.preset(cfg.controller).gains)
         try:
             sim = Simulator(cfg.mechanism, ctrl, cfg.trajectory(), cfg.plant, cfg.disturbance,
                             cfg.sim)

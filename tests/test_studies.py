@@ -143,7 +143,7 @@ def test_tune_same_seed_same_result_and_resume(tmp_path):
     assert len(rows) == 6 and float(rows[0]["value"]) == pytest.approx(a.trials[0].value)
     # best.toml is accepted as is by run --config
     cfg = load_config(tmp_path / "a" / "best.toml")
-    assert cfg.controller == "pid" and cfg.gains_for("pid") == c.best_gains
+    assert cfg.controller == "pid" and cfg.preset("pid").gains == c.best_gains
     assert main(["run", "--config", str(tmp_path / "a" / "best.toml"), "--duration", "0.05",
                  "--no-figures", "--quiet", "--out", str(tmp_path / "run")]) == 0
     assert (tmp_path / "a" / "convergence.png").stat().st_size > 5000

@@ -135,10 +135,6 @@ class ControllerCommands:
         """Every preset the menu offers, by name."""
         return self._book.presets
 
-    def controller_names(self) -> list[str]:
-        """Every controller id of the registry."""
-        return list(CONTROLLERS)
-
     def preset_names(self) -> list[str]:
         """Every name ``set_controller`` takes: each family id followed by its presets."""
         names = []

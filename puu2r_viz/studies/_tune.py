@@ -26,8 +26,10 @@ from ._objective import Evaluation, Score, evaluate_candidates, objective_scenar
 from ._space import SearchSpace, search_space
 
 STUDY_NAME = "puu2r-tune"
-OBJECTIVE_ID = (f"mean whole-run Jc, {'+'.join(e.short for e in EXPERIMENTS.values())}, "
-                "payload 0/1/2 kg, paper F_d, small noise")
+def objective_id() -> str:
+    """The objective's description, stored with a study (a study of another is refused)."""
+    return (f"mean whole-run Jc, {'+'.join(e.short for e in EXPERIMENTS.values())}, "
+            "payload 0/1/2 kg, paper F_d, small noise")
 
 
 class StudyError(ValueError):
@@ -99,7 +101,7 @@ class TuneResult:
         accept as is."""
         how = how or (f"python -m puu2r_viz tune --controller {self.preset} --budget "
                       f"{self.budget} (seed {self.seed})")
-        head = f"# tuned by: {how}\n# objective: {OBJECTIVE_ID}\n"
+        head = f"# tuned by: {how}\n# objective: {objective_id()}\n"
         if self.best is not None:
             b = self.best
             head += (f"# best trial {b.number} of {len(self.trials)}: objective "
@@ -175,7 +177,7 @@ def _record(trial_number: int, ev: Evaluation, gains: Gains) -> Trial:
 
 def _signature(space: SearchSpace, seed: int, duration_scale: float, popsize: int) -> dict:
     return {"preset": space.preset, "controller": space.controller, "seed": seed,
-            "objective": OBJECTIVE_ID, "duration_scale": duration_scale, "popsize": popsize,
+            "objective": objective_id(), "duration_scale": duration_scale, "popsize": popsize,
             "space": space.describe(), "centre": json.dumps(space.centre.to_dict())}
 
 
