@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import Config, ConfigError, load_config
-from .control import PRESETS, get_preset, is_file_spec, make_controller
+from .control import PRESETS, get_preset, is_file_spec, is_spec, make_controller
 from .model import WorkspaceError
 from .sim import TRAJECTORIES, experiment_titles
 from .studies import Cancelled, DaskError
@@ -27,6 +27,17 @@ from .studies import Cancelled, DaskError
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # exit 2 with one line, no usage dump
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _study_preset(name: str) -> str:
+    """A study's ``--controller``: a built-in id or preset (``get_preset``), by its name."""
+    if is_spec(name) or is_file_spec(name):
+        raise argparse.ArgumentTypeError(f"{name!r}: studies take a built-in controller id or "
+                                         f"preset: {', '.join(PRESETS)}")
+    try:
+        return get_preset(name, presets=PRESETS).name
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _progress(enabled: bool):
@@ -244,11 +255,10 @@ def _cmd_map(args: argparse.Namespace) -> int:
     names = [n.strip() for n in args.controller.split(",") if n.strip()]
     if not names:
         raise ConfigError("--controller: give one name or several, comma-separated")
-    for n in names:
-        try:
-            get_preset(n, presets=PRESETS)
-        except ValueError as exc:
-            raise ConfigError(f"--controller: {exc}") from None
+    try:
+        names = [_study_preset(n) for n in names]
+    except argparse.ArgumentTypeError as exc:
+        raise ConfigError(f"--controller: {exc}") from None
     from .config import make_trajectory
     T = make_trajectory(args.experiment, cfg.mechanism).duration * args.duration_scale
     with _executor(args) as ex:
@@ -371,8 +381,9 @@ def _add_studies(sub: Any) -> None:
     """The tune, sweep and map commands."""
     t = sub.add_parser("tune", help="tune one controller's gains (Optuna CMA-ES): best.toml, "
                        "trials.csv, convergence.png")
-    t.add_argument("--controller", required=True, choices=sorted(PRESETS), metavar="NAME",
-                   help="controller id or preset (the centre of the search space)")
+    t.add_argument("--controller", required=True, type=_study_preset, metavar="NAME",
+                   help="controller id or preset (the centre of the search space): "
+                        + ", ".join(PRESETS))
     t.add_argument("--budget", type=int, required=True, help="finished evaluations wanted")
     t.add_argument("--out", required=True, help="output folder (holds study.db by default)")
     t.add_argument("--storage", help="Optuna storage URL (default sqlite:///OUT/study.db)")
@@ -380,7 +391,7 @@ def _add_studies(sub: Any) -> None:
     _study_flags(t)
     t.set_defaults(func=_cmd_tune)
     w = sub.add_parser("sweep", help="cost against one gain (the others fixed): sweep.csv/.png")
-    w.add_argument("--controller", required=True, choices=sorted(PRESETS), metavar="NAME",
+    w.add_argument("--controller", required=True, type=_study_preset, metavar="NAME",
                    help="controller id or preset whose gains are swept around")
     w.add_argument("--gain", required=True, help="gain field, e.g. kp, lam, lambda_o")
     w.add_argument("--points", type=int, default=13, help="grid points (default 13)")

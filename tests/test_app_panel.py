@@ -449,6 +449,7 @@ def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_pat
     a = app_server(config=best, playing=False)
     menu = a.panel["controller"].controller
     assert menu.value == "best (aftsmco)" and a.runner.gains() == want
+    assert "best" not in PRESETS and "best" in a.runner.presets  # a value, not registered
     # app.py --config best.toml --controller mine.py:Mine (what main() passes on)
     extra = _app_options(build_parser().parse_args(["--config", str(best), "--controller",
                                                      f"{user}:Mine"]))

@@ -302,6 +302,8 @@ def test_claims_judged_against_the_best_surviving_variant():
     (["map", "--controller", "pid", "--payload", "0:3:x"], "numbers"),
     (["map", "--controller", "pid", "--amplitude", "0:3:0"], "COUNT"),
     (["map", "--controller", "pid,lqr"], "lqr"),
+    (["tune", "--controller", "lqr", "--budget", "1"], "unknown controller or preset 'lqr'"),
+    (["sweep", "--controller", "x.py:A", "--gain", "kp"], "a built-in controller id or preset"),
     (["sweep", "--controller", "pid", "--gain", "kq"], "known: kp, ki, kd"),
     (["map", "--controller", "pid", "--keep-history", "33"], "keep_history"),
     (["tune", "--controller", "pid", "--budget", "2", "--storage", "nosuch://x"], "storage"),
