@@ -1,9 +1,11 @@
 """puu2r-viz: interactive 3-D visualizer and simulator of the 2-(PUU)2R hybrid mechanism.
 
-Layers: ``model`` (parameters, kinematics, dynamics; pure numpy/numba), ``control``
-(controllers), ``sim`` (trajectories, disturbances, the simulator), ``experiments``
-(the paper's runs, cost), ``app`` (the viser browser app) and ``cli``.
-The model's public names are re-exported here.
+Layers, lowest first (docs/architecture.md; ``tests/test_architecture.py`` checks that
+imports go downwards only): ``model`` (parameters, kinematics, dynamics; numpy/numba),
+``control`` (controllers, presets, the resolver of a controller spec), ``sim``
+(trajectories, experiments, disturbances, the simulator), ``plots``, ``config`` (TOML runs),
+``studies`` (tuning, maps, background studies), ``experiments`` (the paper's runs) and
+``app`` (the viser browser app), ``cli``. The model's public names are re-exported here.
 """
 
 __version__ = "0.1.0"
