@@ -18,7 +18,7 @@ from ._batch import Scenario as Scenario
 from ._batch import evaluate as evaluate
 from ._batch import histories as histories
 from ._batch import make_chunks as make_chunks
-from ._batch import run_chunk as run_chunk
+from ._batch import simulate_chunk as simulate_chunk
 from ._dask import DaskError as DaskError
 from ._dask import DaskExecutor as DaskExecutor
 from ._dask import make_executor as make_executor

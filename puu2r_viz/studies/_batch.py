@@ -202,7 +202,7 @@ def _alone(res: RunResult, b: int) -> RunResult:
     return RunResult(one.t[keep], {k: v[keep] for k, v in one.signals.items()}, one.stops, st)
 
 
-def run_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
+def simulate_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
               cancel: Callable[[], bool] | None = None) -> list[Outcome]:
     """Run one chunk; ``on_steps(k)`` is told every k scenario-steps done, ``cancel()``
     is polled between pieces (raises Cancelled). Returns one Outcome per scenario."""
@@ -249,7 +249,7 @@ class InProcess:
             done[0] += k
             if progress is not None:
                 progress(min(1.0, done[0] / total))
-        return [run_chunk(c, tick, cancel) for c in chunks]
+        return [simulate_chunk(c, tick, cancel) for c in chunks]
 
     def close(self) -> None:
         pass

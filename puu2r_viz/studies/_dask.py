@@ -3,7 +3,7 @@
 ``DaskExecutor("local")`` starts a LocalCluster on loopback (one single-threaded worker
 process per core); any other address is an existing scheduler (``tcp://host:8786``, or the
 ``scheduler_address`` of a dask-jobqueue cluster). Each chunk is one task running
-``run_chunk``: the same chunks as in-process, so the same numbers.
+``simulate_chunk``: the same chunks as in-process, so the same numbers.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 
-from ._batch import Cancelled, Chunk, Outcome, ProgressFn, run_chunk
+from ._batch import Cancelled, Chunk, Outcome, ProgressFn, simulate_chunk
 
 CONNECT_TIMEOUT = 5.0
 """Seconds to reach a scheduler before giving up."""
@@ -59,7 +59,7 @@ class DaskExecutor:
             cancel: Callable[[], bool] | None = None) -> list[list[Outcome]]:
         from distributed import as_completed
         total = max(1, sum(c.steps() * c.size for c in chunks))
-        futures = self.client.map(run_chunk, list(chunks), pure=False)
+        futures = self.client.map(simulate_chunk, list(chunks), pure=False)
         where = {f.key: i for i, f in enumerate(futures)}
         out: list[list[Outcome] | None] = [None] * len(futures)
         done = 0
