@@ -2,7 +2,7 @@
 
 Every controller id (pid, smc, ...) is a preset of its default gains. The named variants
 that the reproduction and the app compare are defined here, with the reasons for their
-numbers. A tuned ``best.toml`` is a preset too, read by ``resolve`` (not registered).
+numbers. A tuned ``best.toml`` is a preset too, read by ``get_preset`` (not registered).
 """
 
 from __future__ import annotations
