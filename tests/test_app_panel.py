@@ -441,7 +441,7 @@ def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_pat
     best = tmp_path / "best.toml"
     best.write_text("[gains.aftsmco]\nk1 = 250.0\nks = [300.0, 300.0, 300.0, 2.0]\n"
                     "[run]\ncontroller = 'aftsmco'\n")
-    want = load_config(best).gains_for("aftsmco")  # the config module's reading
+    want = load_config(best).preset("aftsmco").gains  # the config module's reading
     assert want.k1 == (250.0,) * 4 and want != AFTSMCOGains()
     user = tmp_path / "mine.py"
     user.write_text(_USER)
@@ -449,6 +449,7 @@ def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_pat
     a = app_server(config=best, playing=False)
     menu = a.panel["controller"].controller
     assert menu.value == "best (aftsmco)" and a.runner.gains() == want
+    assert "best" not in PRESETS and "best" in a.runner.presets  # a value, not registered
     # app.py --config best.toml --controller mine.py:Mine (what main() passes on)
     extra = _app_options(build_parser().parse_args(["--config", str(best), "--controller",
                                                      f"{user}:Mine"]))

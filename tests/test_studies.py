@@ -144,7 +144,7 @@ def test_tune_same_seed_same_result_and_resume(tmp_path):
     assert len(rows) == 6 and float(rows[0]["value"]) == pytest.approx(a.trials[0].value)
     # best.toml is accepted as is by run --config
     cfg = load_config(tmp_path / "a" / "best.toml")
-    assert cfg.controller == "pid" and cfg.gains_for("pid") == c.best_gains
+    assert cfg.controller == "pid" and cfg.preset("pid").gains == c.best_gains
     assert main(["run", "--config", str(tmp_path / "a" / "best.toml"), "--duration", "0.05",
                  "--no-figures", "--quiet", "--out", str(tmp_path / "run")]) == 0
     assert (tmp_path / "a" / "convergence.png").stat().st_size > 5000
@@ -325,6 +325,8 @@ def test_claims_judged_against_the_best_surviving_variant():
     (["map", "--controller", "pid", "--x", "seed:0:1:2"], "not a plant field a map can span"),
     (["map", "--controller", "pid", "--y", "disturbance_scale:0:1:2"], "both 'disturbance_scale'"),
     (["map", "--controller", "pid,lqr"], "lqr"),
+    (["tune", "--controller", "lqr", "--budget", "1"], "unknown controller or preset 'lqr'"),
+    (["sweep", "--controller", "x.py:A", "--gain", "kp"], "a built-in controller id or preset"),
     (["sweep", "--controller", "pid", "--gain", "kq"], "known: kp, ki, kd"),
     (["map", "--controller", "pid", "--keep-history", "33"], "keep_history"),
     (["tune", "--controller", "pid", "--budget", "2", "--storage", "nosuch://x"], "storage"),
