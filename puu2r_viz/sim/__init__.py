@@ -1,5 +1,7 @@
 """Simulation: trajectories, disturbances, the plant step and the simulator that owns time."""
 
+from ._cycle import PickPlaceCycle as PickPlaceCycle
+from ._cycle import pick_place_cycle as pick_place_cycle
 from ._disturbance import Disturbance as Disturbance
 from ._disturbance import DisturbanceConfig as DisturbanceConfig
 from ._disturbance import paper_disturbance as paper_disturbance

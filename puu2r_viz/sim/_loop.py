@@ -39,6 +39,7 @@ from ..control._kernels import (
     terminal_law,
 )
 from ..model._kernels import copy1, kin_lite
+from ..model._layout import P_M1
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
 from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
@@ -51,11 +52,12 @@ H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW = range(10)
 def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
               max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det,
               dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn,
-              X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap):
+              X, Xd, q, tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, pay):
     """Steps 0..K-1 of scenario b while it runs; returns the steps taken (the stopping one
     included). share: the measured pose is the true one and the nominal model has the
     plant's geometry, so the kinematics of X (computed once at the end of each step) serve
-    the controller, J^-T F and the first RK4 stage alike."""
+    the controller, J^-T F and the first RK4 stage alike. pay: (K,) payload picked by the
+    reference at each step (kg, added to the plant's platform mass) or (0,): none."""
     S = Fd_det.shape[1]
     meas_noisy = meas_rn.shape[0] > 0
     dist_noisy = dist_rn.shape[0] > 0
@@ -72,11 +74,13 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
     sq = math.sqrt(1.0 - da * da)
     kin = ps[2][0]  # the plant's model scratch: after each step, the kinematics of X
     known = -1
+    Pb = P[b].copy()  # the plant's vector; a payload schedule changes its platform mass
+    m1 = Pb[P_M1]
     for j in range(K):
         if status[b] != ST_OK:
             return j
         if known < 0:
-            known, _ = kin_lite(P[b], X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
+            known, _ = kin_lite(Pb, X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
         for k in range(4):
             if meas_noisy:
                 Xm[k] = X[b, k] + noise_pos[b, k] * meas_rn[b, j, 0, k]
@@ -122,7 +126,9 @@ def _scenario(b, K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, ma
         tau[b, :] = 0.0
         Fapp[b, :] = 0.0
         sat[b, :] = False
-        plant_one(P[b], Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
+        if pay.shape[0] > 0:
+            Pb[P_M1] = m1 + pay[j]
+        plant_one(Pb, Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
                   max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
                   b, ps, known, not meas_noisy)
         known = ST_OK
@@ -181,7 +187,7 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd
 def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
               max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
               Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
-              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
+              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps, pay):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
     scenario stopped). Arrays are the simulator's and the controller's state, in place.
 
@@ -208,11 +214,13 @@ def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_p
         hist: (10, B, cap, 4) ring buffer, hsat (B, cap, 4); row pos0 is this chunk's first.
         steps: (B,) int64 output, the steps each scenario took while running (its stopping
             step included).
+        pay: (K,) payload (kg) the reference carries at each step, added to every plant's
+            platform mass (a pick-and-place cycle), or (0,) for none.
     """
     args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
             h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, dscale,
             noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat,
-            status, detail, hist, hsat, pos0, cap)
+            status, detail, hist, hsat, pos0, cap, pay)
     for b in range(X.shape[0]):
         steps[b] = _scenario(b, *args)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
@@ -223,13 +231,13 @@ def run_chunk(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_p
 def run_chunk_parallel(K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos,
               max_ang, dt, h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd,
               Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q,
-              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps):
+              tau, Fapp, sat, status, detail, hist, hsat, pos0, cap, steps, pay):
     """``run_chunk`` with the scenarios spread over numba's threads (a separate entry point,
     so that a single run never loads the threading layer)."""
     args = (K, share, fam, use_obs, use_fuzzy, Pn, P, visc, coul, limit, max_pos, max_ang, dt,
             h, gk, integral, theta, z, c, M_p, r_p, Xd_last, rX, rXd, rXdd, Fd_det, dscale,
             noise_pos, noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat,
-            status, detail, hist, hsat, pos0, cap)
+            status, detail, hist, hsat, pos0, cap, pay)
     for b in prange(X.shape[0]):
         steps[b] = _scenario(b, *args)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import Reference
+from ..model._layout import P_M1
 from ._plant import plant_step
 from ._stops import controller_name, controller_source
 
@@ -47,7 +48,13 @@ def python_period(sim: Simulator) -> None:
     tau, F_app, q = np.zeros((B, 4)), np.zeros((B, 4)), np.empty((B, 4))
     X_new, Xd_new, err = np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
     sat = np.zeros((B, 4), dtype=bool)
-    plant_step(sim._P, np.ascontiguousarray(Xm), np.ascontiguousarray(F), sim.X, sim.Xdot,
+    P = sim._P
+    pay = sim._payload_schedule(np.array([t]))
+    if pay.size:  # the reference picks and places a payload: this period's platform mass
+        P = sim._P.copy()
+        P[:, P_M1] += pay[0]
+        P.flags.writeable = False  # the compiled step's one argument type
+    plant_step(P, np.ascontiguousarray(Xm), np.ascontiguousarray(F), sim.X, sim.Xdot,
                Fd, sim._visc, sim._coul, cfg.dt / nsub, sim._limit,
                np.ascontiguousarray(ref.X), cfg.max_position_error, cfg.max_angle_error, tau,
                F_app, q, X_new, Xd_new, err, sat, sim.status, sim._detail)

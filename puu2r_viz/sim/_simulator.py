@@ -133,7 +133,8 @@ disturbance and the noise of a chunk at once)."""
 
 _NO_MEAS = np.zeros((0, 1, 2, 4))
 _NO_DIST = np.zeros((0, 1, 4))
-"""Placeholders for the noise draws of a chunk without noise."""
+_NO_PAY = np.zeros(0)
+"""Placeholders for the noise draws of a chunk without noise (and its payload schedule)."""
 
 
 MAX_HISTORY_BYTES = 4 * 2**30
@@ -486,7 +487,8 @@ class Simulator:
                       self._noise_vel,
                       meas_rn, dist.noise_state, dist.noise_std, dist.pole, dist_rn, self.X,
                       self.Xdot, self.q, self.tau, self.F, self.saturated, self.status,
-                      self._detail, h.block, h.sat_block, pos0, h.capacity, steps)
+                      self._detail, h.block, h.sat_block, pos0, h.capacity, steps,
+                      self._payload_schedule(times))
         self.controller.loop_done()
         h.t[(pos0 + np.arange(n)) % h.capacity] = times[:n]
         h.count += n
@@ -499,6 +501,11 @@ class Simulator:
                     self._record_stop(b, float(times[steps[b] - 1]), h.data["error"][row, b])
             self._n_stopped = int(np.count_nonzero(self.status))
         return n
+
+    def _payload_schedule(self, times: Array) -> Array:
+        """The reference's payload (kg) at each of times (K,), or (0,) when it has none."""
+        pay = self.trajectory.carried_mass(times)
+        return _NO_PAY if pay is None else np.ascontiguousarray(pay, dtype=float)
 
     def _stop_all(self, message: str, kind: str) -> None:
         for b in np.flatnonzero(self.status == ST_OK):

@@ -39,6 +39,11 @@ class Trajectory:
         an endless one says where its motion is (default: none, (0, 0))."""
         return (0.0, self.duration) if math.isfinite(self.duration) else (0.0, 0.0)
 
+    def carried_mass(self, t: Array) -> Array | None:
+        """The payload (kg) the reference picks and places, at times t (n,), added to the
+        plant's; None (the default): the plant's payload is fixed."""
+        return None
+
     def sample_many(self, t: Array) -> tuple[Array, Array, Array]:
         """Vectorised over a time vector: three (len(t), 4) arrays."""
         out = [self.sample(float(ti)) for ti in np.asarray(t, dtype=float)]
@@ -256,6 +261,15 @@ register_trajectory("experiment1", "Experiment 1 (circle, pi rad/s)", lambda p: 
 register_trajectory("experiment2", "Experiment 2 (circle, 4 pi rad/s)", lambda p: experiment2())
 register_trajectory("pick_and_place", "Pick and place (loop)", lambda p: pick_and_place())
 register_trajectory("hold", "Hold the current pose", lambda p: Hold(pose=p.home))
+
+
+def _cycle(params: MechanismParams) -> Trajectory:
+    from ._cycle import pick_place_cycle  # TOPP-RA loads when a cycle is planned
+    return pick_place_cycle(params)
+
+
+register_trajectory("pick_and_place_cycle",
+                    "Pick-and-place cycle (25/305/25 mm, time-optimal, 1 kg picked)", _cycle)
 
 TRAJECTORY_NAMES = tuple(TRAJECTORIES)
 """The reference trajectories that configs, the CLI and the app can name (at import)."""

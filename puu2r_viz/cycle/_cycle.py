@@ -1,0 +1,188 @@
+"""The planned cycle: both legs timed at the mass each carries, the dwells, the payload
+events, and what a buyer reads first (cycle time, cycles per minute, peaks, what binds).
+
+One cycle, from t = 0: the dwell at the pick (the gripper closes: the payload is carried
+from its start), the loaded leg out, the dwell at the place (the gripper opens: the
+payload leaves at its start), the empty leg back. ``sample`` repeats it with the period
+``cycle_time``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import MechanismParams, inverse_dynamics, kinematics_batch
+from ._path import CycleSpec, cycle_legs
+from ._planner import PiecePlan, PlanLimits, plan_piece
+
+Array = NDArray[np.float64]
+
+G0 = 9.80665
+"""Standard gravity (m/s^2), for accelerations quoted in g."""
+
+BINDS_AT = 0.97
+"""A limit binds at a sample where it is used to at least this fraction."""
+
+PHASES = ("pick dwell", "out", "place dwell", "back")
+"""The phases of one cycle, in order."""
+
+
+@dataclass(frozen=True)
+class CyclePlan:
+    """Both legs of a cycle planned (``plan_cycle``).
+
+    Attributes:
+        params: the nominal mechanism (without the payload). spec, limits, payload (kg).
+        out, back: the timed pieces of the loaded leg and of the empty one.
+    """
+
+    params: MechanismParams
+    spec: CycleSpec
+    limits: PlanLimits
+    payload: float
+    out: tuple[PiecePlan, ...]
+    back: tuple[PiecePlan, ...]
+
+    @property
+    def out_time(self) -> float:
+        return sum(p.law.duration for p in self.out)
+
+    @property
+    def back_time(self) -> float:
+        return sum(p.law.duration for p in self.back)
+
+    @property
+    def cycle_time(self) -> float:
+        """Both legs and both dwells (s)."""
+        return self.out_time + self.back_time + 2 * self.spec.dwell
+
+    @property
+    def cycles_per_minute(self) -> float:
+        return 60.0 / self.cycle_time
+
+    def phase_starts(self) -> Array:
+        """Start times (5,) of the phases of one cycle (``PHASES``) and its end (s)."""
+        d = self.spec.dwell
+        return np.cumsum([0.0, d, self.out_time, d, self.back_time])
+
+    @property
+    def place_time(self) -> float:
+        """Arrival at the place point = start of its dwell = the payload leaves (s)."""
+        return float(self.phase_starts()[2])
+
+    def carried(self, t: Array) -> Array:
+        """The payload carried at times t (n,) (kg): from the pick dwell to the place dwell."""
+        tc = np.mod(np.asarray(t, dtype=float), self.cycle_time)
+        return np.where(tc < self.place_time - 1e-12, self.payload, 0.0)
+
+    def sample(self, t: Array) -> tuple[Array, Array, Array]:
+        """X, Xdot, Xddot (n, 4) at times t (n,) (s), the cycle repeated."""
+        t = np.asarray(t, dtype=float)
+        tc = np.mod(t, self.cycle_time)
+        X = np.tile(self.spec.pick, (t.size, 1))
+        Xd, Xdd = np.zeros((t.size, 4)), np.zeros((t.size, 4))
+        starts = self.phase_starts()
+        X[(tc >= starts[2]) & (tc < starts[3])] = self.spec.place
+        for leg, t0 in ((self.out, starts[1]), (self.back, starts[3])):
+            for piece in leg:
+                t1 = t0 + piece.law.duration
+                m = (tc >= t0) & (tc < t1)
+                if m.any():
+                    s, sd, sdd = piece.law.sample(tc[m] - t0)
+                    Xs, Xss = piece.path(s, 1), piece.path(s, 2)
+                    X[m] = piece.path(s)
+                    Xd[m] = Xs * sd[:, None]
+                    Xdd[m] = Xs * sdd[:, None] + Xss * (sd**2)[:, None]
+                t0 = t1
+        return X, Xd, Xdd
+
+    def forces(self, t: Array) -> Array:
+        """Planned actuator forces (n, 4) at times t (N): inverse dynamics at the mass
+        carried, plus the reserved friction model at the planned slider speeds."""
+        X, Xd, Xdd = self.sample(t)
+        m = self.carried(t)
+        tau = np.empty_like(X)
+        for mass in np.unique(m):
+            k = m == mass
+            p = _loaded(self.params, float(mass))
+            tau[k] = inverse_dynamics(p, X[k], Xd[k], Xdd[k])
+        qdot = np.einsum("nij,nj->ni", kinematics_batch(self.params, X).J, Xd)
+        lim = self.limits
+        return tau + lim.viscous * qdot + lim.coulomb * np.tanh(qdot / 1e-3)
+
+    def summary(self) -> dict[str, float | str]:
+        """The cycle's figures: times, rate, peaks, budget and which limit binds where."""
+        checks = [p.check for p in self.out + self.back]
+        tau = np.concatenate([c.tau for c in checks])
+        acc = np.concatenate([np.linalg.norm(c.Xddot[:, :3], axis=1) for c in checks])
+        qd = np.concatenate([c.qdot for c in checks])
+        out = {"payload_kg": self.payload, "cycle_time_s": self.cycle_time,
+               "cycles_per_min": self.cycles_per_minute, "out_time_s": self.out_time,
+               "back_time_s": self.back_time, "dwell_s": self.spec.dwell,
+               "peak_acc_m_s2": float(acc.max()), "peak_acc_g": float(acc.max() / G0),
+               "force_budget_N": self.params.force_limit * self.limits.margin,
+               "peak_slider_speed_m_s": float(np.abs(qd).max()),
+               "smoothing_s": self.limits.smoothing}
+        for i in range(4):
+            out[f"peak_tau_{i + 1}_N"] = float(np.abs(tau[:, i]).max())
+        for name, leg in (("out", self.out), ("back", self.back)):
+            fb, sb = _binding([p.check for p in leg])
+            out[f"{name}_force_bound"], out[f"{name}_speed_bound"] = fb, sb
+        out["binds"] = self.binding_text()
+        return out
+
+    def binding_text(self) -> str:
+        """Which limit binds where, per leg, in words."""
+        parts = []
+        for name, leg in (("out (loaded)", self.out), ("back (empty)", self.back)):
+            fb, sb = _binding([p.check for p in leg])
+            parts.append(f"{name}: force-bound {fb:.0%} of the time, speed-bound {sb:.0%}"
+                         f"{_where_bound([p.check for p in leg])}")
+        return "; ".join(parts)
+
+
+def _binding(checks: list) -> tuple[float, float]:
+    """Fractions of the samples where the force (or the speed) limit binds."""
+    f = np.concatenate([c.force_ratio for c in checks])
+    v = np.concatenate([c.speed_ratio for c in checks])
+    return float(np.mean(f >= BINDS_AT)), float(np.mean(v >= BINDS_AT))
+
+
+def _where_bound(checks: list) -> str:
+    """Where on the path the limits bind: the heights (z above the working height) and
+    the traverse of the force-bound and speed-bound samples."""
+    X = np.concatenate([c.X for c in checks])
+    f = np.concatenate([c.force_ratio for c in checks]) >= BINDS_AT
+    v = np.concatenate([c.speed_ratio for c in checks]) >= BINDS_AT
+    z0 = X[:, 2].min()
+    words = []
+    for name, m in (("forces", f), ("speed", v)):
+        if m.any():
+            dz = (X[m, 2] - z0) * 1e3
+            words.append(f"{name} at {dz.min():.0f}-{dz.max():.0f} mm up")
+    return f" ({', '.join(words)})" if words else ""
+
+
+def _loaded(params: MechanismParams, payload: float) -> MechanismParams:
+    import dataclasses
+    return dataclasses.replace(params, payload=params.payload + payload)
+
+
+def plan_cycle(params: MechanismParams, spec: CycleSpec = CycleSpec(),  # noqa: B008 (frozen)
+               payload: float = 0.0,
+               limits: PlanLimits = PlanLimits()) -> CyclePlan:  # noqa: B008
+    """Plan the cycle: the out leg at ``payload`` (kg) carried, the back leg empty.
+
+    Raises:
+        ValueError / WorkspaceError: the cycle leaves the workspace, nears a singularity or
+            no timing meets the limits; the message gives the point and the limit.
+    """
+    if not (np.isfinite(payload) and payload >= 0):
+        raise ValueError(f"payload: must be >= 0 kg, got {payload!r}")
+    legs = cycle_legs(spec)
+    out = tuple(plan_piece(params, p, payload, limits) for p in legs[0])
+    back = tuple(plan_piece(params, p, 0.0, limits) for p in legs[1])
+    return CyclePlan(params, spec, limits, float(payload), out, back)

@@ -1,0 +1,82 @@
+"""The planned pick-and-place cycle as a reference trajectory, with its payload events.
+
+The reference is the plan's sampled X, Xdot, Xddot (``cycle.CyclePlan.sample``), repeated
+``cycles`` times and ending with the dwell at the pick (where the next cycle would start),
+so that the arrival at both ends and the dwell after it are in the run. The payload is
+the reference's: ``carried_mass`` says what the plant carries at each time (added when the
+pick dwell starts, removed when the place dwell starts), unknown to the controllers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..cycle import CyclePlan, CycleSpec, PlanLimits, plan_cycle
+from ..model import MechanismParams
+from ._trajectory import Trajectory
+
+Array = NDArray[np.float64]
+
+DEFAULT_PAYLOAD = 1.0
+"""Payload (kg) of the registered ``pick_and_place_cycle`` (the IRB 360's rated 1 kg)."""
+
+
+@dataclass(frozen=True)
+class PickPlaceCycle(Trajectory):
+    """``cycles`` repetitions of a planned cycle plus the final pick dwell (0: endless).
+
+    Attributes:
+        plan: the planned cycle (``cycle.plan_cycle``). cycles: repetitions (0: endless).
+    """
+
+    plan: CyclePlan
+    cycles: int = 1
+    name: str = "pick_and_place_cycle"
+    duration: float = field(default=math.inf)
+
+    def __post_init__(self) -> None:
+        if self.cycles != int(self.cycles) or self.cycles < 0:
+            raise ValueError(f"cycles: must be a whole number >= 0, got {self.cycles!r}")
+        if self.cycles:
+            object.__setattr__(self, "duration",
+                               self.cycles * self.plan.cycle_time + self.plan.spec.dwell)
+
+    def active_span(self) -> tuple[float, float]:
+        return (0.0, self.duration if self.cycles else self.plan.cycle_time)
+
+    def _clamped(self, t: Array) -> Array:
+        t = np.asarray(t, dtype=float)
+        return np.minimum(t, self.duration) if self.cycles else t
+
+    def sample_many(self, t: Array) -> tuple[Array, Array, Array]:
+        return self.plan.sample(self._clamped(np.atleast_1d(t)))
+
+    def sample(self, t: float) -> tuple[Array, Array, Array]:
+        X, Xd, Xdd = self.plan.sample(self._clamped(np.array([t])))
+        return X[0], Xd[0], Xdd[0]
+
+    def carried_mass(self, t: Array) -> Array:
+        return self.plan.carried(self._clamped(t))
+
+    def arrivals(self) -> list[tuple[str, float, float]]:
+        """(end, arrival time, end of its dwell) (s) of every arrival in the run: 'place'
+        and 'pick' alternately."""
+        T, d = self.plan.cycle_time, self.plan.spec.dwell
+        t_place = self.plan.place_time
+        out = []
+        for k in range(self.cycles or 1):
+            out += [("place", k * T + t_place, k * T + t_place + d),
+                    ("pick", (k + 1) * T, (k + 1) * T + d)]
+        return out
+
+
+def pick_place_cycle(params: MechanismParams, payload: float = DEFAULT_PAYLOAD,
+                     spec: CycleSpec = CycleSpec(),  # noqa: B008 (frozen)
+                     limits: PlanLimits = PlanLimits(), cycles: int = 2  # noqa: B008
+                     ) -> PickPlaceCycle:
+    """The time-optimal cycle planned at ``payload`` (kg) for ``params``, as a reference."""
+    return PickPlaceCycle(plan_cycle(params, spec, payload, limits), cycles=cycles)
