@@ -182,6 +182,10 @@ def plan_cycle(params: MechanismParams, spec: CycleSpec = CycleSpec(),  # noqa: 
     """
     if not (np.isfinite(payload) and payload >= 0):
         raise ValueError(f"payload: must be >= 0 kg, got {payload!r}")
+    periods = spec.dwell / limits.dt
+    if abs(periods - round(periods)) > 1e-6:
+        raise ValueError(f"dwell: must be a whole number of control periods (dt = "
+                         f"{limits.dt * 1e3:g} ms), got {spec.dwell * 1e3:g} ms")
     legs = cycle_legs(spec)
     out = tuple(plan_piece(params, p, payload, limits) for p in legs[0])
     back = tuple(plan_piece(params, p, 0.0, limits) for p in legs[1])

@@ -12,16 +12,20 @@ linear in sd); the planner reserves b * v_max + f of every actuator's budget for
 (v_max the slider speed limit, so the reserve bounds the friction everywhere) and the check
 adds the friction at the sampled slider speeds.
 
-Check and correction: TOPP-RA enforces the limits at its gridpoints only; between them
-(constant u) the forces can overshoot where the curvature changes. The planner samples
-each result at the control period, recomputes tau by the inverse dynamics (plus friction)
-and qdot, and where a sample exceeds a limit it scales that limit down at the gridpoints
-the sample depends on, then plans again, until every sample is within the limits.
+Check and correction: every piece lasts a whole number of control periods (its law
+stretched by less than one period), so that in a cycle it starts on the control grid and
+the check's samples are the ones the simulator takes. TOPP-RA enforces the limits at its
+gridpoints only; between them (constant u) the forces can overshoot where the curvature
+changes. The planner samples each result at the control period, recomputes tau by the
+inverse dynamics (plus friction) and qdot, and where a sample exceeds a limit it scales
+that limit down at the gridpoints the sample depends on, then plans again, until every
+sample is within the limits.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -218,12 +222,13 @@ def plan_piece(params: MechanismParams, path: PathPiece, payload: float,
             raise ValueError(f"no timing meets the limits at payload {payload:g} kg "
                              f"(force budget {budget:.1f} N per actuator, margin "
                              f"{limits.margin:g}): TOPP-RA found the path uncontrollable")
-        law = TimeLaw.from_grid(ss, sd)
+        law = _on_grid(TimeLaw.from_grid(ss, sd), limits.dt)
         chk = sample_piece(carried, path, law, raw)
         bad_f, bad_v = chk.force_ratio > 1.0, chk.speed_ratio > 1.0
         if not (bad_f.any() or bad_v.any()):
             if limits.smoothing > 0:
-                law, chk = _smoothed(carried, path, law, limits)
+                law, chk = _smoothed(carried, path, dataclasses.replace(law, stretch=1.0),
+                                     limits)
             return PiecePlan(path, law, chk, it)
         lo, hi = law.raw_span(chk.t)
         _shrink(f_force, ss, lo[bad_f], hi[bad_f], chk.force_ratio[bad_f])
@@ -252,7 +257,7 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
         room = np.where(dyn * static >= 0, budget - fixed, budget + fixed)
         k2 = np.max(np.abs(dyn) / np.maximum(room, 1e-9))
         k = max(1.0, float(np.sqrt(k2)) * 1.002, float(chk.speed_ratio.max()) * 1.002)
-        law_k = dataclasses.replace(smooth, stretch=k * law.stretch)
+        law_k = _on_grid(dataclasses.replace(smooth, stretch=k * law.stretch), limits.dt)
         chk = sample_piece(params, path, law_k, limits)
         if chk.force_ratio.max() <= 1.0 and chk.speed_ratio.max() <= 1.0:
             return law_k, chk
@@ -260,6 +265,14 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
     raise ValueError(f"the smoothed law ({limits.smoothing * 1e3:.0f} ms) could not be kept "
                      f"within the limits (force x{chk.force_ratio.max():.3f}, speed "
                      f"x{chk.speed_ratio.max():.3f})")
+
+
+def _on_grid(law: TimeLaw, dt: float) -> TimeLaw:
+    """The law stretched (by less than dt / duration) to a whole number of control periods:
+    the pieces of a cycle then start on the control grid, so the check's samples are the
+    simulator's. A stretch k >= 1 keeps the limits (speeds / k, dynamic forces / k^2)."""
+    n = math.ceil(law.duration / dt - 1e-9)
+    return dataclasses.replace(law, stretch=law.stretch * n * dt / law.duration)
 
 
 def _shrink(factor: Array, ss: Array, lo: Array, hi: Array, ratio: Array) -> None:
