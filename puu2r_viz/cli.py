@@ -1,4 +1,4 @@
-"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, app}``.
+"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, cycle, app}``.
 
 Errors in the input (config, flags, an unreachable trajectory) print one line to stderr
 and exit with status 2; nothing is written.
@@ -323,6 +323,63 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_cycle(args: argparse.Namespace) -> int:
+    import math
+
+    from .cycle import CycleSpec, PlanLimits
+    from .experiments import cycle_study
+    from .studies import parse_grid
+
+    cfg = load_config(args.config) if args.config else Config()
+    payloads = parse_grid(args.payload, "--payload")
+    names = [n.strip() for n in args.controller.split(",") if n.strip()]
+    for n in names:
+        if n not in PRESETS:
+            raise ConfigError(f"--controller {n!r}: unknown; known: {', '.join(PRESETS)}")
+    spec = CycleSpec(length=args.length * 1e-3, height=args.height * 1e-3,
+                     heading=math.radians(args.heading), z_work=args.z,
+                     turn=math.radians(args.turn), dwell=args.dwell * 1e-3,
+                     blend=(min(20.0, args.height - 5.0) if args.blend is None
+                            else args.blend) * 1e-3)
+    limits = PlanLimits(margin=args.margin, smoothing=args.smoothing * 1e-3,
+                        viscous=cfg.plant.viscous, coulomb=cfg.plant.coulomb, dt=cfg.sim.dt)
+    study = cycle_study(payloads, names, cfg.mechanism, spec, limits, cycles=args.cycles,
+                        progress=_progress(not args.quiet))
+    study.write(args.out, figures=not args.no_figures)
+    if not args.quiet:
+        print(Path(args.out, "cycle.md").read_text())
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _add_cycle(sub: Any) -> None:
+    c = sub.add_parser("cycle", help="the time-optimal pick-and-place cycle (25/305/25 mm) per "
+                       "payload, tracked by each controller: cycle.csv/.md, figures")
+    c.add_argument("--payload", default="0:2:5", help="START:STOP:COUNT in kg (0:2:5)")
+    c.add_argument("--controller", default="pid,smc_bl,aftsmco",
+                   help="NAME[,NAME...] controller ids or presets (pid,smc_bl,aftsmco)")
+    c.add_argument("--out", required=True, help="output folder")
+    c.add_argument("--config", help="TOML file: [mechanism], [plant] friction, [run] dt")
+    c.add_argument("--margin", type=float, default=0.8,
+                   help="fraction of the 150 N force limit the plan may use (0.8)")
+    c.add_argument("--smoothing", type=float, default=0.0,
+                   help="moving-average window of the time law in ms; 0: time-optimal (0)")
+    c.add_argument("--length", type=float, default=305.0, help="traverse in mm (305)")
+    c.add_argument("--height", type=float, default=25.0, help="rise in mm (25)")
+    c.add_argument("--heading", type=float, default=90.0,
+                   help="traverse direction in the XY plane in deg from +X (90: along Y)")
+    c.add_argument("--z", type=float, default=-0.30, help="working height in m (-0.30)")
+    c.add_argument("--turn", type=float, default=0.0,
+                   help="platform turn pick to place in deg, back on the return (0)")
+    c.add_argument("--dwell", type=float, default=35.0, help="dwell per end in ms (35)")
+    c.add_argument("--blend", type=float, default=None,
+                   help="corner blend in mm, at most height - 5 mm (default: that, at most 20)")
+    c.add_argument("--cycles", type=int, default=1, help="cycles per run (1)")
+    c.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    c.add_argument("--quiet", action="store_true", help="no progress lines, no table")
+    c.set_defaults(func=_cmd_cycle)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m puu2r_viz", description=(
         "2-(PUU)2R mechanism: reproduce the paper's experiments, run one simulation, "
@@ -331,6 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(sub)
     _add_studies(sub)
     _add_run(sub)
+    _add_cycle(sub)
     a = sub.add_parser("app", help="start the browser app (same flags as app.py)",
                        add_help=False)
     a.set_defaults(func=None)

@@ -61,6 +61,11 @@ EXPERIMENT_COLORS: dict[str, RGB] = {"exp1": (31, 119, 180), "exp2": (255, 127, 
 ('exp1 0kg'); another name is drawn in ``OTHER_CONTROLLER``."""
 
 
+CYCLE_COLORS: dict[str, RGB] = {"limit": (214, 39, 40), "budget": (128, 128, 128),
+                                "dwell": (230, 230, 230), "band": (44, 160, 44)}
+"""The pick-and-place figures: the force limit, the planned budget (limit x margin), the
+dwells' shading, the 0.1 mm settling band."""
+
 WORKSPACE_SCALE: tuple[RGB, ...] = ((253, 231, 37), (94, 201, 98), (33, 145, 140),
                                     (59, 82, 139), (68, 1, 84))
 """The workspace overlay's colour scale (viridis), from good (well conditioned, far from a
@@ -92,7 +97,7 @@ def hex_color(rgb: RGB) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 
 
-__all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "DESIRED", "DESIRED_PATH", "EXPERIMENT_COLORS",
-           "FORCE_COLORS", "OTHER_CONTROLLER", "PART_COLORS", "RGB", "SATURATED",
-           "STUDY_COLORS", "TRACE", "WARNING_TINT", "WORKSPACE_SCALE", "controller_color",
-           "hex_color", "scale_colors"]
+__all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "CYCLE_COLORS", "DESIRED", "DESIRED_PATH",
+           "EXPERIMENT_COLORS", "FORCE_COLORS", "OTHER_CONTROLLER", "PART_COLORS", "RGB",
+           "SATURATED", "STUDY_COLORS", "TRACE", "WARNING_TINT", "WORKSPACE_SCALE",
+           "controller_color", "hex_color", "scale_colors"]

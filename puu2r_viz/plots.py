@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .colors import (
+    CYCLE_COLORS,
     DESIRED,
     EXPERIMENT_COLORS,
     OTHER_CONTROLLER,
@@ -33,6 +34,7 @@ from .colors import (
     TRACE,
     controller_color,
     hex_color,
+    scale_colors,
 )
 from .sim import RunResult
 
@@ -353,7 +355,101 @@ def map_figure(result: Any) -> Any:
     return fig
 
 
-__all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "draw_errors",
+def _payload_colors(plans: Mapping[float, Any]) -> dict[float, str]:
+    """A colour per payload (viridis, lightest to heaviest)."""
+    ms = sorted(plans)
+    top = max(ms[-1], 1e-9) if ms else 1.0
+    return {m: hex_color(tuple(int(c) for c in scale_colors(0.85 * m / top)))  # type: ignore
+            for m in ms}
+
+
+def _shade_dwells(ax: Any, plan: Any) -> None:
+    st = plan.phase_starts()
+    for a, b in ((st[0], st[1]), (st[2], st[3])):
+        ax.axvspan(a * 1e3, b * 1e3, color=hex_color(CYCLE_COLORS["dwell"]), lw=0)
+
+
+def cycle_timing_figure(plans: Mapping[float, Any]) -> Any:
+    """The time scaling of each payload's planned cycle (``cycle.CyclePlan``): the path
+    speed sd and acceleration sdd against time, the dwells shaded."""
+    fig = figure(8, 5.5)
+    axs = fig.subplots(2, 1, sharex=True)
+    colors = _payload_colors(plans)
+    for m, plan in sorted(plans.items()):
+        t = np.arange(0.0, plan.cycle_time, 5e-4)
+        _, sd, sdd = plan.timing(t)
+        axs[0].plot(t * 1e3, sd, color=colors[m], lw=1, label=f"{m:g} kg: "
+                    f"{plan.cycle_time * 1e3:.0f} ms")
+        axs[1].plot(t * 1e3, sdd, color=colors[m], lw=0.8)
+    _shade_dwells(axs[0], max(plans.values(), key=lambda p: p.cycle_time))
+    axs[0].set_ylabel("path speed sd (m/s)")
+    axs[1].set_ylabel("path acceleration sdd (m/s^2)")
+    axs[1].set_xlabel("t (ms): pick dwell, loaded leg, place dwell, empty leg")
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    axs[0].legend(fontsize=8)
+    fig.suptitle("time scaling of the planned cycle (grey: dwells of the slowest)")
+    return fig
+
+
+def cycle_forces_figure(plans: Mapping[float, Any]) -> Any:
+    """Planned actuator forces over each payload's cycle, with the budget (limit x margin)
+    and the force limit."""
+    fig = figure(8, 8)
+    axs = fig.subplots(4, 1, sharex=True)
+    colors = _payload_colors(plans)
+    for m, plan in sorted(plans.items()):
+        t = np.arange(0.0, plan.cycle_time, 5e-4)
+        tau = plan.forces(t)
+        for i, ax in enumerate(axs):
+            ax.plot(t * 1e3, tau[:, i], color=colors[m], lw=0.8, label=f"{m:g} kg")
+    any_plan = next(iter(plans.values()))
+    lim, budget = any_plan.params.force_limit, any_plan.params.force_limit * any_plan.limits.margin
+    for i, ax in enumerate(axs):
+        for v, key, ls in ((lim, "limit", "-"), (budget, "budget", "--")):
+            for sgn in (1, -1):
+                ax.axhline(sgn * v, color=hex_color(CYCLE_COLORS[key]), ls=ls, lw=0.8)
+        ax.set_ylabel(f"tau_{i + 1} (N)")
+        ax.grid(alpha=0.3)
+    axs[-1].set_xlabel("t (ms)")
+    axs[0].legend(fontsize=8, ncol=len(plans))
+    fig.suptitle(f"planned forces: budget {budget:.0f} N dashed, limit {lim:.0f} N solid")
+    return fig
+
+
+def cycle_errors_figure(study: Any, band: float = 1e-4) -> Any:
+    """Position error around the first place and pick arrivals, a column per payload, a
+    line per controller (a ``experiments.CycleStudy``); the dwell and the 0.1 mm band."""
+    ms = sorted(study.plans)
+    fig = figure(3.2 * len(ms) + 1.0, 6)
+    axs = fig.subplots(2, len(ms), squeeze=False, sharey=True)
+    for c, m in enumerate(ms):
+        d = study.plans[m].spec.dwell
+        for r in (r for r in study.runs if r.payload == m and r.result is not None):
+            e = np.linalg.norm(r.result["error"][:, 0, :3], axis=1) * 1e3
+            for row, end in enumerate(("place", "pick")):
+                a = next((a for a in r.arrivals if a.end == end), None)
+                if a is None:
+                    continue
+                k = (r.result.t >= a.t - 0.05) & (r.result.t <= a.t + d + 0.05)
+                axs[row, c].semilogy((r.result.t[k] - a.t) * 1e3, np.maximum(e[k], 1e-6),
+                                     color=_color(r.controller), lw=0.9, label=r.controller)
+        for row, end in enumerate(("place", "pick")):
+            ax = axs[row, c]
+            ax.axvspan(0.0, d * 1e3, color=hex_color(CYCLE_COLORS["dwell"]), lw=0)
+            ax.axhline(band * 1e3, color=hex_color(CYCLE_COLORS["band"]), ls="--", lw=0.8)
+            ax.set_title(f"{end}, {m:g} kg", fontsize=9)
+            ax.set_xlabel("t from arrival (ms)")
+            ax.grid(alpha=0.3, which="both")
+    for row in (0, 1):
+        axs[row, 0].set_ylabel("|e_xyz| (mm)")
+    axs[0, 0].legend(fontsize=8)
+    fig.suptitle("error around each end (grey: the dwell; green: 0.1 mm)")
+    return fig
+
+
+__all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "cycle_errors_figure",
+           "cycle_forces_figure", "cycle_timing_figure", "draw_errors",
            "draw_forces", "draw_path", "encode_png", "errors_figure", "figure", "forces_figure",
            "legend_entries", "map_figure", "path_figure", "png", "save", "side_planes",
            "sweep_figure", "with_legend"]

@@ -78,6 +78,19 @@ class CyclePlan:
         tc = np.mod(np.asarray(t, dtype=float), self.cycle_time)
         return np.where(tc < self.place_time - 1e-12, self.payload, 0.0)
 
+    def _pieces(self, t: Array):  # noqa: ANN202
+        """(piece, mask, s, sd, sdd, s before it on its leg) of every piece moving at t."""
+        tc = np.mod(np.asarray(t, dtype=float), self.cycle_time)
+        starts = self.phase_starts()
+        for leg, t0 in ((self.out, starts[1]), (self.back, starts[3])):
+            s_before = 0.0
+            for piece in leg:
+                t1 = t0 + piece.law.duration
+                m = (tc >= t0) & (tc < t1)
+                if m.any():
+                    yield (piece, m, *piece.law.sample(tc[m] - t0), s_before)
+                t0, s_before = t1, s_before + piece.path.length
+
     def sample(self, t: Array) -> tuple[Array, Array, Array]:
         """X, Xdot, Xddot (n, 4) at times t (n,) (s), the cycle repeated."""
         t = np.asarray(t, dtype=float)
@@ -86,18 +99,24 @@ class CyclePlan:
         Xd, Xdd = np.zeros((t.size, 4)), np.zeros((t.size, 4))
         starts = self.phase_starts()
         X[(tc >= starts[2]) & (tc < starts[3])] = self.spec.place
-        for leg, t0 in ((self.out, starts[1]), (self.back, starts[3])):
-            for piece in leg:
-                t1 = t0 + piece.law.duration
-                m = (tc >= t0) & (tc < t1)
-                if m.any():
-                    s, sd, sdd = piece.law.sample(tc[m] - t0)
-                    Xs, Xss = piece.path(s, 1), piece.path(s, 2)
-                    X[m] = piece.path(s)
-                    Xd[m] = Xs * sd[:, None]
-                    Xdd[m] = Xs * sdd[:, None] + Xss * (sd**2)[:, None]
-                t0 = t1
+        for piece, m, s, sd, sdd, _ in self._pieces(t):
+            Xs, Xss = piece.path(s, 1), piece.path(s, 2)
+            X[m] = piece.path(s)
+            Xd[m] = Xs * sd[:, None]
+            Xdd[m] = Xs * sdd[:, None] + Xss * (sd**2)[:, None]
         return X, Xd, Xdd
+
+    def timing(self, t: Array) -> tuple[Array, Array, Array]:
+        """The time scaling at times t (n,): s along the current leg (m), sd (m/s), sdd
+        (m/s^2); 0 speed and acceleration in the dwells."""
+        t = np.asarray(t, dtype=float)
+        s_out, sd_out, sdd_out = np.zeros(t.size), np.zeros(t.size), np.zeros(t.size)
+        tc = np.mod(t, self.cycle_time)
+        starts = self.phase_starts()
+        s_out[(tc >= starts[2]) & (tc < starts[3])] = sum(p.path.length for p in self.out)
+        for _, m, s, sd, sdd, before in self._pieces(t):
+            s_out[m], sd_out[m], sdd_out[m] = before + s, sd, sdd
+        return s_out, sd_out, sdd_out
 
     def forces(self, t: Array) -> Array:
         """Planned actuator forces (n, 4) at times t (N): inverse dynamics at the mass
@@ -161,8 +180,9 @@ def _where_bound(checks: list) -> str:
     words = []
     for name, m in (("forces", f), ("speed", v)):
         if m.any():
-            dz = (X[m, 2] - z0) * 1e3
-            words.append(f"{name} at {dz.min():.0f}-{dz.max():.0f} mm up")
+            lo, hi = (X[m, 2].min() - z0) * 1e3, (X[m, 2].max() - z0) * 1e3
+            span = f"{lo:.0f}" if round(lo) == round(hi) else f"{lo:.0f}-{hi:.0f}"
+            words.append(f"{name} at {span} mm up")
     return f" ({', '.join(words)})" if words else ""
 
 

@@ -1,0 +1,186 @@
+"""The pick-and-place study: the time-optimal cycle at each payload, tracked by each
+controller, measured as industry measures it (``python -m puu2r_viz cycle``).
+
+Per payload the cycle is planned at the mass carried (``cycle.plan_cycle``); each
+controller (default gains unless given, nominal model without payload) tracks it on the
+plant that picks the payload at the pick and leaves it at the place. Start at rest at the
+pick (no initial offset). Per run, at every arrival (place, then pick): the position
+error on arrival and at the end of the dwell, the time to settle inside ``SETTLE_BAND``;
+over the run: the largest position (and alpha) error and the chattering index
+(``metrics``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import Gains, make_controller
+from ..cycle import CyclePlan, CycleSpec, PlanLimits, plan_cycle
+from ..metrics import metrics
+from ..model import MechanismParams
+from ..sim import DisturbanceConfig, PickPlaceCycle, PlantConfig, RunResult, SimConfig, Simulator
+
+SETTLE_BAND = 1e-4
+"""Settled: the position error stays inside this (m) until the end of the dwell."""
+
+VARIANT_WINDOWS = (0.01, 0.02)
+"""Smoothing windows (s) whose cycle times a study reports beside the time-optimal one."""
+
+INDUSTRY = (("Par4 prototype (Pierrot et al.)", "", 0.28),
+            ("Adept Quattro s650 (datasheet)", "0.1", 0.26),
+            ("ABB IRB 360-1/1130 (datasheet)", "0.1", 0.30),
+            ("ABB IRB 360-1/1130 (datasheet)", "1", 0.353))
+"""Published cycle times (s) of the 25/305/25 mm cycle: robot, payload (kg), time; the
+figures of issue 18, from the manufacturers' datasheets and Pierrot et al. (Par4)."""
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """One arrival at an end of the cycle.
+
+    Attributes:
+        end: 'place' or 'pick'. t: arrival time (s). error_mm: position error on arrival;
+        after_dwell_mm: at the end of the dwell. settle_ms: time from arrival until the
+        error stays inside ``SETTLE_BAND`` (inf: not within the dwell).
+    """
+
+    end: str
+    t: float
+    error_mm: float
+    after_dwell_mm: float
+    settle_ms: float
+
+
+@dataclass
+class CycleRun:
+    """One controller on one payload's cycle: its arrivals and whole-run figures."""
+
+    payload: float
+    controller: str
+    arrivals: list[Arrival]
+    max_error_mm: float
+    max_alpha_mrad: float
+    chattering_N: float
+    stopped: str = ""
+    result: RunResult | None = field(default=None, repr=False)
+
+
+def arrivals(result: RunResult, traj: PickPlaceCycle) -> list[Arrival]:
+    """The figures of every arrival of ``traj`` in ``result`` (scenario 0)."""
+    t = result.t
+    e = np.linalg.norm(result["error"][:, 0, :3], axis=1)
+    out = []
+    for end, ta, td in traj.arrivals():
+        ka = int(np.searchsorted(t, ta - 1e-9))
+        kd = min(int(np.searchsorted(t, td - 1e-9)), len(t) - 1)
+        if ka >= len(t):
+            break
+        win = e[ka:kd + 1]
+        outside = np.flatnonzero(win >= SETTLE_BAND)
+        if outside.size == 0:
+            settle = 0.0
+        elif outside[-1] == len(win) - 1:
+            settle = math.inf
+        else:
+            settle = (t[ka + outside[-1] + 1] - ta) * 1e3
+        out.append(Arrival(end, float(ta), float(e[ka] * 1e3), float(e[kd] * 1e3),
+                           float(max(settle, 0.0))))
+    return out
+
+
+def run_cycle(plan: CyclePlan, controller: str, gains: Gains | None = None, cycles: int = 1,
+              plant: PlantConfig = PlantConfig(),  # noqa: B008 (frozen)
+              disturbance: DisturbanceConfig = DisturbanceConfig()  # noqa: B008
+              ) -> CycleRun:
+    """Track ``plan`` with ``controller``; the plant picks and places the plan's payload."""
+    traj = PickPlaceCycle(plan, cycles=cycles)
+    ctrl = make_controller(controller, plan.params, gains)
+    sim = Simulator(plan.params, ctrl, traj, plant, disturbance,
+                    SimConfig(dt=plan.limits.dt, initial_offset=(0.0, 0.0, 0.0, 0.0)))
+    res = sim.run()
+    err, tau = res["error"][:, 0], res["tau"][:, 0]
+    m = metrics(res.t, err, tau)
+    stop = res.stops[0]
+    return CycleRun(plan.payload, controller, arrivals(res, traj),
+                    float(np.linalg.norm(err[:, :3], axis=1).max() * 1e3),
+                    float(np.abs(err[:, 3]).max() * 1e3), m.chattering_N,
+                    "" if stop is None else stop.message, res)
+
+
+@dataclass
+class CycleStudy:
+    """Plans per payload and runs per (payload, controller) (``cycle_study``)."""
+
+    plans: dict[float, CyclePlan]
+    runs: list[CycleRun]
+    variants: dict[float, dict[float, float]] = field(default_factory=dict)
+    """Smoothing window (s) -> payload (kg) -> cycle time (s): what smoothing costs."""
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One row per run: the plan's figures, the first place and pick arrivals, the run's."""
+        rows = []
+        for r in self.runs:
+            row: dict[str, Any] = {"controller": r.controller}
+            summary = self.plans[r.payload].summary()
+            row.update({k: v for k, v in summary.items() if k != "binds"})
+            for a in _first_arrivals(r):
+                row.update({f"{a.end}_error_mm": a.error_mm,
+                            f"{a.end}_after_dwell_mm": a.after_dwell_mm,
+                            f"{a.end}_settle_ms": a.settle_ms})
+            row.update(max_error_mm=r.max_error_mm, max_alpha_mrad=r.max_alpha_mrad,
+                       chattering_N=r.chattering_N, stopped=r.stopped)
+            rows.append(row)
+        return rows
+
+    def write(self, out: str | Path, figures: bool = True) -> list[Path]:
+        """cycle.csv, cycle.md and (with ``figures``) cycle_timing.png, cycle_forces.png,
+        cycle_errors.png in folder ``out``; returns the paths."""
+        from ._pickplace_report import write_report
+        return write_report(self, Path(out), figures)
+
+
+def _first_arrivals(r: CycleRun) -> list[Arrival]:
+    seen, out = set(), []
+    for a in r.arrivals:
+        if a.end not in seen:
+            seen.add(a.end)
+            out.append(a)
+    return out
+
+
+def cycle_study(payloads: Sequence[float], controllers: Sequence[str],
+                params: MechanismParams | None = None,
+                spec: CycleSpec = CycleSpec(),  # noqa: B008 (frozen)
+                limits: PlanLimits = PlanLimits(),  # noqa: B008
+                gains: dict[str, Gains] | None = None, cycles: int = 1,
+                disturbance: DisturbanceConfig = DisturbanceConfig(),  # noqa: B008
+                progress: Callable[[str], None] | None = None) -> CycleStudy:
+    """Plan the cycle at each payload (kg) and run every controller on it.
+
+    Every plan is made (and a bad cycle refused, ValueError / WorkspaceError) before any
+    run starts."""
+    params = params or MechanismParams()
+    say = progress or (lambda msg: None)
+    plans = {}
+    for m in payloads:
+        plans[float(m)] = plan_cycle(params, spec, float(m), limits)
+        say(f"planned {m:g} kg: cycle {plans[float(m)].cycle_time * 1e3:.1f} ms")
+    variants: dict[float, dict[float, float]] = {}
+    for w in sorted({0.0, *VARIANT_WINDOWS, limits.smoothing}):
+        variants[w] = {m: (plans[m] if w == limits.smoothing else plan_cycle(
+            params, spec, m, dataclasses.replace(limits, smoothing=w))).cycle_time
+            for m in plans}
+    runs = []
+    for m, plan in plans.items():
+        for name in controllers:
+            runs.append(run_cycle(plan, name, (gains or {}).get(name), cycles,
+                                  disturbance=disturbance))
+            say(f"ran {name} at {m:g} kg")
+    return CycleStudy(plans, runs, variants)
