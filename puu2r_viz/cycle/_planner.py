@@ -64,7 +64,7 @@ class PlanLimits(Validated):
     max_cond: float = 20.0
     min_constraint: float = 0.02
     smoothing: float = 0.0
-    gridpoints: int = 300
+    gridpoints: int = 200
     dt: float = 1e-3
     max_iterations: int = 12
 
@@ -205,7 +205,7 @@ def plan_piece(params: MechanismParams, path: PathPiece, payload: float,
             cannot meet the limits (with the point and the limit).
     """
     carried = _with_payload(params, payload)
-    ss = np.union1d(np.linspace(0.0, path.length, limits.gridpoints + 1), path.knots)
+    ss = _gridpoints(path, limits.gridpoints)
     check_piece(carried, path, ss, limits)
     a, b, c, jq = _coefficients(carried, path, ss)
     reserve = limits.viscous * limits.max_slider_speed + limits.coulomb
@@ -265,6 +265,23 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
     raise ValueError(f"the smoothed law ({limits.smoothing * 1e3:.0f} ms) could not be kept "
                      f"within the limits (force x{chk.force_ratio.max():.3f}, speed "
                      f"x{chk.speed_ratio.max():.3f})")
+
+
+CURVED_WEIGHT = 0.1
+"""Gridpoints per segment of the path are in proportion to its length x (1 + this (m) x its
+largest |X''|): a 20 mm corner (|X''| about 37 1/m) gets 4.7 times the density of a line,
+where the forces change fastest."""
+
+
+def _gridpoints(path: PathPiece, n: int) -> Array:
+    """About n + 1 gridpoints over the piece, denser where it curves, its knots included."""
+    k = path.knots
+    curv = np.array([np.abs(path(np.linspace(a, b, 9), 2)).max() for a, b in zip(k[:-1], k[1:],
+                                                                                 strict=True)])
+    w = np.diff(k) * (1.0 + CURVED_WEIGHT * curv)
+    counts = np.maximum(2, np.round(n * w / w.sum())).astype(int)
+    return np.unique(np.concatenate([np.linspace(a, b, c + 1)
+                                     for a, b, c in zip(k[:-1], k[1:], counts, strict=True)]))
 
 
 def _on_grid(law: TimeLaw, dt: float) -> TimeLaw:

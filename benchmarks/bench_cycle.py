@@ -1,0 +1,49 @@
+"""Pick-and-place speed: planning one cycle (goal < 0.2 s) and the cycle study of 5 payloads
+x 3 controllers (goal < 30 s), after a warm-up (numba's compiled kernels and toppra loaded).
+
+Run: python benchmarks/bench_cycle.py   (prints the figures; they go into README)
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_model import machine  # noqa: E402
+
+from puu2r_viz.cycle import CycleSpec, PlanLimits, plan_cycle  # noqa: E402
+from puu2r_viz.experiments import cycle_study  # noqa: E402
+from puu2r_viz.model import MechanismParams  # noqa: E402
+
+
+def main() -> None:
+    P = MechanismParams()
+    t0 = time.perf_counter()
+    cycle_study([1.0], ["pid", "smc_bl", "aftsmco"], P)  # warm-up: imports, compiled kernels
+    print(f"{machine()}\nwarm-up (imports, kernels from numba's cache): "
+          f"{time.perf_counter() - t0:.2f} s")
+    for smoothing in (0.0, 0.01):
+        times, iters = [], []
+        for payload in (0.0, 0.1, 0.5, 1.0, 1.5, 2.0):
+            t0 = time.perf_counter()
+            plan = plan_cycle(P, CycleSpec(), payload, PlanLimits(smoothing=smoothing))
+            times.append(time.perf_counter() - t0)
+            iters.append(sum(p.iterations for p in plan.out + plan.back))
+        print(f"plan one cycle (smoothing {smoothing * 1e3:g} ms), 6 payloads: median "
+              f"{statistics.median(times):.3f} s, max {max(times):.3f} s (goal < 0.2 s); "
+              f"TOPP-RA solves per cycle {min(iters)}-{max(iters)}")
+    t0 = time.perf_counter()
+    study = cycle_study([0.0, 0.5, 1.0, 1.5, 2.0], ["pid", "smc_bl", "aftsmco"], P)
+    study_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    study.write("/tmp/puu2r_bench_cycle")
+    print(f"cycle study 5 payloads x 3 controllers (plans, smoothing variants, 15 runs): "
+          f"{study_s:.2f} s (goal < 30 s); writing csv, md, 3 figures {time.perf_counter() - t0:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
