@@ -6,9 +6,9 @@ from ..metrics import result_metrics as result_metrics
 from ._figures import write_figures as write_figures
 from ._pickplace import INDUSTRY as INDUSTRY
 from ._pickplace import Arrival as Arrival
-from ._pickplace import arrivals as arrivals
 from ._pickplace import CycleRun as CycleRun
 from ._pickplace import CycleStudy as CycleStudy
+from ._pickplace import arrivals as arrivals
 from ._pickplace import cycle_study as cycle_study
 from ._pickplace import run_cycle as run_cycle
 from ._reproduce import MAIN as MAIN
