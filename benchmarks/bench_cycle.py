@@ -41,8 +41,9 @@ def main() -> None:
     study_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     study.write("/tmp/puu2r_bench_cycle")
+    write_s = time.perf_counter() - t0
     print(f"cycle study 5 payloads x 3 controllers (plans, smoothing variants, 15 runs): "
-          f"{study_s:.2f} s (goal < 30 s); writing csv, md, 3 figures {time.perf_counter() - t0:.2f} s")
+          f"{study_s:.2f} s (goal < 30 s); writing csv, md, 3 figures {write_s:.2f} s")
 
 
 if __name__ == "__main__":
