@@ -72,7 +72,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             raise ConfigError("--budget and --dask go with --tuned")
         summary = reproduce(args.out, cfg, duration_scale=args.duration_scale,
                             sweeps=not args.no_sweeps, figures=not args.no_figures,
-                            progress=_progress(not args.quiet))
+                            progress=_progress(not args.quiet), cycle=not args.no_cycle)
     else:
         if args.budget is None:
             raise ConfigError("--tuned needs --budget N (evaluations per family)")
@@ -92,6 +92,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     print(Path(args.out, "table4.md").read_text())
     for claim, value in summary["claims"].items():
         print(f"- {claim}: {value}")
+    if "pick_and_place" in summary:
+        print(f"- pick and place: {summary['pick_and_place']['verdict']}")
     if args.tuned:
         print(Path(args.out, "table4_tuned.md").read_text())
         for claim, value in summary["tuned_claims"].items():
@@ -404,6 +406,8 @@ def _add_reproduce(sub: Any) -> None:
                    help="shorten every run by this factor (smoke tests); default 1")
     r.add_argument("--no-sweeps", action="store_true", help="skip payload / noise sweeps")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--no-cycle", action="store_true",
+                   help="skip the pick-and-place section (pick_and_place/cycle.md)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--tuned", action="store_true",
                    help="also tune pid, smc (sign and boundary layer), aftsmco at one budget: "

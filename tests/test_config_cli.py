@@ -132,8 +132,12 @@ def test_reproduce_smoke(tmp_path):
     assert {"pid", "smc", "aftsmco", "smc_robust", "smc_bl", "ctc", "tsm", "tsmo"} <= names
     assert {r["experiment"] for r in rows} == {"experiment1", "experiment2"}
     for f in ("table4.md", "table4_ideal.csv", "sweep.csv", "settings.json",
-              "fig_experiment1_xy.png", "fig_experiment2_forces.png"):
+              "fig_experiment1_xy.png", "fig_experiment2_forces.png",
+              "pick_and_place/cycle.md", "pick_and_place/cycle_errors.png"):
         assert (out / f).stat().st_size > 100, f
+    cyc = list(csv.DictReader(open(out / "pick_and_place" / "cycle.csv")))
+    assert {(r["payload_kg"], r["controller"]) for r in cyc} == {
+        (m, c) for m in ("0.1", "1", "2") for c in ("pid", "smc_bl", "aftsmco")}
     s = json.loads((out / "settings.json").read_text())
     assert s["config"]["plant"]["payload"] == 1.0 and len(s["variants"]) == 8
 

@@ -184,3 +184,22 @@ def cycle_study(payloads: Sequence[float], controllers: Sequence[str],
                                   disturbance=disturbance))
             say(f"ran {name} at {m:g} kg")
     return CycleStudy(plans, runs, variants)
+
+
+REPRODUCE_PAYLOADS = (0.1, 1.0, 2.0)
+"""Payloads (kg) of ``reproduce``'s pick-and-place section (the field quotes 0.1 and 1 kg)."""
+
+REPRODUCE_CONTROLLERS = ("pid", "smc_bl", "aftsmco")
+"""Controllers of that section: PID, the best surviving SMC variant, the paper's."""
+
+
+def reproduce_cycle(out: Path, mechanism: MechanismParams, figures: bool = True,
+                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """``reproduce``'s pick-and-place section: the time-optimal cycle at 0.1, 1 and 2 kg
+    with default gains, written to ``out`` (cycle.csv, cycle.md, figures); returns the
+    cycle times and the verdict."""
+    from ._pickplace_report import verdict
+    study = cycle_study(REPRODUCE_PAYLOADS, REPRODUCE_CONTROLLERS, mechanism, progress=progress)
+    study.write(out, figures)
+    return {"cycle_time_s": {f"{m:g} kg": p.cycle_time for m, p in study.plans.items()},
+            "verdict": verdict(study)}

@@ -108,8 +108,10 @@ def _fmt(v: Any, digits: int) -> str:
 
 def reproduce(out: str | Path, config: Config | None = None, duration_scale: float = 1.0,
               sweeps: bool = True, figures: bool = True,
-              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Run the paper's experiments and write table4.csv/.md, figures and settings.json.
+              progress: Callable[[str], None] | None = None,
+              cycle: bool = True) -> dict[str, Any]:
+    """Run the paper's experiments and write table4.csv/.md, figures and settings.json;
+    with ``cycle`` the pick-and-place section in ``out/pick_and_place`` (``reproduce_cycle``).
 
     Args:
         out: output folder (created).
@@ -149,11 +151,15 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
         write_figures(out, results, MAIN + ("smc_robust",))
     summary = {"claims": check_claims(rows), "rows": rows, "ideal_rows": ideal_rows,
                "sweep_rows": sweep_rows, "sweep_claims": sweep_claims(sweep_rows)}
+    if cycle:
+        from ._pickplace import reproduce_cycle
+        summary["pick_and_place"] = reproduce_cycle(out / "pick_and_place", cfg.mechanism,
+                                                    figures, say)
     settings = {"config": cfg.to_dict(), "duration_scale": duration_scale,
                 "variants": [{"name": v.name, "controller": v.controller,
                               "gains": v.gains.to_dict()} for v in variants],
                 "ideal_case": {"plant": ideal_plant.to_dict(), "disturbance": no_dist.to_dict()},
-                "sweeps": sweeps}
+                "sweeps": sweeps, "pick_and_place": cycle}
     (out / "settings.json").write_text(json.dumps(settings, indent=2))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary
