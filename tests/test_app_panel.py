@@ -162,6 +162,17 @@ def test_trajectory_dropdown_and_target(app) -> None:
     assert not p["run"].gizmo.visible
 
 
+def test_the_cycle_in_the_menu_shows_its_planned_cycle_time(app) -> None:
+    p, r = app.panel, app.runner
+    p["run"].trajectory.value = TRAJECTORIES["pick_and_place_cycle"]
+    assert r.trajectory_name == "pick_and_place_cycle"
+    ms = r.trajectory.plan.cycle_time * 1e3
+    assert wait_for(lambda: f"Planned cycle {ms:.0f} ms" in p["run"].traj_info.content)
+    assert wait_for(lambda: r.snapshot().t > 0.05)
+    p["run"].trajectory.value = TRAJECTORIES["experiment1"]
+    assert wait_for(lambda: p["run"].traj_info.content == "")
+
+
 def test_compare_mode_draws_ghosts(app) -> None:
     p, r = app.panel, app.runner
     _select_controller(p, "aftsmco")

@@ -59,6 +59,13 @@ class PickPlaceCycle(Trajectory):
         X, Xd, Xdd = self.plan.sample(self._clamped(np.array([t])))
         return X[0], Xd[0], Xdd[0]
 
+    def info(self) -> str:
+        s = self.plan.summary()
+        return (f"Planned cycle {s['cycle_time_s'] * 1e3:.0f} ms ({s['cycles_per_min']:.0f} "
+                f"cycles/min) carrying {self.plan.payload:g} kg (on top of the plant's "
+                f"payload); peak {s['peak_acc_m_s2']:.0f} m/s^2 ({s['peak_acc_g']:.1f} g), "
+                f"|tau| <= {s['force_budget_N']:.0f} N (margin {self.plan.limits.margin:g}).")
+
     def carried_mass(self, t: Array) -> Array:
         return self.plan.carried(self._clamped(t))
 

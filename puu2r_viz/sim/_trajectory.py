@@ -39,6 +39,10 @@ class Trajectory:
         an endless one says where its motion is (default: none, (0, 0))."""
         return (0.0, self.duration) if math.isfinite(self.duration) else (0.0, 0.0)
 
+    def info(self) -> str:
+        """A line for people about this reference (the app shows it under its menu); ''."""
+        return ""
+
     def carried_mass(self, t: Array) -> Array | None:
         """The payload (kg) the reference picks and places, at times t (n,), added to the
         plant's; None (the default): the plant's payload is fixed."""

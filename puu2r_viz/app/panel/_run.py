@@ -45,8 +45,9 @@ def figures_md(snap: Snapshot) -> str:
 
 
 class RunTab(Component):
-    """Attributes: run_buttons, speed, loop, compare, trajectory, target_hint, gizmo (the
-    scene's target), figures (markdown), err_plot, cmp_plot (compare mode only)."""
+    """Attributes: run_buttons, speed, loop, compare, trajectory, target_hint, traj_info
+    (the reference's ``info()``, e.g. the planned cycle time), gizmo (the scene's target),
+    figures (markdown), err_plot, cmp_plot (compare mode only)."""
 
     name = "run"
     title = "Run"
@@ -84,6 +85,8 @@ class RunTab(Component):
                 "Drag the gizmo (arrows: move, ring: turn about Z); on release the "
                 "platform moves there on a smooth path. Unreachable targets are refused.",
                 visible=r.trajectory_name == "target")
+            self.traj_info = gui.add_markdown("")
+            self._info_of: object = None
         with gui.add_folder("Figures"):
             self.figures = gui.add_markdown("")
         self.err_plot = LivePlot(gui, "Tracking error (mm, alpha mrad)",
@@ -213,6 +216,10 @@ class RunTab(Component):
         self.cmp_plot, self._cmp_names = plot, order
 
     def refresh(self, snap: Snapshot) -> None:
+        traj = self.runner.trajectory
+        if traj is not self._info_of:  # e.g. the planned cycle time of the cycle
+            self._info_of = traj
+            self.traj_info.content = traj.info()
         text = figures_md(snap)
         if text != self._last_figures:
             self.figures.content = text
