@@ -333,7 +333,14 @@ def _cmd_cycle(args: argparse.Namespace) -> int:
     from .studies import parse_grid
 
     cfg = load_config(args.config) if args.config else Config()
-    payloads = parse_grid(args.payload, "--payload")
+    if "," in args.payload:
+        try:
+            payloads = [float(v) for v in args.payload.split(",")]
+        except ValueError:
+            raise ConfigError(f"--payload: expected numbers in A,B,C, got {args.payload!r}") \
+                from None
+    else:
+        payloads = parse_grid(args.payload, "--payload")
     names = [n.strip() for n in args.controller.split(",") if n.strip()]
     for n in names:
         if n not in PRESETS:
@@ -357,7 +364,8 @@ def _cmd_cycle(args: argparse.Namespace) -> int:
 def _add_cycle(sub: Any) -> None:
     c = sub.add_parser("cycle", help="the time-optimal pick-and-place cycle (25/305/25 mm) per "
                        "payload, tracked by each controller: cycle.csv/.md, figures")
-    c.add_argument("--payload", default="0:2:5", help="START:STOP:COUNT in kg (0:2:5)")
+    c.add_argument("--payload", default="0:2:5",
+                   help="START:STOP:COUNT or A,B,C in kg (0:2:5)")
     c.add_argument("--controller", default="pid,smc_bl,aftsmco",
                    help="NAME[,NAME...] controller ids or presets (pid,smc_bl,aftsmco)")
     c.add_argument("--out", required=True, help="output folder")

@@ -68,6 +68,8 @@ class CycleRun:
     max_error_mm: float
     max_alpha_mrad: float
     chattering_N: float
+    saturated_pct: float = 0.0
+    """Share of the control steps with some actuator at its force limit (%)."""
     stopped: str = ""
     result: RunResult | None = field(default=None, repr=False)
 
@@ -111,6 +113,7 @@ def run_cycle(plan: CyclePlan, controller: str, gains: Gains | None = None, cycl
     return CycleRun(plan.payload, controller, arrivals(res, traj),
                     float(np.linalg.norm(err[:, :3], axis=1).max() * 1e3),
                     float(np.abs(err[:, 3]).max() * 1e3), m.chattering_N,
+                    float(res["saturated"][:, 0].any(axis=1).mean() * 100),
                     "" if stop is None else stop.message, res)
 
 
@@ -135,7 +138,8 @@ class CycleStudy:
                             f"{a.end}_after_dwell_mm": a.after_dwell_mm,
                             f"{a.end}_settle_ms": a.settle_ms})
             row.update(max_error_mm=r.max_error_mm, max_alpha_mrad=r.max_alpha_mrad,
-                       chattering_N=r.chattering_N, stopped=r.stopped)
+                       chattering_N=r.chattering_N, saturated_pct=r.saturated_pct,
+                       stopped=r.stopped)
             rows.append(row)
         return rows
 

@@ -17,7 +17,8 @@ CSV_COLUMNS = ("payload_kg", "controller", "cycle_time_s", "cycles_per_min", "ou
                "peak_tau_4_N", "peak_slider_speed_m_s", "out_force_bound", "out_speed_bound",
                "back_force_bound", "back_speed_bound", "place_error_mm",
                "place_after_dwell_mm", "place_settle_ms", "pick_error_mm", "pick_after_dwell_mm",
-               "pick_settle_ms", "max_error_mm", "max_alpha_mrad", "chattering_N", "stopped")
+               "pick_settle_ms", "max_error_mm", "max_alpha_mrad", "chattering_N", "saturated_pct",
+               "stopped")
 
 
 def _ms(v: float) -> str:
@@ -84,15 +85,16 @@ def _run_lines(study: CycleStudy) -> list[str]:
              "controllers)", "",
              "| payload (kg) | controller | place: arrival (mm) | after dwell (mm) | settle "
              "(ms) | pick: arrival (mm) | after dwell (mm) | settle (ms) | max path error "
-             "(mm) | max alpha error (mrad) | chattering (N/step) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "(mm) | max alpha error (mrad) | chattering (N/step) | saturated (% of steps) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in study.rows():
         lines.append(
             f"| {r['payload_kg']:g} | {r['controller']} | {r['place_error_mm']:.3f} | "
             f"{r['place_after_dwell_mm']:.3f} | {_ms(r['place_settle_ms'])} | "
             f"{r['pick_error_mm']:.3f} | {r['pick_after_dwell_mm']:.3f} | "
             f"{_ms(r['pick_settle_ms'])} | {r['max_error_mm']:.3f} | "
-            f"{r['max_alpha_mrad']:.2f} | {r['chattering_N']:.3f} |"
+            f"{r['max_alpha_mrad']:.2f} | {r['chattering_N']:.3f} | "
+            f"{r['saturated_pct']:.1f} |"
             + (f" stopped: {r['stopped']}" if r["stopped"] else ""))
     return lines
 
