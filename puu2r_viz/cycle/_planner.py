@@ -297,8 +297,10 @@ def _shrink(factor: Array, ss: Array, lo: Array, hi: Array, ratio: Array) -> Non
     depends on (its s range widened to the enclosing gridpoints)."""
     i0 = np.clip(np.searchsorted(ss, lo, side="right") - 2, 0, len(ss) - 1)
     i1 = np.clip(np.searchsorted(ss, hi, side="left") + 1, 0, len(ss) - 1)
-    for a, b, r in zip(i0, i1, ratio, strict=True):
-        factor[a:b + 1] = np.minimum(factor[a:b + 1], factor[a:b + 1] * 0.99 / r)
+    new = factor.copy()
+    for a, b, r in zip(i0, i1, ratio, strict=True):  # each from the old factor: no compounding
+        new[a:b + 1] = np.minimum(new[a:b + 1], factor[a:b + 1] * 0.99 / r)
+    factor[:] = new
 
 
 def _check_static(params: MechanismParams, path: PathPiece, ss: Array, c: Array,
