@@ -27,8 +27,8 @@ SPECS = [CycleSpec(), CycleSpec(heading=0.0), CycleSpec(turn=math.pi / 2),
 
 
 @cache
-def _plan(payload: float = 1.0, smoothing: float = 0.0):
-    return plan_cycle(P, CycleSpec(), payload, PlanLimits(smoothing=smoothing))
+def _plan(payload: float = 1.0, smoothing: float = 0.0, turn: float = 0.0):
+    return plan_cycle(P, CycleSpec(turn=turn), payload, PlanLimits(smoothing=smoothing))
 
 
 @pytest.mark.parametrize("spec", SPECS)
@@ -73,10 +73,12 @@ def _within_limits(plan, dt: float = 1e-3) -> tuple[float, float]:
             np.abs(qd).max() / plan.limits.max_slider_speed)
 
 
-@pytest.mark.parametrize("payload,smoothing", [(0.1, 0.0), (1.0, 0.0), (2.0, 0.0), (1.0, 0.02)])
-def test_recomputed_forces_and_speeds_stay_within_the_limits(payload: float,
-                                                             smoothing: float) -> None:
-    plan = _plan(payload, smoothing)
+@pytest.mark.parametrize("payload,smoothing,turn", [
+    (0.1, 0.0, 0.0), (1.0, 0.0, 0.0), (2.0, 0.0, 0.0), (1.0, 0.02, 0.0), (1.0, 0.0, math.pi / 2),
+    (2.0, 0.01, math.pi / 2)])
+def test_recomputed_forces_and_speeds_stay_within_the_limits(payload: float, smoothing: float,
+                                                             turn: float) -> None:
+    plan = _plan(payload, smoothing, turn)
     f, v = _within_limits(plan)
     assert f <= 1.0 + 1e-9 and v <= 1.0 + 1e-9, (f, v)
     assert max(f, v) > 0.95  # and the timing uses them: it is not merely slow
