@@ -200,3 +200,36 @@ def test_the_cycle_is_a_registered_reference() -> None:
     assert isinstance(traj, PickPlaceCycle) and math.isfinite(traj.duration)
     X0 = traj.sample(0.0)[0]
     np.testing.assert_allclose(X0, CycleSpec().pick)
+
+
+def test_friction_is_reserved_and_checked() -> None:
+    """With rail friction the sampled forces plus the friction at the sampled slider speeds
+    stay within the budget, and the cycle is slower than without."""
+    lim = PlanLimits(viscous=5.0, coulomb=3.0)
+    plan = plan_cycle(P, CycleSpec(), 1.0, lim)
+    t = np.arange(0.0, plan.cycle_time, 1e-3)
+    X, Xd, Xdd = plan.sample(t)
+    m = plan.carried(t)
+    tau = np.empty_like(X)
+    for mass in np.unique(m):
+        k = m == mass
+        tau[k] = inverse_dynamics(dataclasses.replace(P, payload=float(mass)), X[k], Xd[k], Xdd[k])
+    qd = joint_velocity(P, X, Xd)
+    total = tau + 5.0 * qd + 3.0 * np.tanh(qd / 1e-3)
+    assert np.abs(total).max() <= P.force_limit * lim.margin + 1e-9
+    assert plan.cycle_time > _plan(1.0).cycle_time
+
+
+def test_compiled_loop_and_python_path_carry_the_payload_alike() -> None:
+    traj = PickPlaceCycle(_plan(2.0), cycles=1)
+    cfg = SimConfig(initial_offset=(0.0, 0.0, 0.0, 0.0))
+    runs = []
+    for python in (False, True):
+        ctrl = make_controller("pid", P)
+        if python:
+            ctrl.step = ctrl.step  # an instance attribute: forced onto the Python path
+        sim = Simulator(P, ctrl, traj, PlantConfig(), config=cfg)
+        assert sim.compiled is not python
+        runs.append(sim.run())
+    for key in ("X", "Xdot", "tau"):
+        np.testing.assert_allclose(runs[0][key], runs[1][key], rtol=0, atol=1e-9, err_msg=key)
