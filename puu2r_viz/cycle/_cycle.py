@@ -30,7 +30,7 @@ PHASES = ("pick dwell", "out", "place dwell", "back")
 """The phases of one cycle, in order."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class CyclePlan:
     """Both legs of a cycle planned (``plan_cycle``).
 

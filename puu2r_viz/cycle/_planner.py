@@ -79,7 +79,7 @@ class PlanLimits(Validated):
             raise ValueError(f"gridpoints: must be in [20, 20000], got {self.gridpoints!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class PieceCheck:
     """The sampled check of a planned piece.
 
@@ -103,7 +103,7 @@ class PieceCheck:
     speed_ratio: Array
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PiecePlan:
     """One path piece with its time law, its check and the plans it took."""
 

@@ -25,7 +25,7 @@ DEFAULT_PAYLOAD = 1.0
 """Payload (kg) of the registered ``pick_and_place_cycle`` (the IRB 360's rated 1 kg)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds a plan: compared by identity
 class PickPlaceCycle(Trajectory):
     """``cycles`` repetitions of a planned cycle plus the final pick dwell (0: endless).
 
