@@ -222,7 +222,13 @@ def plan_piece(params: MechanismParams, path: PathPiece, payload: float,
             raise ValueError(f"no timing meets the limits at payload {payload:g} kg "
                              f"(force budget {budget:.1f} N per actuator, margin "
                              f"{limits.margin:g}): TOPP-RA found the path uncontrollable")
-        law = _on_grid(TimeLaw.from_grid(ss, sd), limits.dt)
+        law = TimeLaw.from_grid(ss, sd)
+        if not law.duration <= MAX_PIECE_TIME:  # a stop inside the piece: no timing
+            k = int(np.argmin(sd[1:-1])) + 1
+            raise ValueError(f"no timing meets the limits at payload {payload:g} kg: the path "
+                             f"speed drops to {sd[k]:.2g} m/s at X = "
+                             f"{np.round(path(ss[k]), 4).tolist()}")
+        law = _on_grid(law, limits.dt)
         chk = sample_piece(carried, path, law, raw)
         bad_f, bad_v = chk.force_ratio > 1.0, chk.speed_ratio > 1.0
         if not (bad_f.any() or bad_v.any()):
@@ -266,6 +272,9 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
                      f"within the limits (force x{chk.force_ratio.max():.3f}, speed "
                      f"x{chk.speed_ratio.max():.3f})")
 
+
+MAX_PIECE_TIME = 60.0
+"""Longest time (s) a planned piece may take; a longer one stops inside (refused)."""
 
 CURVED_WEIGHT = 0.1
 """Gridpoints per segment of the path are in proportion to its length x (1 + this (m) x its
