@@ -185,6 +185,8 @@ def test_the_smoothed_variant_costs_time_and_bounds_the_jerk() -> None:
 def test_bad_cycles_are_refused_before_anything_runs() -> None:
     with pytest.raises(WorkspaceError, match="leaves the workspace at x="):
         plan_cycle(P, CycleSpec(length=0.6), 0.0)
+    with pytest.raises(WorkspaceError, match=r"singularity at .*y=0.1525, z=-0.4190 m.*cond\(J\)"):
+        plan_cycle(P, CycleSpec(z_work=-0.419), 0.0)  # 0.5 mm above the arms' reach
     with pytest.raises(WorkspaceError, match=r"cond\(J\)"):
         plan_cycle(P, CycleSpec(), 0.0, PlanLimits(max_cond=1.2))
     with pytest.raises(ValueError, match="margin: 0.05 x 150 N is too small for a payload of 2"):
