@@ -7,6 +7,7 @@ chain where it would leave.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -267,7 +268,9 @@ register_trajectory("pick_and_place", "Pick and place (loop)", lambda p: pick_an
 register_trajectory("hold", "Hold the current pose", lambda p: Hold(pose=p.home))
 
 
+@functools.lru_cache(maxsize=8)
 def _cycle(params: MechanismParams) -> Trajectory:
+    """The registered cycle, planned once per mechanism (it is immutable: shared)."""
     from ._cycle import pick_place_cycle  # TOPP-RA loads when a cycle is planned
     return pick_place_cycle(params)
 
