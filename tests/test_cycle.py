@@ -204,10 +204,11 @@ def test_the_cycle_is_a_registered_reference() -> None:
     np.testing.assert_allclose(X0, CycleSpec().pick)
 
 
-def test_friction_is_reserved_and_checked() -> None:
+@pytest.mark.parametrize("smoothing", [0.0, 0.01])
+def test_friction_is_reserved_and_checked(smoothing: float) -> None:
     """With rail friction the sampled forces plus the friction at the sampled slider speeds
     stay within the budget, and the cycle is slower than without."""
-    lim = PlanLimits(viscous=5.0, coulomb=3.0)
+    lim = PlanLimits(viscous=5.0, coulomb=3.0, smoothing=smoothing)
     plan = plan_cycle(P, CycleSpec(), 1.0, lim)
     t = np.arange(0.0, plan.cycle_time, 1e-3)
     X, Xd, Xdd = plan.sample(t)
@@ -219,7 +220,7 @@ def test_friction_is_reserved_and_checked() -> None:
     qd = joint_velocity(P, X, Xd)
     total = tau + 5.0 * qd + 3.0 * np.tanh(qd / 1e-3)
     assert np.abs(total).max() <= P.force_limit * lim.margin + 1e-9
-    assert plan.cycle_time > _plan(1.0).cycle_time
+    assert plan.cycle_time > _plan(1.0, smoothing).cycle_time
 
 
 def test_compiled_loop_and_python_path_carry_the_payload_alike() -> None:

@@ -258,8 +258,9 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
         smooth = dataclasses.replace(law, window=limits.smoothing)
         chk = sample_piece(params, path, smooth, limits)
         static = inverse_dynamics(params, chk.X, np.zeros_like(chk.X), np.zeros_like(chk.X))
-        dyn = chk.tau - static - limits.viscous * chk.qdot
-        fixed = np.abs(static) + np.abs(chk.tau - static - dyn)
+        friction = limits.viscous * chk.qdot + limits.coulomb * np.tanh(chk.qdot / 1e-3)
+        dyn = chk.tau - static - friction
+        fixed = np.abs(static) + np.abs(friction)
         room = np.where(dyn * static >= 0, budget - fixed, budget + fixed)
         k2 = np.max(np.abs(dyn) / np.maximum(room, 1e-9))
         k = max(1.0, float(np.sqrt(k2)) * 1.002, float(chk.speed_ratio.max()) * 1.002)
