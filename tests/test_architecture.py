@@ -92,6 +92,7 @@ def test_no_private_name_imported_across_packages():
 LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"validated", "tomlio", "colors", "metrics"}),
     frozenset({"model"}),
+    frozenset({"cycle"}),
     frozenset({""}),
     frozenset({"control"}),
     frozenset({"sim"}),

@@ -12,7 +12,6 @@ Protocol (see README "Reproducing the paper"):
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -33,6 +32,7 @@ from ..sim import (
     SimConfig,
     Simulator,
 )
+from ._tables import write_table
 
 TABLE_COLUMNS = ("experiment", "controller", "cost", "cost_after_1s", "rms_x_mm", "rms_y_mm",
                  "rms_z_mm", "rms_alpha_mrad", "max_pos_error_mm", "max_pos_error_after_1s_mm",
@@ -84,39 +84,12 @@ def _row(experiment: str, name: str, m: Metrics) -> dict[str, Any]:
     return {"experiment": experiment, "controller": name, **m.as_dict()}
 
 
-def write_table(rows: Sequence[dict[str, Any]], path_csv: Path, path_md: Path | None = None,
-                columns: Sequence[str] = TABLE_COLUMNS) -> None:
-    """Write rows as CSV (full precision) and, optionally, a markdown table (rounded)."""
-    with open(path_csv, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(columns)
-        for r in rows:
-            w.writerow([_fmt(r[c], 9) for c in columns])
-    if path_md is not None:
-        lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
-        lines += ["| " + " | ".join(_fmt(r[c], 4) for c in columns) + " |" for r in rows]
-        notes = [f"- {r['experiment']} {r['controller']}"
-                 + (f" ({r['case']})" if "case" in r else "") + f": {r['stopped']}"
-                 for r in rows if r.get("stopped")]
-        notes += [f"- {r['experiment']} {r['controller']}: {r['infeasible']}"
-                  for r in rows if r.get("infeasible")]
-        if notes:
-            lines += ["", "Runs that stopped early (metrics cover the run until the stop) "
-                      "or have no feasible tuning:"]
-            lines += notes
-        path_md.write_text("\n".join(lines) + "\n")
-
-
-def _fmt(v: Any, digits: int) -> str:
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else f"{v:.{digits}g}"
-    return str(v)
-
-
 def reproduce(out: str | Path, config: Config | None = None, duration_scale: float = 1.0,
               sweeps: bool = True, figures: bool = True,
-              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Run the paper's experiments and write table4.csv/.md, figures and settings.json.
+              progress: Callable[[str], None] | None = None,
+              cycle: bool = True) -> dict[str, Any]:
+    """Run the paper's experiments and write table4.csv/.md, figures and settings.json;
+    with ``cycle`` the pick-and-place section in ``out/pick_and_place`` (``reproduce_cycle``).
 
     Args:
         out: output folder (created).
@@ -145,8 +118,8 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
                 r = run_variant(v, exp, plant, dist, cfg.mechanism, cfg.sim, T)
                 results[(exp, case, v.name)] = r
                 sink.append({**_row(exp, v.name, result_metrics(r)), "stopped": _stopped(r)})
-    write_table(rows, out / "table4.csv", out / "table4.md")
-    write_table(ideal_rows, out / "table4_ideal.csv", out / "table4_ideal.md")
+    write_table(rows, out / "table4.csv", out / "table4.md", TABLE_COLUMNS)
+    write_table(ideal_rows, out / "table4_ideal.csv", out / "table4_ideal.md", TABLE_COLUMNS)
     sweep_rows = _sweep_rows(cfg, variants, duration_scale, say) if sweeps else []
     if sweeps:
         write_table(sweep_rows, out / "sweep.csv", out / "sweep.md",
@@ -156,11 +129,15 @@ def reproduce(out: str | Path, config: Config | None = None, duration_scale: flo
         write_figures(out, results, MAIN + ("smc_robust",))
     summary = {"claims": check_claims(rows), "rows": rows, "ideal_rows": ideal_rows,
                "sweep_rows": sweep_rows, "sweep_claims": sweep_claims(sweep_rows)}
+    if cycle:
+        from ._pickplace import reproduce_cycle
+        summary["pick_and_place"] = reproduce_cycle(out / "pick_and_place", cfg.mechanism,
+                                                    figures, say)
     settings = {"config": cfg.to_dict(), "duration_scale": duration_scale,
                 "variants": [{"name": v.name, "controller": v.controller,
                               "gains": v.gains.to_dict()} for v in variants],
                 "ideal_case": {"plant": ideal_plant.to_dict(), "disturbance": no_dist.to_dict()},
-                "sweeps": sweeps}
+                "sweeps": sweeps, "pick_and_place": cycle}
     (out / "settings.json").write_text(json.dumps(settings, indent=2))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary

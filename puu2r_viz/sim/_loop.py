@@ -33,6 +33,7 @@ from numba import njit, prange
 
 from ..control._kernels import model_scratch, nominal_known, nominal_one
 from ..model._kernels import kin_lite
+from ..model._layout import P_M1
 from ..model._status import ST_MEASURED_OUTSIDE, ST_OK
 from ._plant import PARALLEL_FROM as PARALLEL_FROM
 from ._plant import plant_one, plant_scratch
@@ -56,13 +57,14 @@ globals with its law, views, velocity, applied hook, model flag and work size, a
 def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
               cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise,
               dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hw, hwi, hs, hist,
-              hsat, pos0, cap):
+              hsat, pos0, cap, pay):
     """Steps 0..K-1 of scenario b while it runs; returns the steps taken (the stopping one
     included). share: the measured pose is the true one and the nominal model has the
     plant's geometry, so the kinematics of X (computed once at the end of each step) serve
     the controller, J^-T F and the first RK4 stage alike. The family's pieces are the
     globals LAW, VIEWS, VELOCITY, APPLIED, USES_MODEL, N_WORK of this function's copy
-    (``loop_kernels``)."""
+    (``loop_kernels``). pay: (K,) payload picked by the reference at each step (kg, added
+    to the plant's platform mass) or (0,): none."""
     S = Fd_det.shape[1]
     meas_noisy = meas_rn.shape[0] > 0
     dist_noisy = dist_rn.shape[0] > 0
@@ -79,11 +81,13 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
     known = -1
     encoders = hwi[b, HWI_ENCODERS] != 0
     fs, qm = fk_scratch(), np.empty(4)
+    Pb = P[b].copy()  # the plant's vector; a payload schedule changes its platform mass
+    m1 = Pb[P_M1]
     for j in range(K):
         if status[b] != ST_OK:
             return j
         if known < 0:
-            known, _ = kin_lite(P[b], X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
+            known, _ = kin_lite(Pb, X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
         measured = True
         if encoders:
             st_, de = measure_one(P[b], hw[b], hwi[b], hs[b], q[b], X[b], Xd[b], dt, Xm, Xdm,
@@ -127,7 +131,9 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
         tau[b, :] = 0.0
         Fapp[b, :] = 0.0
         sat[b, :] = False
-        plant_one(P[b], Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
+        if pay.shape[0] > 0:
+            Pb[P_M1] = m1 + pay[j]
+        plant_one(Pb, Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
                   max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
                   b, ps, known, not (meas_noisy or encoders), hw[b], hwi[b], hs[b])
         known = ST_OK
@@ -187,7 +193,7 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd
 def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta, cstate,
               rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da,
               dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0,
-              cap, steps):
+              cap, steps, pay):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
     scenario stopped). Arrays are the simulator's and the controller's state, in place.
     One copy per controller family (``loop_kernels``).
@@ -215,12 +221,15 @@ def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, m
         hist: (11, B, cap, 4) ring buffer, hsat (B, cap, 4); row pos0 is this chunk's first.
         steps: (B,) int64 output, the steps each scenario took while running (its stopping
             step included).
+        pay: (K,) payload (kg) the reference carries at each step, added to every plant's
+            platform mass (a pick-and-place cycle), or (0,) for none.
     """
     for b in range(X.shape[0]):
         steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
                             gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
                             noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
-                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap)
+                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap,
+                            pay)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 
@@ -228,14 +237,15 @@ def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, m
 def run_chunk_parallel(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
                        cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn,
                        dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail,
-                       hw, hwi, hs, hist, hsat, pos0, cap, steps):
+                       hw, hwi, hs, hist, hsat, pos0, cap, steps, pay):
     """``run_chunk`` with the scenarios spread over numba's threads (a separate entry point,
     so that a single run never loads the threading layer)."""
     for b in prange(X.shape[0]):
         steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
                             gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
                             noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
-                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap)
+                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap,
+                            pay)
     return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
                    pos0, cap, steps)
 

@@ -39,6 +39,15 @@ class Trajectory:
         an endless one says where its motion is (default: none, (0, 0))."""
         return (0.0, self.duration) if math.isfinite(self.duration) else (0.0, 0.0)
 
+    def info(self) -> str:
+        """A line for people about this reference (the app shows it under its menu); ''."""
+        return ""
+
+    def carried_mass(self, t: Array) -> Array | None:
+        """The payload (kg) the reference picks and places, at times t (n,), added to the
+        plant's; None (the default): the plant's payload is fixed."""
+        return None
+
     def sample_many(self, t: Array) -> tuple[Array, Array, Array]:
         """Vectorised over a time vector: three (len(t), 4) arrays."""
         out = [self.sample(float(ti)) for ti in np.asarray(t, dtype=float)]
@@ -256,6 +265,7 @@ register_trajectory("experiment1", "Experiment 1 (circle, pi rad/s)", lambda p: 
 register_trajectory("experiment2", "Experiment 2 (circle, 4 pi rad/s)", lambda p: experiment2())
 register_trajectory("pick_and_place", "Pick and place (loop)", lambda p: pick_and_place())
 register_trajectory("hold", "Hold the current pose", lambda p: Hold(pose=p.home))
+
 
 def named_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
     """The named reference (one of ``TRAJECTORIES``); ``hold`` holds ``params``' home pose."""
