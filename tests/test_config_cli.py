@@ -129,7 +129,7 @@ def test_reproduce_smoke(tmp_path):
         rows = list(csv.DictReader(f))
     assert tuple(rows[0].keys()) == TABLE_COLUMNS
     names = {r["controller"] for r in rows}
-    assert {"pid", "smc", "aftsmco", "smc_robust", "smc_bl", "ctc", "tsm", "tsmo"} <= names
+    assert {"pid", "smc", "aftsmco", "smc_robust", "smc_bl", "ctc", "tsm", "tsmo", "sta", "adrc"} <= names
     assert {r["experiment"] for r in rows} == {"experiment1", "experiment2"}
     for f in ("table4.md", "table4_ideal.csv", "sweep.csv", "settings.json",
               "fig_experiment1_xy.png", "fig_experiment2_forces.png",
@@ -139,7 +139,7 @@ def test_reproduce_smoke(tmp_path):
     assert {(r["payload_kg"], r["controller"]) for r in cyc} == {
         (m, c) for m in ("0.1", "1", "2") for c in ("pid", "smc_bl", "aftsmco")}
     s = json.loads((out / "settings.json").read_text())
-    assert s["config"]["plant"]["payload"] == 1.0 and len(s["variants"]) == 8
+    assert s["config"]["plant"]["payload"] == 1.0 and len(s["variants"]) == 10
 
 
 def test_shipped_example_config_loads():
