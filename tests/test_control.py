@@ -15,7 +15,7 @@ from puu2r_viz.control import _defaults
 
 P = pv.MechanismParams()
 HOME = P.home_pose[None]
-NAMES = ("pid", "smc", "ctc", "tsm", "tsmo", "aftsmco")
+NAMES = ("pid", "smc", "ctc", "tsm", "tsmo", "aftsmco", "sta", "adrc")
 RNG = np.random.default_rng(7)
 
 
@@ -198,7 +198,8 @@ def test_terminal_sliding_derivative_on_the_exact_model():
                                    rtol=1e-5, atol=1e-7)
 
 
-@pytest.mark.parametrize("name", NAMES[1:])  # PID uses no model in its step
+@pytest.mark.parametrize("name", [n for n in NAMES  # PID, ADRC use no model in their step
+                                  if pc.CONTROLLERS[n].FAMILY.uses_model])
 def test_a_measured_pose_outside_the_workspace_raises_and_keeps_the_state(name):
     """WorkspaceError naming the scenario, as the model's own functions would; no state is
     advanced (a later step at a good pose equals that of an untouched twin)."""
@@ -242,6 +243,9 @@ GAIN_SETS = {
     "tsmo": [pc.TSMOGains(), pc.TSMOGains(lambda_o=20.0), pc.TSMOGains(k_switch=0.5)],
     "aftsmco": [pc.AFTSMCOGains(), pc.AFTSMCOGains(lambda_o=(20, 30, 40, 50), gamma=1e5),
                 pc.AFTSMCOGains(fuzzy_range=1e-3, theta0=1.0, theta_max=3.0)],
+    "sta": [pc.STAGains(), pc.STAGains(lam=40.0, k2=(100.0, 200.0, 300.0, 4.0)),
+            pc.STAGains(k1=1.0)],
+    "adrc": [pc.ADRCGains(), pc.ADRCGains(wc=(10.0, 20.0, 30.0, 40.0)), pc.ADRCGains(wo=300.0)],
 }
 
 
@@ -278,6 +282,9 @@ def internal_state(c) -> dict[str, np.ndarray]:
         out["dhat"] = c.dhat.copy()
     if getattr(c, "theta", None) is not None:
         out["theta"] = c.theta.copy()
+    for name in ("v", "z"):  # the STA's integral term, the ESO's state
+        if isinstance(getattr(c, name, None), np.ndarray):
+            out[name] = getattr(c, name).copy()
     return out
 
 
