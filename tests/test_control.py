@@ -32,7 +32,7 @@ def random_state(B: int, rng=RNG):
 # ---------------------------------------------------------------- registry, exports, gains
 
 def test_registry_names_and_unknown():
-    # the built-ins (a user class joins only when the app registers it)
+    # the built-ins (user controllers that other tests loaded are registered beside them)
     builtin = {n: c for n, c in pc.CONTROLLERS.items() if c.__module__.startswith("puu2r_viz.")}
     assert set(builtin) == set(NAMES)
     for name, cls in builtin.items():
@@ -40,7 +40,7 @@ def test_registry_names_and_unknown():
         c = pc.make_controller(name.upper(), P, batch=2)
         assert isinstance(c, cls) and c.batch == 2
         assert isinstance(c.gains, cls.gains_type)
-    with pytest.raises(ValueError, match="unknown controller or preset 'lqr'.*pid.*aftsmco"):
+    with pytest.raises(ValueError, match="unknown controller 'lqr'.*pid.*aftsmco"):
         pc.make_controller("lqr", P)
 
 
@@ -198,8 +198,8 @@ def test_terminal_sliding_derivative_on_the_exact_model():
                                    rtol=1e-5, atol=1e-7)
 
 
-@pytest.mark.parametrize("name", [n for n in NAMES if n not in ("pid", "adrc")])
-# PID and ADRC evaluate no model at the measured pose (ADRC's b0 is M^(X0))
+@pytest.mark.parametrize("name", [n for n in NAMES  # PID, ADRC use no model in their step
+                                  if pc.CONTROLLERS[n].FAMILY.uses_model])
 def test_a_measured_pose_outside_the_workspace_raises_and_keeps_the_state(name):
     """WorkspaceError naming the scenario, as the model's own functions would; no state is
     advanced (a later step at a good pose equals that of an untouched twin)."""
@@ -243,8 +243,9 @@ GAIN_SETS = {
     "tsmo": [pc.TSMOGains(), pc.TSMOGains(lambda_o=20.0), pc.TSMOGains(k_switch=0.5)],
     "aftsmco": [pc.AFTSMCOGains(), pc.AFTSMCOGains(lambda_o=(20, 30, 40, 50), gamma=1e5),
                 pc.AFTSMCOGains(fuzzy_range=1e-3, theta0=1.0, theta_max=3.0)],
-    "sta": [pc.STAGains(), pc.STAGains(lam=40.0, k1=5.0), pc.STAGains(k2=(1.0, 2.0, 3.0, 0.1))],
-    "adrc": [pc.ADRCGains(), pc.ADRCGains(wc=20.0), pc.ADRCGains(wo=(100.0, 120.0, 140.0, 60.0))],
+    "sta": [pc.STAGains(), pc.STAGains(lam=40.0, k2=(100.0, 200.0, 300.0, 4.0)),
+            pc.STAGains(k1=1.0)],
+    "adrc": [pc.ADRCGains(), pc.ADRCGains(wc=(10.0, 20.0, 30.0, 40.0)), pc.ADRCGains(wo=300.0)],
 }
 
 
@@ -281,6 +282,9 @@ def internal_state(c) -> dict[str, np.ndarray]:
         out["dhat"] = c.dhat.copy()
     if getattr(c, "theta", None) is not None:
         out["theta"] = c.theta.copy()
+    for name in ("v", "z"):  # the STA's integral term, the ESO's state
+        if isinstance(getattr(c, name, None), np.ndarray):
+            out[name] = getattr(c, name).copy()
     return out
 
 
