@@ -414,9 +414,10 @@ def _cmd_cycle(args: argparse.Namespace) -> int:
 
     from .cycle import CycleSpec, PlanLimits
     from .experiments import cycle_study
+    from .sim import PlantConfig
     from .studies import parse_grid
 
-    cfg = load_config(args.config) if args.config else Config()
+    cfg = _study_config(args)
     if "," in args.payload:
         try:
             payloads = [float(v) for v in args.payload.split(",")]
@@ -439,7 +440,8 @@ def _cmd_cycle(args: argparse.Namespace) -> int:
     limits = PlanLimits(margin=args.margin, smoothing=args.smoothing * 1e-3,
                         viscous=cfg.plant.viscous, coulomb=cfg.plant.coulomb, dt=cfg.sim.dt)
     study = cycle_study(payloads, names, cfg.mechanism, spec, limits, cycles=args.cycles,
-                        progress=_progress(not args.quiet))
+                        progress=_progress(not args.quiet),
+                        plant=cfg.plant if args.plant else PlantConfig())
     study.write(args.out, figures=not args.no_figures)
     if not args.quiet:
         print(Path(args.out, "cycle.md").read_text())
@@ -456,6 +458,7 @@ def _add_cycle(sub: Any) -> None:
                    help="NAME[,NAME...] controller ids or presets (pid,smc_bl,aftsmco)")
     c.add_argument("--out", required=True, help="output folder")
     c.add_argument("--config", help="TOML file: [mechanism], [plant] friction, [run] dt")
+    _plant_flag(c)
     c.add_argument("--margin", type=float, default=0.8,
                    help="fraction of the 150 N force limit the plan may use (0.8)")
     c.add_argument("--smoothing", type=float, default=0.0,

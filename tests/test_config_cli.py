@@ -129,7 +129,8 @@ def test_reproduce_smoke(tmp_path):
         rows = list(csv.DictReader(f))
     assert tuple(rows[0].keys()) == TABLE_COLUMNS
     names = {r["controller"] for r in rows}
-    assert {"pid", "smc", "aftsmco", "smc_robust", "smc_bl", "ctc", "tsm", "tsmo", "sta", "adrc"} <= names
+    assert {"pid", "smc", "aftsmco", "smc_robust", "smc_bl", "ctc", "tsm", "tsmo", "sta",
+            "adrc"} <= names
     assert {r["experiment"] for r in rows} == {"experiment1", "experiment2"}
     for f in ("table4.md", "table4_ideal.csv", "sweep.csv", "settings.json",
               "fig_experiment1_xy.png", "fig_experiment2_forces.png",

@@ -254,7 +254,7 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
     sample scales by 1 / k^2 (friction, which scales by 1 / k, is counted as static),
     the slider speeds by 1 / k."""
     budget = params.force_limit * limits.margin
-    for _ in range(4):
+    for _ in range(8):
         smooth = dataclasses.replace(law, window=limits.smoothing)
         chk = sample_piece(params, path, smooth, limits)
         static = inverse_dynamics(params, chk.X, np.zeros_like(chk.X), np.zeros_like(chk.X))
@@ -268,7 +268,10 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
         chk = sample_piece(params, path, law_k, limits)
         if chk.force_ratio.max() <= 1.0 and chk.speed_ratio.max() <= 1.0:
             return law_k, chk
-        law = dataclasses.replace(law, stretch=law_k.stretch)
+        # the estimate fell short (friction and the grid's rounding): stretch on by the
+        # overshoot, the dynamic part's square root at least
+        over = max(float(np.sqrt(chk.force_ratio.max())), float(chk.speed_ratio.max()))
+        law = dataclasses.replace(law, stretch=law_k.stretch * max(1.0, over) * 1.002)
     raise ValueError(f"the smoothed law ({limits.smoothing * 1e3:.0f} ms) could not be kept "
                      f"within the limits (force x{chk.force_ratio.max():.3f}, speed "
                      f"x{chk.speed_ratio.max():.3f})")

@@ -91,12 +91,14 @@ def arrivals(result: RunResult, traj: PickPlaceCycle) -> list[Arrival]:
 
 def run_cycle(plan: CyclePlan, controller: str, gains: Gains | None = None, cycles: int = 1,
               plant: PlantConfig = PlantConfig(),  # noqa: B008 (frozen)
-              disturbance: DisturbanceConfig = DisturbanceConfig()  # noqa: B008
-              ) -> CycleRun:
-    """Track ``plan`` with ``controller``; the plant picks and places the plan's payload."""
+              disturbance: DisturbanceConfig = DisturbanceConfig(),  # noqa: B008
+              nominal: MechanismParams | None = None) -> CycleRun:
+    """Track ``plan`` with ``controller``; the plant picks and places the plan's payload.
+    nominal: the controller's model and the plant's base (default the plan's mechanism)."""
+    mech = nominal or plan.params
     traj = PickPlaceCycle(plan, cycles=cycles)
-    ctrl = make_controller(controller, plan.params, gains)
-    sim = Simulator(plan.params, ctrl, traj, plant, disturbance,
+    ctrl = make_controller(controller, mech, gains)
+    sim = Simulator(mech, ctrl, traj, plant, disturbance,
                     SimConfig(dt=plan.limits.dt, initial_offset=(0.0, 0.0, 0.0, 0.0)))
     res = sim.run()
     err, tau = res["error"][:, 0], res["tau"][:, 0]
@@ -157,12 +159,17 @@ def cycle_study(payloads: Sequence[float], controllers: Sequence[str],
                 limits: PlanLimits = PlanLimits(),  # noqa: B008
                 gains: dict[str, Gains] | None = None, cycles: int = 1,
                 disturbance: DisturbanceConfig = DisturbanceConfig(),  # noqa: B008
-                progress: Callable[[str], None] | None = None) -> CycleStudy:
+                progress: Callable[[str], None] | None = None,
+                plant: PlantConfig = PlantConfig()) -> CycleStudy:  # noqa: B008
     """Plan the cycle at each payload (kg) and run every controller on it.
 
-    Every plan is made (and a bad cycle refused, ValueError / WorkspaceError) before any
-    run starts."""
-    params = params or MechanismParams()
+    ``plant``: the plant the runs use (its payload is the cycle's own; e.g. the hardware
+    preset); the plan is made for its masses (``true_params``: a reflected mass, a mass
+    mismatch), so that its forces are the plant's. Every plan is made (and a bad cycle
+    refused, ValueError / WorkspaceError) before any run starts."""
+    nominal = params or MechanismParams()
+    plant = dataclasses.replace(plant, payload=0.0)
+    params = plant.true_params(nominal)
     say = progress or (lambda msg: None)
     plans = {}
     for m in payloads:
@@ -176,8 +183,8 @@ def cycle_study(payloads: Sequence[float], controllers: Sequence[str],
     runs = []
     for m, plan in plans.items():
         for name in controllers:
-            runs.append(run_cycle(plan, name, (gains or {}).get(name), cycles,
-                                  disturbance=disturbance))
+            runs.append(run_cycle(plan, name, (gains or {}).get(name), cycles, plant=plant,
+                                  disturbance=disturbance, nominal=nominal))
             say(f"ran {name} at {m:g} kg")
     return CycleStudy(plans, runs, variants)
 
