@@ -1,4 +1,4 @@
-"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, cycle, app}``.
+"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, cycle, design, app}``.
 
 Errors in the input (config, flags, an unreachable trajectory) print one line to stderr
 and exit with status 2; nothing is written.
@@ -402,6 +402,65 @@ def _add_cycle(sub: Any) -> None:
     c.set_defaults(func=_cmd_cycle)
 
 
+@_study_command
+def _cmd_design(args: argparse.Namespace) -> int:
+    from .design import design_space, design_study
+    from .studies import Cancelled, open_storage
+
+    design_space(args.layout)  # an unknown layout: refused before anything is written
+    _check_budget(args.budget)
+    if args.batch < 1:
+        raise ConfigError(f"--batch: must be a whole number >= 1, got {args.batch}")
+    out = Path(args.out)
+    say = _progress(not args.quiet)
+    with _executor(args) as ex, _ctrl_c_between_runs() as cancel:
+        if not args.storage:
+            out.mkdir(parents=True, exist_ok=True)
+        url = args.storage or f"sqlite:///{out / 'study.db'}"
+        storage = open_storage(url)
+        try:
+            res = design_study(args.layout, args.budget, storage, seed=args.seed,
+                               max_envelope=args.envelope, min_radius=args.min_radius,
+                               executor=ex, batch=args.batch, cancel=cancel,
+                               progress=lambda d, b, f: say(f"design {args.layout}: {d}/{b} "
+                                                            f"trials, {f} feasible"))
+        except (KeyboardInterrupt, Cancelled):
+            print(f"interrupted: the finished trials are kept in {url}; the same command "
+                  "continues the study", file=sys.stderr)
+            return 130
+    res.storage = url
+    res.write(out)
+    front, paper = res.pareto(), res.paper()
+    on = paper is not None and any(r["number"] == 0 for r in front)
+    print(f"{len(res.records)} trials, {len(res.feasible())} feasible, {len(front)} on the "
+          f"front; the paper's dimensions are {'on' if on else 'not on'} it")
+    print(f"wrote {out} (pareto.csv, pareto.png, designs/*.toml; study in {url})")
+    return 0
+
+
+def _add_design(sub: Any) -> None:
+    d = sub.add_parser("design", help="multi-objective design study of a layout's dimensions "
+                       "(Optuna TPE): pareto.csv, pareto.png, designs/*.toml")
+    d.add_argument("--layout", default="pinwheel",
+                   help="the layout whose dimensions are searched (default: the paper's, "
+                        "pinwheel)")
+    d.add_argument("--budget", type=int, required=True, help="finished trials wanted")
+    d.add_argument("--out", required=True, help="output folder (holds study.db by default)")
+    d.add_argument("--storage", help="Optuna storage URL (default sqlite:///OUT/study.db)")
+    d.add_argument("--seed", type=int, default=0, help="TPE seed (default 0)")
+    d.add_argument("--envelope", type=float, default=None,
+                   help="largest envelope half-width in m (default: the paper's design's)")
+    d.add_argument("--min-radius", type=float, default=0.05,
+                   help="smallest regular-workspace radius in m (default 0.05)")
+    d.add_argument("--batch", type=int, default=1,
+                   help="trials asked and scored together (on Dask: one task each; default 1)")
+    d.add_argument("--dask", metavar="ADDRESS",
+                   help="score the designs on a Dask cluster: a scheduler address, or 'local'")
+    d.add_argument("--workers", type=int, default=None, help="processes of --dask local")
+    d.add_argument("--quiet", action="store_true", help="no progress lines")
+    d.set_defaults(func=_cmd_design)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m puu2r_viz", description=(
         "2-(PUU)2R mechanism: reproduce the paper's experiments, run one simulation, "
@@ -411,6 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_studies(sub)
     _add_run(sub)
     _add_cycle(sub)
+    _add_design(sub)
     a = sub.add_parser("app", help="start the browser app (same flags as app.py)",
                        add_help=False)
     a.set_defaults(func=None)

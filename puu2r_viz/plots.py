@@ -8,7 +8,8 @@ canvas, never pyplot: no global state, safe in the export threads. Colours come 
 
 ``runs`` is a mapping name -> RunResult, primary first; each run's scenario 0 is drawn.
 The studies' figures (``convergence_figure``, ``sweep_figure``, ``map_figure``) are drawn
-from their result objects (``studies.TuneResult``, ``SweepResult``, ``MapResult``).
+from their result objects (``studies.TuneResult``, ``SweepResult``, ``MapResult``), the
+design study's ``pareto_figure`` from a ``design.DesignResult``.
 """
 
 from __future__ import annotations
@@ -453,3 +454,38 @@ __all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "cycle_e
            "draw_forces", "draw_path", "encode_png", "errors_figure", "figure", "forces_figure",
            "legend_entries", "map_figure", "path_figure", "png", "save", "side_planes",
            "sweep_figure", "with_legend"]
+
+
+def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str) -> None:
+    """One panel of ``pareto_figure``: ``ykey`` against the workspace radius."""
+    feas, front, paper = result.feasible(), result.pareto(), result.paper()
+    bad = [r for r in result.records if not r["feasible"] and math.isfinite(r[ykey])]
+
+    def xy(rows: Sequence[dict[str, Any]]) -> tuple[list[float], list[float]]:
+        return [r["radius_m"] * 1e3 for r in rows], [r[ykey] * yscale for r in rows]
+
+    ax.plot(*xy(bad), "x", color=_study("infeasible"), alpha=0.4, ms=4,
+            label="infeasible (envelope, radius or cycle)")
+    ax.plot(*xy(feas), ".", color=_study("trial"), alpha=0.5, label="feasible")
+    ax.plot(*xy(front), "o", mfc="none", color=_study("best"), ms=7, label="Pareto front")
+    if paper is not None and math.isfinite(paper[ykey]):
+        ax.plot(*xy([paper]), "*", color=_study("preset"), ms=14, mec="k",
+                label="the paper's design" + ("" if paper["feasible"] else " (infeasible)"))
+    ax.set_xlabel("regular workspace radius R (mm)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+
+
+def pareto_figure(result: Any) -> Any:
+    """The design study's front: GCI and the 1 kg cycle time against the regular
+    workspace's radius, every trial, the front circled, the paper's design starred (a
+    ``design.DesignResult``)."""
+    fig = figure(12, 4.5)
+    axes = fig.subplots(1, 2)
+    _design_panel(axes[0], result, "gci", 1.0, "GCI (mean of 1/cond(J))")
+    _design_panel(axes[1], result, "cycle_time_s", 1e3, "cycle time at 1 kg (ms)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"design study, layout {result.layout}: {len(result.records)} trials, "
+                 f"{len(result.pareto())} on the front (envelope <= "
+                 f"{result.max_envelope * 1e3:.0f} mm, R >= {result.min_radius * 1e3:.0f} mm)")
+    return fig

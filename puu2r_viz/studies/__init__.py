@@ -35,5 +35,6 @@ from ._sweep import robustness_map as robustness_map
 from ._sweep import sweep as sweep
 from ._tune import StudyError as StudyError
 from ._tune import TuneResult as TuneResult
+from ._tune import _fail_unfinished as fail_unfinished  # noqa: F401  (design resumes alike)
 from ._tune import open_storage as open_storage
 from ._tune import tune as tune

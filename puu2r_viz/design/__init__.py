@@ -1,0 +1,27 @@
+"""Dimensional synthesis of the 2-(PUU)2R family: the indices of a design (regular
+workspace, GCI, constraint margin, moving mass, pick-and-place cycle time) and the
+multi-objective design study over a layout's dimensions.
+
+Pure: numpy, the model, the cycle planner; Optuna only in the study.
+"""
+
+from ._indices import RegularWorkspace as RegularWorkspace
+from ._indices import WorkspaceSpec as WorkspaceSpec
+from ._indices import gci as gci
+from ._indices import moving_mass as moving_mass
+from ._indices import regular_workspace as regular_workspace
+from ._score import PAYLOAD as PAYLOAD
+from ._score import DesignScore as DesignScore
+from ._score import cycle_spec as cycle_spec
+from ._score import score_design as score_design
+from ._space import PAPER as PAPER
+from ._space import DesignSpace as DesignSpace
+from ._space import design_space as design_space
+from ._space import scaled_masses as scaled_masses
+from ._study import MIN_RADIUS as MIN_RADIUS
+from ._study import OBJECTIVES as OBJECTIVES
+from ._study import DesignResult as DesignResult
+from ._study import design_study as design_study
+from ._study import evaluate_design as evaluate_design
+from ._study import paper_envelope as paper_envelope
+from ._study import pareto_mask as pareto_mask

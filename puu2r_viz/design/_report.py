@@ -1,0 +1,73 @@
+"""What a design study writes: pareto.csv, trials.csv, pareto.png and one TOML config per
+Pareto design (``[mechanism]`` with its dimensions, layout and masses: ``run --config``
+and ``app.py --config`` read it)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ..tomlio import dumps_toml
+
+if TYPE_CHECKING:
+    from ._study import DesignResult
+
+INDEX_COLUMNS = ("radius_m", "height_m", "z_centre_m", "gci", "cycle_time_s",
+                 "moving_mass_kg", "envelope_m", "worst_constraint", "worst_cond",
+                 "cycle_z_m")
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else f"{v:.9g}"
+    return str(v)
+
+
+def _write_csv(path: Path, result: DesignResult, rows: list[dict[str, Any]],
+               extra: tuple[str, ...] = ()) -> None:
+    cols = ("number", "layout", *result.space.names, *INDEX_COLUMNS, "feasible", *extra,
+            "reason")
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([_cell(r.get(c, "")) for c in cols])
+    tmp.replace(path)
+
+
+def design_toml(result: DesignResult, rec: dict[str, Any]) -> str:
+    """The TOML config of a design: comment lines with its indices, then ``[mechanism]``."""
+    params = result.space.params({n: rec[n] for n in result.space.names})
+    mech = {k: v for k, v in params.to_dict().items() if k != "payload"}
+    head = (f"# design {rec['number']} of the {result.layout} design study (seed "
+            f"{result.seed}): regular workspace R = {rec['radius_m'] * 1e3:.1f} mm, "
+            f"h = {rec['height_m'] * 1e3:.1f} mm at z = {rec['z_centre_m']:.3f} m, "
+            f"alpha +-{result.spec.alpha_max:g} rad\n"
+            f"# GCI {rec['gci']:.4f}, cycle time at 1 kg {rec['cycle_time_s']:.3f} s, moving "
+            f"mass {rec['moving_mass_kg']:.3f} kg, envelope {rec['envelope_m']:.3f} m\n")
+    return head + dumps_toml({"mechanism": mech})
+
+
+def write_result(result: DesignResult, out: str | Path) -> None:
+    """Every file of a design study into ``out`` (designs/ holds only the current front)."""
+    out = Path(out)
+    (out / "designs").mkdir(parents=True, exist_ok=True)
+    front = result.pareto()
+    paper = result.paper()
+    on_front = {r["number"] for r in front}
+    rows = [dict(r, pareto=r["number"] in on_front) for r in result.records]
+    _write_csv(out / "trials.csv", result, rows, ("pareto",))
+    _write_csv(out / "pareto.csv", result, front)
+    for old in (out / "designs").glob("design_*.toml"):
+        old.unlink()
+    for r in front:
+        (out / "designs" / f"design_{r['number']:04d}.toml").write_text(design_toml(result, r))
+    if paper is not None and paper["feasible"]:
+        (out / "designs" / "paper.toml").write_text(design_toml(result, paper))
+    from ..plots import pareto_figure, save
+    save(pareto_figure(result), out / "pareto.png")

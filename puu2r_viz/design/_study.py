@@ -1,0 +1,225 @@
+"""The multi-objective design study of one layout: Optuna's multivariate TPE over the
+layout's dimensions, the designer's constraints, its Pareto front.
+
+Objectives: maximise the regular workspace's radius, maximise its GCI, minimise the 1 kg
+cycle time. Constraints (Optuna's ``Trial.set_constraint``, v5; feasible when every value <= 0):
+the envelope (``RegularWorkspace.envelope``) at most ``max_envelope``, the radius at least
+``min_radius``, the cycle fits. Trial 0 is the paper's dimensions.
+
+The study lives in Optuna storage (SQLite in the output folder by default, as ``tune``):
+the same command continues it; a Ctrl-C keeps every finished trial. Each batch of trials
+is asked, scored (in this process, or as one Dask task per design) and told.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ..studies import Cancelled, StudyError, fail_unfinished, open_storage
+from ._indices import WorkspaceSpec
+from ._score import PAYLOAD, score_design
+from ._space import DesignSpace, design_space
+
+OBJECTIVES = (("radius_m", "maximize"), ("gci", "maximize"), ("cycle_time_s", "minimize"))
+"""The study's objectives: record key and direction."""
+CYCLE_CAP = 10.0
+"""Cycle time (s) told to the sampler for a design whose cycle does not fit (the record
+keeps inf; the constraint marks it infeasible)."""
+CONSTRAINTS = ("envelope", "min_radius", "cycle_fits")
+"""The constraints' names (``Trial.set_constraint``: feasible when every value <= 0)."""
+MIN_RADIUS = 0.05
+"""Default smallest regular-workspace radius a design must have (m)."""
+
+DesignProgress = Callable[[int, int, int], None]
+"""progress(trials done, budget, feasible so far)."""
+
+
+def evaluate_design(layout: str, dims: dict[str, float], spec: WorkspaceSpec,
+                    max_envelope: float, min_radius: float) -> dict[str, Any]:
+    """The record of one design: its dimensions, indices, constraint values, feasibility
+    (module level: one Dask task)."""
+    rec: dict[str, Any] = {"layout": layout, **{k: float(v) for k, v in dims.items()}}
+    try:
+        params = design_space(layout).params(dims)
+    except ValueError as exc:
+        rec.update({"radius_m": 0.0, "gci": 0.0, "cycle_time_s": math.inf,
+                    "envelope_m": math.inf, "reason": f"cannot be built: {exc}"})
+        rec.update(constraints=[1.0, 1.0, 1.0], feasible=False)
+        return rec
+    rec.update(score_design(params, spec).as_dict())
+    cons = [rec["envelope_m"] - max_envelope, min_radius - rec["radius_m"],
+            0.0 if math.isfinite(rec["cycle_time_s"]) else 1.0]
+    rec.update(constraints=cons, feasible=all(c <= 0 for c in cons))
+    return rec
+
+
+def _told(rec: dict[str, Any]) -> list[float]:
+    """The objective values told to Optuna (finite)."""
+    vals = [rec[k] for k, _ in OBJECTIVES]
+    return [v if math.isfinite(v) else CYCLE_CAP for v in vals]
+
+
+def pareto_mask(values: np.ndarray, directions: tuple[str, ...]) -> np.ndarray:
+    """(n,) True where a row of ``values`` (n, k) is dominated by no other row."""
+    v = np.where(np.array(directions) == "maximize", -1.0, 1.0) * np.asarray(values, float)
+    le = (v[:, None, :] <= v[None, :, :]).all(-1)
+    lt = (v[:, None, :] < v[None, :, :]).any(-1)
+    dominated = (le & lt).any(0)
+    return ~dominated
+
+
+@dataclass
+class DesignResult:
+    """A finished (or interrupted) design study.
+
+    Attributes:
+        space: the layout's design space. records: one per finished trial (number first).
+        max_envelope, min_radius: the constraints (m). spec: the workspace's bounds.
+        storage: the storage URL. seed: the sampler's seed. budget: trials asked for.
+    """
+
+    space: DesignSpace
+    records: list[dict[str, Any]]
+    max_envelope: float
+    min_radius: float
+    spec: WorkspaceSpec
+    storage: str
+    seed: int
+    budget: int
+
+    @property
+    def layout(self) -> str:
+        return self.space.layout
+
+    def feasible(self) -> list[dict[str, Any]]:
+        return [r for r in self.records if r["feasible"]]
+
+    def pareto(self) -> list[dict[str, Any]]:
+        """The feasible non-dominated designs, by decreasing radius."""
+        feas = self.feasible()
+        if not feas:
+            return []
+        keep = pareto_mask(np.array([[r[k] for k, _ in OBJECTIVES] for r in feas]),
+                           tuple(d for _, d in OBJECTIVES))
+        return sorted((r for r, k in zip(feas, keep, strict=True) if k),
+                      key=lambda r: (-r["radius_m"], r["number"]))
+
+    def paper(self) -> dict[str, Any] | None:
+        """Trial 0's record: the paper's dimensions on this layout."""
+        return next((r for r in self.records if r["number"] == 0), None)
+
+    def write(self, out: Any) -> None:
+        """pareto.csv, trials.csv, pareto.png, designs/design_NNNN.toml into ``out``."""
+        from ._report import write_result
+        write_result(self, out)
+
+
+def _signature(space: DesignSpace, seed: int, spec: WorkspaceSpec, max_envelope: float,
+               min_radius: float) -> dict[str, Any]:
+    return {"layout": space.layout, "seed": seed, "space": space.describe(),
+            "spec": str(asdict(spec)), "max_envelope": max_envelope,
+            "min_radius": min_radius, "payload": PAYLOAD,
+            "objectives": ",".join(f"{k} {d}" for k, d in OBJECTIVES)}
+
+
+def _open_study(storage: Any, space: DesignSpace, sig: dict[str, Any], seed: int) -> Any:
+    """The layout's study in ``storage``, created or continued when its signature matches."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    store = open_storage(storage) if isinstance(storage, str) else storage
+    name = f"puu2r-design-{space.layout}"
+    if name in optuna.study.get_all_study_names(store):
+        attrs = optuna.load_study(study_name=name, storage=store).user_attrs
+        diff = [k for k in sig if attrs.get(k) != sig[k]]
+        if diff:
+            raise StudyError(f"the storage holds a design study of {space.layout!r} that "
+                             f"differs in {', '.join(diff)}: refused, not mixed; use another "
+                             "--out or --storage")
+    sampler = optuna.samplers.TPESampler(multivariate=True, seed=seed)
+    study = optuna.create_study(study_name=name, storage=store, sampler=sampler,
+                                directions=[d for _, d in OBJECTIVES], load_if_exists=True)
+    for k, v in sig.items():
+        if study.user_attrs.get(k) != v:
+            study.set_user_attr(k, v)
+    fail_unfinished(study)
+    return study
+
+
+def _score_batch(executor: Any, args: list[tuple]) -> list[dict[str, Any]]:
+    client = getattr(executor, "client", None)
+    if client is None:
+        return [evaluate_design(*a) for a in args]
+    futures = client.map(evaluate_design, *zip(*args, strict=True), pure=False)
+    return client.gather(futures)
+
+
+def design_study(layout: str, budget: int, storage: Any, *, seed: int = 0,
+                 max_envelope: float | None = None, min_radius: float = MIN_RADIUS,
+                 spec: WorkspaceSpec = WorkspaceSpec(), executor: Any = None,  # noqa: B008
+                 batch: int = 1, progress: DesignProgress | None = None,
+                 cancel: Callable[[], bool] | None = None) -> DesignResult:
+    """Run ``layout``'s design study until ``budget`` trials are finished in ``storage``.
+
+    max_envelope: the envelope bound (m; default the paper's pinwheel's); batch: trials
+    asked and scored together (on Dask: one task each). Raises StudyError (another study
+    in the storage), Cancelled / KeyboardInterrupt (after marking unfinished trials failed).
+    """
+    from optuna.trial import TrialState
+
+    if not isinstance(budget, int) or isinstance(budget, bool) or budget < 1:
+        raise ValueError(f"budget: must be a whole number >= 1, got {budget!r}")
+    space = design_space(layout)
+    env = paper_envelope(spec) if max_envelope is None else float(max_envelope)
+    study = _open_study(storage, space, _signature(space, seed, spec, env, min_radius), seed)
+    dists = space.distributions()
+    done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+    if done == 0 and not study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
+        study.enqueue_trial(space.paper_dims())
+    while done < budget:
+        if cancel is not None and cancel():
+            raise Cancelled("cancelled")
+        try:
+            asked = [study.ask(dists) for _ in range(1 if done == 0 else
+                                                   min(batch, budget - done))]
+            recs = _score_batch(executor, [(layout, t.params, spec, env, min_radius)
+                                           for t in asked])
+            for t, rec in zip(asked, recs, strict=True):
+                rec["number"] = t.number
+                t.set_user_attr("record", rec)
+                for key, value in zip(CONSTRAINTS, rec["constraints"], strict=True):
+                    t.set_constraint(key, value)
+                study.tell(t, _told(rec))
+        except BaseException:
+            fail_unfinished(study)
+            raise
+        done += len(asked)
+        if progress is not None:
+            progress(done, budget, sum(r["feasible"] for r in _records(study)))
+    return DesignResult(space, _records(study), env, min_radius, spec,
+                        storage if isinstance(storage, str) else "", seed, budget)
+
+
+def _records(study: Any) -> list[dict[str, Any]]:
+    from optuna.trial import TrialState
+    return [{"number": t.number, **t.user_attrs["record"]}
+            for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))]
+
+
+_PAPER_ENVELOPE: dict[str, float] = {}
+
+
+def paper_envelope(spec: WorkspaceSpec = WorkspaceSpec()) -> float:  # noqa: B008
+    """The envelope of the paper's design (the pinwheel) under ``spec`` (m)."""
+    key = str(asdict(spec))
+    if key not in _PAPER_ENVELOPE:
+        space = design_space("pinwheel")
+        from ._indices import regular_workspace
+        _PAPER_ENVELOPE[key] = regular_workspace(space.params(space.paper_dims()),
+                                                 spec).envelope
+    return _PAPER_ENVELOPE[key]
