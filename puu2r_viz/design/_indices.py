@@ -42,7 +42,7 @@ class WorkspaceSpec(Validated):
         heights: centre heights scanned, as fractions of the arm length L below the base
             (z_c = -f L), from ``height_lo`` to ``height_hi`` in ``heights`` steps.
         bisections: bisection steps on R in [0, L] (resolution L / 2^bisections).
-        angles: boundary points per circle in the scan (twice that in the final check).
+        angles: boundary points per circle in the scan (six times that in the final check).
     """
 
     max_cond: float = 20.0
@@ -171,7 +171,7 @@ def regular_workspace(params: MechanismParams, spec: WorkspaceSpec = WorkspaceSp
     radii = _bisect(params, spec, z_scan)
     k = int(np.argmax(radii))
     R, z_c = float(radii[k]), float(z_scan[k])
-    dense = boundary_pattern(2 * spec.angles, 5)
+    dense = boundary_pattern(6 * spec.angles, 5)
     vol, w = volume_pattern()
     pat = np.concatenate([dense, vol])
     for _ in range(40):  # the denser check: shrink by 2 % until it passes

@@ -23,7 +23,7 @@ def _cell(v: Any) -> str:
     if isinstance(v, bool):
         return str(v).lower()
     if isinstance(v, float):
-        return "inf" if math.isinf(v) else f"{v:.9g}"
+        return "inf" if math.isinf(v) else repr(v)  # round-trips: the TOMLs match the rows
     return str(v)
 
 

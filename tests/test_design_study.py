@@ -1,0 +1,86 @@
+"""The design study and its command: the files it writes, its TOMLs run, it resumes from its
+storage, its front is Optuna's, bad input is refused before anything is written."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import optuna
+import pytest
+
+from puu2r_viz.cli import build_parser, main
+from puu2r_viz.config import load_config
+from puu2r_viz.design import WorkspaceSpec, design_space, design_study, evaluate_design
+
+BUDGET = 5
+
+
+def _rows(path) -> list[dict[str, str]]:  # noqa: ANN001
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def roof_study(tmp_path_factory):  # noqa: ANN201
+    out = tmp_path_factory.mktemp("design") / "roof"
+    assert main(["design", "--layout", "roof", "--budget", str(BUDGET), "--out", str(out),
+                 "--envelope", "0.8", "--quiet"]) == 0  # the paper's roof: 0.769 m
+    return out
+
+
+def test_design_writes_its_files_and_its_tomls_load_and_run(roof_study, tmp_path) -> None:
+    out = roof_study
+    for name in ("pareto.csv", "trials.csv", "pareto.png", "study.db"):
+        assert (out / name).stat().st_size > 0, name
+    trials = _rows(out / "trials.csv")
+    assert [int(r["number"]) for r in trials] == list(range(BUDGET))
+    assert all(r["layout"] == "roof" for r in trials)
+    front = _rows(out / "pareto.csv")
+    assert {r["number"] for r in front} == {r["number"] for r in trials if r["pareto"] == "true"}
+    assert all(r["feasible"] == "true" for r in front)
+    tomls = sorted((out / "designs").glob("design_*.toml"))
+    assert len(tomls) == len(front) >= 1
+    space = design_space("roof")
+    for row in front:
+        cfg = load_config(out / "designs" / f"design_{int(row['number']):04d}.toml")
+        m = cfg.mechanism
+        assert m.layout == "roof"
+        for n in space.names:
+            assert math.isclose(getattr(m, n), float(row[n]), rel_tol=1e-8), n
+        assert m == space.params({n: float(row[n]) for n in space.names})
+    rc = main(["run", "--config", str(tomls[0]), "--duration", "0.1", "--out",
+               str(tmp_path / "run"), "--quiet", "--no-figures"])
+    assert rc == 0 and (tmp_path / "run" / "history.csv").exists()
+
+
+def test_the_front_is_optunas_and_trial_0_is_the_paper(roof_study) -> None:
+    study = optuna.load_study(study_name="puu2r-design-roof",
+                              storage=f"sqlite:///{roof_study / 'study.db'}")
+    best = {t.number for t in study.best_trials}  # feasible, non-dominated (Optuna's)
+    front = {int(r["number"]) for r in _rows(roof_study / "pareto.csv")}
+    assert best == front
+    t0 = study.trials[0]
+    assert t0.params == design_space("roof").paper_dims()
+    rec = evaluate_design("roof", t0.params, WorkspaceSpec(), 0.8, 0.05)
+    assert rec["radius_m"] == t0.user_attrs["record"]["radius_m"]
+
+
+def test_the_same_command_continues_the_study(tmp_path) -> None:
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    first = design_study("pinwheel", 2, url, seed=3)
+    again = design_study("pinwheel", 4, url, seed=3)
+    assert [r["number"] for r in again.records] == [0, 1, 2, 3]
+    assert again.records[:2] == first.records
+    with pytest.raises(ValueError, match="differs in seed"):
+        design_study("pinwheel", 5, url, seed=4)
+
+
+def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys) -> None:
+    out = tmp_path / "never"
+    assert main(["design", "--layout", "delta", "--budget", "3", "--out", str(out)]) == 2
+    assert "known: parallel, pinwheel, roof" in capsys.readouterr().err
+    assert main(["design", "--budget", "0", "--out", str(out)]) == 2
+    assert not out.exists()
+    assert build_parser().parse_args(["design", "--budget", "1", "--out", "x"]).layout == \
+        "pinwheel"
