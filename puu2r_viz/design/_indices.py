@@ -8,8 +8,10 @@ is reachable, cond(J) <= ``max_cond`` (J with its alpha column scaled by 1/e, th
 ``workspace_margins``) and the constraint margin >= ``min_constraint``. It is found by
 sampling, vectorised: for each centre height z_c of a scan, a bisection on R checks a grid
 of the cylinder's boundary (the lateral surface at three heights, the two end faces, each
-at three alphas); the best height's cylinder is then checked again on a denser boundary
-grid and on the volume grid of the GCI, and shrunk until both pass.
+at three alphas), the scan's step is then halved twice around the best height (two more
+heights each); the best cylinder is checked again on a denser boundary grid (72 angles,
+five heights, five alphas) and on the volume grid of the GCI, and shrunk by 2 % until
+both pass.
 
 GCI (Gosselin & Angeles, J. Mech. Des. 113(3), 1991): the mean of 1/cond(J) over the
 workspace volume, here the cylinder times the alpha range with the uniform measure (a
@@ -42,6 +44,7 @@ class WorkspaceSpec(Validated):
         heights: centre heights scanned, as fractions of the arm length L below the base
             (z_c = -f L), from ``height_lo`` to ``height_hi`` in ``heights`` steps.
         bisections: bisection steps on R in [0, L] (resolution L / 2^bisections).
+        refinements: halvings of the scan's step around the best height (two heights each).
         angles: boundary points per circle in the scan (six times that in the final check).
     """
 
@@ -53,11 +56,12 @@ class WorkspaceSpec(Validated):
     height_hi: float = 0.9
     heights: int = 9
     bisections: int = 9
+    refinements: int = 2
     angles: int = 12
 
     POSITIVE = ("max_cond", "height_ratio", "height_lo", "height_hi", "heights",
                 "bisections", "angles")
-    NONNEGATIVE = ("min_constraint", "alpha_max")
+    NONNEGATIVE = ("min_constraint", "alpha_max", "refinements")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -145,16 +149,18 @@ def gci(cond: Array, weights: Array) -> float:
     return float(np.sum(weights / cond) / np.sum(weights))
 
 
-def _bisect(params: MechanismParams, spec: WorkspaceSpec, z_c: Array) -> Array:
+def _bisect(params: MechanismParams, spec: WorkspaceSpec, z_c: Array, floor: float = 0.0
+            ) -> Array:
     """Largest passing radius (K,) at each centre height, by bisection on [0, L]; a height
-    whose bracket falls below another's passing radius is dropped (it cannot be the best)."""
+    whose bracket falls below another's passing radius (or ``floor``) is dropped: it cannot
+    be the best (its result is then a lower bound)."""
     pat = boundary_pattern(spec.angles)
     axis = place(pat[-2:], np.zeros(len(z_c)), z_c, spec.height_ratio, spec.alpha_max)
     alive = passes(params, axis, spec).all(axis=1)
     lo = np.zeros(len(z_c))
     hi = np.where(alive, params.L, 0.0)
     for _ in range(spec.bisections):
-        k = np.flatnonzero(hi > lo.max())
+        k = np.flatnonzero(hi > max(lo.max(), floor))
         if k.size == 0:
             break
         mid = 0.5 * (lo[k] + hi[k])
@@ -164,13 +170,27 @@ def _bisect(params: MechanismParams, spec: WorkspaceSpec, z_c: Array) -> Array:
     return lo
 
 
-def regular_workspace(params: MechanismParams, spec: WorkspaceSpec = WorkspaceSpec()  # noqa: B008
-                      ) -> RegularWorkspace:
-    """The largest regular workspace of ``params`` and the indices over it."""
+def _best_height(params: MechanismParams, spec: WorkspaceSpec) -> tuple[float, float]:
+    """(R, z_c) of the best centre height: the scan, then ``refinements`` halvings of its
+    step around the best height so far."""
     z_scan = spec.centre_heights(params.L)
     radii = _bisect(params, spec, z_scan)
     k = int(np.argmax(radii))
     R, z_c = float(radii[k]), float(z_scan[k])
+    step = float(z_scan[0] - z_scan[1]) if len(z_scan) > 1 else 0.0
+    for _ in range(spec.refinements if step else 0):
+        step /= 2
+        cand = np.array([z_c - step, z_c + step])
+        r = _bisect(params, spec, cand, R)
+        if r.max() > R:
+            R, z_c = float(r.max()), float(cand[int(np.argmax(r))])
+    return R, z_c
+
+
+def regular_workspace(params: MechanismParams, spec: WorkspaceSpec = WorkspaceSpec()  # noqa: B008
+                      ) -> RegularWorkspace:
+    """The largest regular workspace of ``params`` and the indices over it."""
+    R, z_c = _best_height(params, spec)
     dense = boundary_pattern(6 * spec.angles, 5)
     vol, w = volume_pattern()
     pat = np.concatenate([dense, vol])
