@@ -27,8 +27,8 @@ SPECS = [CycleSpec(), CycleSpec(heading=0.0), CycleSpec(turn=math.pi / 2),
 
 
 @cache
-def _plan(payload: float = 1.0, smoothing: float = 0.0):
-    return plan_cycle(P, CycleSpec(), payload, PlanLimits(smoothing=smoothing))
+def _plan(payload: float = 1.0, smoothing: float = 0.0, turn: float = 0.0):
+    return plan_cycle(P, CycleSpec(turn=turn), payload, PlanLimits(smoothing=smoothing))
 
 
 @pytest.mark.parametrize("spec", SPECS)
@@ -73,10 +73,12 @@ def _within_limits(plan, dt: float = 1e-3) -> tuple[float, float]:
             np.abs(qd).max() / plan.limits.max_slider_speed)
 
 
-@pytest.mark.parametrize("payload,smoothing", [(0.1, 0.0), (1.0, 0.0), (2.0, 0.0), (1.0, 0.02)])
-def test_recomputed_forces_and_speeds_stay_within_the_limits(payload: float,
-                                                             smoothing: float) -> None:
-    plan = _plan(payload, smoothing)
+@pytest.mark.parametrize("payload,smoothing,turn", [
+    (0.1, 0.0, 0.0), (1.0, 0.0, 0.0), (2.0, 0.0, 0.0), (1.0, 0.02, 0.0), (1.0, 0.0, math.pi / 2),
+    (2.0, 0.01, math.pi / 2)])
+def test_recomputed_forces_and_speeds_stay_within_the_limits(payload: float, smoothing: float,
+                                                             turn: float) -> None:
+    plan = _plan(payload, smoothing, turn)
     f, v = _within_limits(plan)
     assert f <= 1.0 + 1e-9 and v <= 1.0 + 1e-9, (f, v)
     assert max(f, v) > 0.95  # and the timing uses them: it is not merely slow
@@ -198,3 +200,36 @@ def test_the_cycle_is_a_registered_reference() -> None:
     assert isinstance(traj, PickPlaceCycle) and math.isfinite(traj.duration)
     X0 = traj.sample(0.0)[0]
     np.testing.assert_allclose(X0, CycleSpec().pick)
+
+
+def test_friction_is_reserved_and_checked() -> None:
+    """With rail friction the sampled forces plus the friction at the sampled slider speeds
+    stay within the budget, and the cycle is slower than without."""
+    lim = PlanLimits(viscous=5.0, coulomb=3.0)
+    plan = plan_cycle(P, CycleSpec(), 1.0, lim)
+    t = np.arange(0.0, plan.cycle_time, 1e-3)
+    X, Xd, Xdd = plan.sample(t)
+    m = plan.carried(t)
+    tau = np.empty_like(X)
+    for mass in np.unique(m):
+        k = m == mass
+        tau[k] = inverse_dynamics(dataclasses.replace(P, payload=float(mass)), X[k], Xd[k], Xdd[k])
+    qd = joint_velocity(P, X, Xd)
+    total = tau + 5.0 * qd + 3.0 * np.tanh(qd / 1e-3)
+    assert np.abs(total).max() <= P.force_limit * lim.margin + 1e-9
+    assert plan.cycle_time > _plan(1.0).cycle_time
+
+
+def test_compiled_loop_and_python_path_carry_the_payload_alike() -> None:
+    traj = PickPlaceCycle(_plan(2.0), cycles=1)
+    cfg = SimConfig(initial_offset=(0.0, 0.0, 0.0, 0.0))
+    runs = []
+    for python in (False, True):
+        ctrl = make_controller("pid", P)
+        if python:
+            ctrl.step = ctrl.step  # an instance attribute: forced onto the Python path
+        sim = Simulator(P, ctrl, traj, PlantConfig(), config=cfg)
+        assert sim.compiled is not python
+        runs.append(sim.run())
+    for key in ("X", "Xdot", "tau"):
+        np.testing.assert_allclose(runs[0][key], runs[1][key], rtol=0, atol=1e-9, err_msg=key)

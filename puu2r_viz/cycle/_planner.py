@@ -79,7 +79,7 @@ class PlanLimits(Validated):
             raise ValueError(f"gridpoints: must be in [20, 20000], got {self.gridpoints!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class PieceCheck:
     """The sampled check of a planned piece.
 
@@ -103,7 +103,7 @@ class PieceCheck:
     speed_ratio: Array
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PiecePlan:
     """One path piece with its time law, its check and the plans it took."""
 
@@ -222,7 +222,13 @@ def plan_piece(params: MechanismParams, path: PathPiece, payload: float,
             raise ValueError(f"no timing meets the limits at payload {payload:g} kg "
                              f"(force budget {budget:.1f} N per actuator, margin "
                              f"{limits.margin:g}): TOPP-RA found the path uncontrollable")
-        law = _on_grid(TimeLaw.from_grid(ss, sd), limits.dt)
+        law = TimeLaw.from_grid(ss, sd)
+        if not law.duration <= MAX_PIECE_TIME:  # a stop inside the piece: no timing
+            k = int(np.argmin(sd[1:-1])) + 1
+            raise ValueError(f"no timing meets the limits at payload {payload:g} kg: the path "
+                             f"speed drops to {sd[k]:.2g} m/s at X = "
+                             f"{np.round(path(ss[k]), 4).tolist()}")
+        law = _on_grid(law, limits.dt)
         chk = sample_piece(carried, path, law, raw)
         bad_f, bad_v = chk.force_ratio > 1.0, chk.speed_ratio > 1.0
         if not (bad_f.any() or bad_v.any()):
@@ -267,6 +273,9 @@ def _smoothed(params: MechanismParams, path: PathPiece, law: TimeLaw, limits: Pl
                      f"x{chk.speed_ratio.max():.3f})")
 
 
+MAX_PIECE_TIME = 60.0
+"""Longest time (s) a planned piece may take; a longer one stops inside (refused)."""
+
 CURVED_WEIGHT = 0.1
 """Gridpoints per segment of the path are in proportion to its length x (1 + this (m) x its
 largest |X''|): a 20 mm corner (|X''| about 37 1/m) gets 4.7 times the density of a line,
@@ -297,8 +306,10 @@ def _shrink(factor: Array, ss: Array, lo: Array, hi: Array, ratio: Array) -> Non
     depends on (its s range widened to the enclosing gridpoints)."""
     i0 = np.clip(np.searchsorted(ss, lo, side="right") - 2, 0, len(ss) - 1)
     i1 = np.clip(np.searchsorted(ss, hi, side="left") + 1, 0, len(ss) - 1)
-    for a, b, r in zip(i0, i1, ratio, strict=True):
-        factor[a:b + 1] = np.minimum(factor[a:b + 1], factor[a:b + 1] * 0.99 / r)
+    new = factor.copy()
+    for a, b, r in zip(i0, i1, ratio, strict=True):  # each from the old factor: no compounding
+        new[a:b + 1] = np.minimum(new[a:b + 1], factor[a:b + 1] * 0.99 / r)
+    factor[:] = new
 
 
 def _check_static(params: MechanismParams, path: PathPiece, ss: Array, c: Array,

@@ -25,7 +25,7 @@ DEFAULT_PAYLOAD = 1.0
 """Payload (kg) of the registered ``pick_and_place_cycle`` (the IRB 360's rated 1 kg)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds a plan: compared by identity
 class PickPlaceCycle(Trajectory):
     """``cycles`` repetitions of a planned cycle plus the final pick dwell (0: endless).
 
@@ -58,6 +58,13 @@ class PickPlaceCycle(Trajectory):
     def sample(self, t: float) -> tuple[Array, Array, Array]:
         X, Xd, Xdd = self.plan.sample(self._clamped(np.array([t])))
         return X[0], Xd[0], Xdd[0]
+
+    def info(self) -> str:
+        s = self.plan.summary()
+        return (f"Planned cycle {s['cycle_time_s'] * 1e3:.0f} ms ({s['cycles_per_min']:.0f} "
+                f"cycles/min) carrying {self.plan.payload:g} kg (on top of the plant's "
+                f"payload); peak {s['peak_acc_m_s2']:.0f} m/s^2 ({s['peak_acc_g']:.1f} g), "
+                f"|tau| <= {s['force_budget_N']:.0f} N (margin {self.plan.limits.margin:g}).")
 
     def carried_mass(self, t: Array) -> Array:
         return self.plan.carried(self._clamped(t))
