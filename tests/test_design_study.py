@@ -4,6 +4,7 @@ storage, its front is Optuna's, bad input is refused before anything is written.
 from __future__ import annotations
 
 import csv
+import json
 import math
 
 import optuna
@@ -31,7 +32,7 @@ def roof_study(tmp_path_factory):  # noqa: ANN201
 
 def test_design_writes_its_files_and_its_tomls_load_and_run(roof_study, tmp_path) -> None:
     out = roof_study
-    for name in ("pareto.csv", "trials.csv", "pareto.png", "study.db"):
+    for name in ("pareto.csv", "trials.csv", "pareto.png", "study.db", "summary.json"):
         assert (out / name).stat().st_size > 0, name
     trials = _rows(out / "trials.csv")
     assert [int(r["number"]) for r in trials] == list(range(BUDGET))
@@ -84,3 +85,21 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys) -> No
     assert not out.exists()
     assert build_parser().parse_args(["design", "--budget", "1", "--out", "x"]).layout == \
         "pinwheel"
+
+
+def test_summary_says_what_the_csv_says(roof_study) -> None:
+    sm = json.loads((roof_study / "summary.json").read_text())
+    rows = _rows(roof_study / "trials.csv")
+    front = {int(r["number"]) for r in _rows(roof_study / "pareto.csv")}
+    assert sm["paper_on_front"] == (0 in front) and sm["trials"] == len(rows)
+    p = next(r for r in rows if r["number"] == "0")
+    key = ("radius_m", "gci", "cycle_time_s")
+    sign = (1, 1, -1)
+
+    def better_or_equal(r: dict[str, str]) -> list[bool]:
+        return [s * float(r[k]) >= s * float(p[k]) for k, s in zip(key, sign, strict=True)]
+    dom = [int(r["number"]) for r in rows if r["feasible"] == "true" and all(better_or_equal(r))
+           and any(s * float(r[k]) > s * float(p[k]) for k, s in zip(key, sign, strict=True))]
+    assert sm["dominating_paper"] == sorted(dom)
+    feas = [r for r in rows if r["feasible"] == "true"]
+    assert math.isclose(sm["best_radius_m"]["radius_m"], max(float(r["radius_m"]) for r in feas))

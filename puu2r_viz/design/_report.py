@@ -1,10 +1,11 @@
-"""What a design study writes: pareto.csv, trials.csv, pareto.png and one TOML config per
-Pareto design (``[mechanism]`` with its dimensions, layout and masses: ``run --config``
-and ``app.py --config`` read it)."""
+"""What a design study writes: pareto.csv, trials.csv, pareto.png, summary.json (the paper's
+design against the front) and one TOML config per Pareto design (``[mechanism]`` with its
+dimensions, layout and masses: ``run --config`` and ``app.py --config`` read it)."""
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -69,5 +70,41 @@ def write_result(result: DesignResult, out: str | Path) -> None:
         (out / "designs" / f"design_{r['number']:04d}.toml").write_text(design_toml(result, r))
     if paper is not None and paper["feasible"]:
         (out / "designs" / "paper.toml").write_text(design_toml(result, paper))
+    (out / "summary.json").write_text(json.dumps(_finite(summarise(result)), indent=2) + "\n")
     from ..plots import pareto_figure, save
     save(pareto_figure(result), out / "pareto.png")
+
+
+def _finite(v: Any) -> Any:
+    """inf as null in JSON (strict JSON has no Infinity)."""
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_finite(x) for x in v]
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
+def summarise(result: DesignResult) -> dict[str, Any]:
+    """What the study says about the paper's design (trial 0): on the front or not, the
+    designs that dominate it, and the best of each objective among the feasible designs."""
+    from ._study import OBJECTIVES
+    paper, feas, front = result.paper(), result.feasible(), result.pareto()
+    out: dict[str, Any] = {"layout": result.layout, "trials": len(result.records),
+                           "feasible": len(feas), "front": len(front),
+                           "max_envelope_m": result.max_envelope,
+                           "paper_feasible": bool(paper and paper["feasible"]),
+                           "paper_on_front": any(r["number"] == 0 for r in front)}
+    sign = {k: (1.0 if d == "maximize" else -1.0) for k, d in OBJECTIVES}
+    if paper is not None:
+        out["paper"] = {k: paper[k] for k, _ in OBJECTIVES}
+
+        def dominates(r: dict[str, Any]) -> bool:
+            ge = all(sign[k] * r[k] >= sign[k] * paper[k] for k in sign)
+            return ge and any(sign[k] * r[k] > sign[k] * paper[k] for k in sign)
+        out["dominating_paper"] = sorted(r["number"] for r in feas if dominates(r))
+    for k, _ in OBJECTIVES:
+        if feas:
+            best = max(feas, key=lambda r, k=k: (sign[k] * r[k], -r["number"]))
+            out[f"best_{k}"] = {"number": best["number"],
+                                **{j: best[j] for j, _ in OBJECTIVES}}
+    return out

@@ -113,8 +113,13 @@ class DesignResult:
         """Trial 0's record: the paper's dimensions on this layout."""
         return next((r for r in self.records if r["number"] == 0), None)
 
+    def summary(self) -> dict[str, Any]:
+        """The paper's design against the front (``summary.json``)."""
+        from ._report import summarise
+        return summarise(self)
+
     def write(self, out: Any) -> None:
-        """pareto.csv, trials.csv, pareto.png, designs/design_NNNN.toml into ``out``."""
+        """pareto.csv, trials.csv, summary.json, pareto.png, designs/*.toml into ``out``."""
         from ._report import write_result
         write_result(self, out)
 
