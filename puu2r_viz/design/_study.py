@@ -47,14 +47,22 @@ def evaluate_design(layout: str, dims: dict[str, float], spec: WorkspaceSpec,
     try:
         params = design_space(layout).params(dims)
     except ValueError as exc:
-        rec.update({"radius_m": 0.0, "gci": 0.0, "cycle_time_s": math.inf,
-                    "envelope_m": math.inf, "reason": f"cannot be built: {exc}"})
-        rec.update(constraints=[1.0, 1.0, 1.0], feasible=False)
-        return rec
-    rec.update(score_design(params, spec).as_dict())
+        return _failed(rec, f"cannot be built: {exc}")
+    try:
+        rec.update(score_design(params, spec).as_dict())
+    except Exception as exc:  # noqa: BLE001  one odd design must not end a long study
+        return _failed(rec, f"scoring failed: {type(exc).__name__}: {exc}")
     cons = [rec["envelope_m"] - max_envelope, min_radius - rec["radius_m"],
             0.0 if math.isfinite(rec["cycle_time_s"]) else 1.0]
     rec.update(constraints=cons, feasible=all(c <= 0 for c in cons))
+    return rec
+
+
+def _failed(rec: dict[str, Any], reason: str) -> dict[str, Any]:
+    """The record of a design that cannot be scored: infeasible, with the reason."""
+    rec.update({"radius_m": 0.0, "gci": 0.0, "cycle_time_s": math.inf,
+                "envelope_m": math.inf, "reason": reason})
+    rec.update(constraints=[1.0, 1.0, 1.0], feasible=False)
     return rec
 
 
