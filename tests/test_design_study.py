@@ -50,6 +50,8 @@ def test_design_writes_its_files_and_its_tomls_load_and_run(roof_study, tmp_path
         for n in space.names:
             assert math.isclose(getattr(m, n), float(row[n]), rel_tol=1e-8), n
         assert m == space.params({n: float(row[n]) for n in space.names})
+    from puu2r_viz.app import runner_kwargs_from_config  # what app.py --config reads
+    assert runner_kwargs_from_config(tomls[0])["params"] == load_config(tomls[0]).mechanism
     rc = main(["run", "--config", str(tomls[0]), "--duration", "0.1", "--out",
                str(tmp_path / "run"), "--quiet", "--no-figures"])
     assert rc == 0 and (tmp_path / "run" / "history.csv").exists()
