@@ -1,6 +1,7 @@
 """Design-study speed: scoring one design (its regular workspace, GCI, margins, mass and its
-1 kg pick-and-place cycle; goal < 0.5 s, so that 1000 designs take < 10 min on 2 cores)
-and a short study's time per trial (TPE, SQLite in memory), after a warm-up.
+1 kg pick-and-place cycle; goal < 0.5 s, so that 1000 designs take < 10 min on 2 cores),
+wall and CPU time, and a short study's time per trial (TPE, SQLite in memory), after a
+warm-up.
 
 Run: python benchmarks/bench_design.py   (prints the figures; they go into README)
 """
@@ -48,7 +49,7 @@ def main() -> None:
     print(f"{machine()}, load average {os.getloadavg()[0]:.1f}\nwarm-up (imports, kernels "
           f"from numba's cache, toppra): {time.perf_counter() - t0:.2f} s")
     rng = np.random.default_rng(0)
-    total, ws_t, cyc_t = [], [], []
+    total, cpu, ws_t, cyc_t = [], [], [], []
     for layout in ("pinwheel", "parallel", "roof"):
         for P in _designs(layout, 6, rng):
             t0 = time.perf_counter()
@@ -58,20 +59,24 @@ def main() -> None:
                 plan_cycle(P, cycle_spec(ws.z_centre), 1.0)
             except ValueError:
                 pass
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
             score_design(P)
             total.append(time.perf_counter() - t2)
+            cpu.append(time.process_time() - c2)
             ws_t.append(t1 - t0)
             cyc_t.append(t2 - t1)
     print(f"score one design ({len(total)}: the paper's and 6 random per layout): median "
           f"{statistics.median(total):.3f} s, max {max(total):.3f} s (goal < 0.5 s); of it "
           f"the workspace and indices {statistics.median(ws_t):.3f} s, the 1 kg cycle "
-          f"{statistics.median(cyc_t):.3f} s (medians)")
-    t0 = time.perf_counter()
+          f"{statistics.median(cyc_t):.3f} s (medians); CPU time (this process, all its "
+          f"threads; what a shared machine's load does not inflate): median "
+          f"{statistics.median(cpu):.3f} s, max {max(cpu):.3f} s")
+    t0, c0 = time.perf_counter(), time.process_time()
     res = design_study("pinwheel", 20, "sqlite:///:memory:")
     per = (time.perf_counter() - t0) / len(res.records)
-    print(f"design study, 20 trials in-process: {per:.3f} s per trial (1000 trials: "
-          f"{1000 * per / 60:.1f} min on one core)")
+    per_cpu = (time.process_time() - c0) / len(res.records)
+    print(f"design study, 20 trials in-process: {per:.3f} s wall, {per_cpu:.3f} s CPU per "
+          f"trial (1000 trials at that CPU time: {1000 * per_cpu / 60:.1f} min on one core)")
 
 
 if __name__ == "__main__":
