@@ -105,3 +105,20 @@ def test_summary_says_what_the_csv_says(roof_study) -> None:
     assert sm["dominating_paper"] == sorted(dom)
     feas = [r for r in rows if r["feasible"] == "true"]
     assert math.isclose(sm["best_radius_m"]["radius_m"], max(float(r["radius_m"]) for r in feas))
+
+
+def test_pareto_figure_draws_the_front_and_stars_the_paper(roof_study) -> None:
+    """The study again at its budget adds no trial; its figure's front and star are the
+    records' (drawn on an Agg figure, no pyplot)."""
+    from puu2r_viz.plots import pareto_figure
+    res = design_study("roof", BUDGET, f"sqlite:///{roof_study / 'study.db'}",
+                       max_envelope=0.8)
+    assert len(res.records) == BUDGET
+    ax = pareto_figure(res).axes[0]
+    lines = {ln.get_label(): ln for ln in ax.lines}
+    front = lines["Pareto front"]
+    assert sorted(front.get_xdata()) == sorted(r["radius_m"] * 1e3 for r in res.pareto())
+    star = next(ln for label, ln in lines.items() if label.startswith("the paper's design"))
+    p = res.paper()
+    assert list(star.get_xdata()) == [p["radius_m"] * 1e3]
+    assert list(star.get_ydata()) == [p["gci"]]
