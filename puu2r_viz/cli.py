@@ -413,10 +413,13 @@ def _add_cycle(sub: Any) -> None:
 
 @_study_command
 def _cmd_design(args: argparse.Namespace) -> int:
-    from .design import design_space, design_study
+    from .design import WorkspaceSpec, design_space, design_study
     from .studies import Cancelled, open_storage
 
     design_space(args.layout)  # an unknown layout: refused before anything is written
+    spec = WorkspaceSpec(max_cond=args.max_cond, min_constraint=args.min_constraint,
+                         alpha_max=args.alpha, height_ratio=args.height_ratio,
+                         height=args.height)
     _check_budget(args.budget)
     if args.batch < 1:
         raise ConfigError(f"--batch: must be a whole number >= 1, got {args.batch}")
@@ -430,7 +433,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
         try:
             res = design_study(args.layout, args.budget, storage, seed=args.seed,
                                max_envelope=args.envelope, min_radius=args.min_radius,
-                               executor=ex, batch=args.batch, cancel=cancel,
+                               spec=spec, executor=ex, batch=args.batch, cancel=cancel,
                                progress=lambda d, b, f: say(f"design {args.layout}: {d}/{b} "
                                                             f"trials, {f} feasible"))
         except (KeyboardInterrupt, Cancelled):
@@ -468,6 +471,16 @@ def _add_design(sub: Any) -> None:
                    help="largest envelope half-width in m (default: the paper's design's)")
     d.add_argument("--min-radius", type=float, default=0.05,
                    help="smallest regular-workspace radius in m (default 0.05)")
+    d.add_argument("--max-cond", type=float, default=20.0,
+                   help="cond(J) bound inside the regular workspace (default 20)")
+    d.add_argument("--min-constraint", type=float, default=0.08,
+                   help="constraint-margin bound inside it (default 0.08)")
+    d.add_argument("--alpha", type=float, default=0.5,
+                   help="its alpha range +- in rad (default 0.5)")
+    d.add_argument("--height-ratio", type=float, default=0.5,
+                   help="its height over its radius, h/R (default 0.5)")
+    d.add_argument("--height", type=float, default=0.0,
+                   help="a fixed height h in m instead (default 0: h/R fixed)")
     d.add_argument("--batch", type=int, default=1,
                    help="trials asked and scored together (on Dask: one task each; default 1)")
     d.add_argument("--dask", metavar="ADDRESS",

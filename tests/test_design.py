@@ -49,23 +49,28 @@ def _own_cond(P: MechanismParams, X: np.ndarray) -> np.ndarray:
     return s[..., 0] / s[..., -1]
 
 
-@pytest.mark.parametrize("layout", ["pinwheel", "parallel", "roof"])
-def test_regular_workspace_holds_and_a_larger_one_does_not(layout: str) -> None:
+@pytest.mark.parametrize(("layout", "spec"), [
+    ("pinwheel", SPEC), ("parallel", SPEC), ("roof", SPEC),
+    ("pinwheel", WorkspaceSpec(height=0.05, alpha_max=0.3))])
+def test_regular_workspace_holds_and_a_larger_one_does_not(layout: str,
+                                                           spec: WorkspaceSpec) -> None:
     space = design_space(layout)
     P = space.params(space.paper_dims())
-    w = regular_workspace(P, SPEC)
-    assert w.radius > 0.05 and math.isclose(w.height, SPEC.height_ratio * w.radius)
+    w = regular_workspace(P, spec)
+    h = spec.height or spec.height_ratio * w.radius
+    assert w.radius > 0.05 and math.isclose(w.height, h) and w.alpha_max == spec.alpha_max
     rng = np.random.default_rng(7)
     X = _cylinder(w.radius, w.height, w.z_centre, w.alpha_max, rng)
     m = workspace_margins(P, X)
     assert m.reachable.all()
     cond = _own_cond(P, X)
-    assert cond.max() <= SPEC.max_cond, cond.max()
-    assert m.constraint.min() >= SPEC.min_constraint, m.constraint.min()
+    assert cond.max() <= spec.max_cond, cond.max()
+    assert m.constraint.min() >= spec.min_constraint, m.constraint.min()
     assert w.worst_cond <= cond.max() * 1.05 and w.worst_constraint >= m.constraint.min()
-    big = _cylinder(1.03 * w.radius, 1.03 * w.height, w.z_centre, w.alpha_max, rng)
+    big_h = spec.height or 1.03 * w.height
+    big = _cylinder(1.03 * w.radius, big_h, w.z_centre, w.alpha_max, rng)
     mb = workspace_margins(P, big)
-    fails = ~mb.reachable | (mb.condition > SPEC.max_cond) | (mb.constraint < SPEC.min_constraint)
+    fails = ~mb.reachable | (mb.condition > spec.max_cond) | (mb.constraint < spec.min_constraint)
     assert fails.any(), "a cylinder 3 % larger at the same centre passes too"
 
 

@@ -84,6 +84,8 @@ def test_bad_input_is_refused_before_anything_is_written(tmp_path, capsys) -> No
     assert main(["design", "--layout", "delta", "--budget", "3", "--out", str(out)]) == 2
     assert "known: parallel, pinwheel, roof" in capsys.readouterr().err
     assert main(["design", "--budget", "0", "--out", str(out)]) == 2
+    assert main(["design", "--budget", "2", "--max-cond", "-3", "--out", str(out)]) == 2
+    assert "max_cond: must be > 0" in capsys.readouterr().err
     assert not out.exists()
     assert build_parser().parse_args(["design", "--budget", "1", "--out", "x"]).layout == \
         "pinwheel"

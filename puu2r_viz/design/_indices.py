@@ -3,7 +3,8 @@ conditioning index over it, the worst constraint margin, the footprint and the m
 
 The regular workspace (after the field's convention for Schoenflies robots: a cylinder
 about the vertical axis with an alpha range) is the largest cylinder x^2 + y^2 <= R^2,
-|z - z_c| <= h/2 (h = ``height_ratio`` R), |alpha| <= ``alpha_max`` inside which every pose
+|z - z_c| <= h/2 (h = ``height_ratio`` R, or a fixed ``height``), |alpha| <= ``alpha_max``
+inside which every pose
 is reachable, cond(J) <= ``max_cond`` (J with its alpha column scaled by 1/e, the model's
 ``workspace_margins``) and the constraint margin >= ``min_constraint``. It is found by
 sampling, vectorised: for each centre height z_c of a scan, a bisection on R checks a grid
@@ -40,7 +41,8 @@ class WorkspaceSpec(Validated):
         max_cond: bound on cond(J) (alpha column / e) inside (20, as MECHANISM.md).
         min_constraint: bound on the constraint margin inside (0.08, as MECHANISM.md).
         alpha_max: the alpha range +-alpha_max every pose must reach (rad).
-        height_ratio: the cylinder's height over its radius, h / R.
+        height_ratio: the cylinder's height over its radius, h / R (when ``height`` is 0).
+        height: a fixed cylinder height h (m); 0: h = height_ratio R.
         heights: centre heights scanned, as fractions of the arm length L below the base
             (z_c = -f L), from ``height_lo`` to ``height_hi`` in ``heights`` steps.
         bisections: bisection steps on R in [0, L] (resolution L / 2^bisections).
@@ -52,6 +54,7 @@ class WorkspaceSpec(Validated):
     min_constraint: float = 0.08
     alpha_max: float = 0.5
     height_ratio: float = 0.5
+    height: float = 0.0
     height_lo: float = 0.1
     height_hi: float = 0.9
     heights: int = 9
@@ -61,13 +64,18 @@ class WorkspaceSpec(Validated):
 
     POSITIVE = ("max_cond", "height_ratio", "height_lo", "height_hi", "heights",
                 "bisections", "angles")
-    NONNEGATIVE = ("min_constraint", "alpha_max", "refinements")
+    NONNEGATIVE = ("min_constraint", "alpha_max", "refinements", "height")
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.height_lo >= self.height_hi:
             raise ValueError(f"height_lo, height_hi: need height_lo < height_hi, got "
                              f"{self.height_lo!r}, {self.height_hi!r}")
+
+    def cylinder_height(self, R: Array) -> Array:
+        """The height h (m) of cylinders of radii R (...) (m)."""
+        R = np.asarray(R, dtype=float)
+        return np.full(R.shape, self.height) if self.height > 0 else self.height_ratio * R
 
     def centre_heights(self, L: float) -> Array:
         """(heights,) centre heights z_c scanned (m)."""
@@ -80,7 +88,7 @@ class RegularWorkspace:
 
     Attributes:
         radius: R (m); 0 when no cylinder of any size passes at any scanned height.
-        height: h = height_ratio R (m). z_centre: z_c (m). alpha_max: (rad).
+        height: h (m). z_centre: z_c (m). alpha_max: (rad).
         gci: global conditioning index over it (0..1; 0 when radius is 0).
         worst_constraint: smallest constraint margin over its samples.
         worst_cond: largest cond(J) over its samples.
@@ -127,15 +135,14 @@ def volume_pattern(n_r: int = 4, angles: int = 12, n_z: int = 3, n_a: int = 5
     return pts, w / w.sum()
 
 
-def place(pattern: Array, R: Array, z_c: Array, height_ratio: float, alpha_max: float
-          ) -> Array:
+def place(pattern: Array, R: Array, z_c: Array, spec: WorkspaceSpec) -> Array:
     """Poses (K, M, 4) of a unit pattern (M, 4) in K cylinders of radii R (K,) at centre
-    heights z_c (K,)."""
+    heights z_c (K,), of ``spec``'s height and alpha range."""
+    h = spec.cylinder_height(R)[:, None]
     R, z_c = np.asarray(R, float)[:, None], np.asarray(z_c, float)[:, None]
-    return np.stack([R * pattern[:, 0], R * pattern[:, 1],
-                     z_c + height_ratio * R * pattern[:, 2],
-                     np.broadcast_to(alpha_max * pattern[:, 3], R.shape[:1] + pattern.shape[:1])
-                     ], -1)
+    return np.stack([R * pattern[:, 0], R * pattern[:, 1], z_c + h * pattern[:, 2],
+                     np.broadcast_to(spec.alpha_max * pattern[:, 3],
+                                     R.shape[:1] + pattern.shape[:1])], -1)
 
 
 def passes(params: MechanismParams, X: Array, spec: WorkspaceSpec) -> NDArray[np.bool_]:
@@ -155,7 +162,7 @@ def _bisect(params: MechanismParams, spec: WorkspaceSpec, z_c: Array, floor: flo
     whose bracket falls below another's passing radius (or ``floor``) is dropped: it cannot
     be the best (its result is then a lower bound)."""
     pat = boundary_pattern(spec.angles)
-    axis = place(pat[-2:], np.zeros(len(z_c)), z_c, spec.height_ratio, spec.alpha_max)
+    axis = place(pat[-6:], np.zeros(len(z_c)), z_c, spec)  # the axis: both ends, 3 alphas
     alive = passes(params, axis, spec).all(axis=1)
     lo = np.zeros(len(z_c))
     hi = np.where(alive, params.L, 0.0)
@@ -164,8 +171,7 @@ def _bisect(params: MechanismParams, spec: WorkspaceSpec, z_c: Array, floor: flo
         if k.size == 0:
             break
         mid = 0.5 * (lo[k] + hi[k])
-        ok = passes(params, place(pat, mid, z_c[k], spec.height_ratio, spec.alpha_max),
-                    spec).all(axis=1)
+        ok = passes(params, place(pat, mid, z_c[k], spec), spec).all(axis=1)
         lo[k], hi[k] = np.where(ok, mid, lo[k]), np.where(ok, hi[k], mid)
     return lo
 
@@ -197,13 +203,13 @@ def regular_workspace(params: MechanismParams, spec: WorkspaceSpec = WorkspaceSp
     for _ in range(40):  # the denser check: shrink by 2 % until it passes
         if R <= 0.0:
             break
-        X = place(pat, np.array([R]), np.array([z_c]), spec.height_ratio, spec.alpha_max)[0]
+        X = place(pat, np.array([R]), np.array([z_c]), spec)[0]
         m = workspace_margins(params, X)
         ok = m.reachable & (m.condition <= spec.max_cond) & (m.constraint >= spec.min_constraint)
         if ok.all():
             kin = kinematics_batch(params, X)
             reach = np.abs(np.concatenate([kin.A.reshape(-1, 3), params.chains.c]))[:, :2]
-            return RegularWorkspace(R, spec.height_ratio * R, z_c, spec.alpha_max,
+            return RegularWorkspace(R, float(spec.cylinder_height(R)), z_c, spec.alpha_max,
                                     gci(m.condition[len(dense):], w),
                                     float(m.constraint.min()), float(m.condition.max()),
                                     float(reach.max()))
