@@ -470,7 +470,9 @@ def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str) -
     ax.plot(*xy(front), "o", mfc="none", color=_study("best"), ms=7, label="Pareto front")
     if paper is not None and math.isfinite(paper[ykey]):
         ax.plot(*xy([paper]), "*", color=_study("preset"), ms=14, mec="k",
-                label="the paper's design" + ("" if paper["feasible"] else " (infeasible)"))
+                label=("the paper's design" if result.layout == "pinwheel" else
+                       f"the paper's dimensions on {result.layout}")
+                + ("" if paper["feasible"] else " (infeasible)"))
     ax.set_xlabel("regular workspace radius R (mm)")
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)

@@ -120,7 +120,7 @@ def test_pareto_figure_draws_the_front_and_stars_the_paper(roof_study) -> None:
     lines = {ln.get_label(): ln for ln in ax.lines}
     front = lines["Pareto front"]
     assert sorted(front.get_xdata()) == sorted(r["radius_m"] * 1e3 for r in res.pareto())
-    star = next(ln for label, ln in lines.items() if label.startswith("the paper's design"))
+    star = next(ln for label, ln in lines.items() if label.startswith("the paper's dim"))
     p = res.paper()
     assert list(star.get_xdata()) == [p["radius_m"] * 1e3]
     assert list(star.get_ydata()) == [p["gci"]]
