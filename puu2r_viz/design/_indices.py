@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model import MechanismParams, kinematics_batch, workspace_margins
+from ..model import MechanismParams, WorkspaceMargins, kinematics_batch, workspace_margins
 from ..validated import Validated
 
 Array = NDArray[np.float64]
@@ -145,10 +145,14 @@ def place(pattern: Array, R: Array, z_c: Array, spec: WorkspaceSpec) -> Array:
                                      R.shape[:1] + pattern.shape[:1])], -1)
 
 
-def passes(params: MechanismParams, X: Array, spec: WorkspaceSpec) -> NDArray[np.bool_]:
-    """Per pose of X (..., 4): reachable, cond <= max_cond, constraint >= min_constraint."""
-    m = workspace_margins(params, X)
+def within(m: WorkspaceMargins, spec: WorkspaceSpec) -> NDArray[np.bool_]:
+    """Per pose of margins m: reachable, cond <= max_cond, constraint >= min_constraint."""
     return m.reachable & (m.condition <= spec.max_cond) & (m.constraint >= spec.min_constraint)
+
+
+def passes(params: MechanismParams, X: Array, spec: WorkspaceSpec) -> NDArray[np.bool_]:
+    """Per pose of X (..., 4): within ``spec``'s bounds (``within``)."""
+    return within(workspace_margins(params, X), spec)
 
 
 def gci(cond: Array, weights: Array) -> float:
@@ -200,13 +204,12 @@ def regular_workspace(params: MechanismParams, spec: WorkspaceSpec = WorkspaceSp
     dense = boundary_pattern(6 * spec.angles, 5)
     vol, w = volume_pattern()
     pat = np.concatenate([dense, vol])
-    for _ in range(40):  # the denser check: shrink by 2 % until it passes
+    for _ in range(40):  # the denser check: shrink by 2 % until it passes (else none)
         if R <= 0.0:
             break
         X = place(pat, np.array([R]), np.array([z_c]), spec)[0]
         m = workspace_margins(params, X)
-        ok = m.reachable & (m.condition <= spec.max_cond) & (m.constraint >= spec.min_constraint)
-        if ok.all():
+        if within(m, spec).all():
             kin = kinematics_batch(params, X)
             reach = np.abs(np.concatenate([kin.A.reshape(-1, 3), params.chains.c]))[:, :2]
             return RegularWorkspace(R, float(spec.cylinder_height(R)), z_c, spec.alpha_max,
