@@ -447,12 +447,12 @@ def _cmd_design(args: argparse.Namespace) -> int:
           f"paper's dimensions are {'on' if sm['paper_on_front'] else 'not on'} it"
           + ("" if sm["paper_feasible"] else " (infeasible under these constraints)")
           + f"; {len(sm.get('dominating_paper', []))} designs dominate them")
-    for key, unit, scale in (("radius_m", "mm", 1e3), ("gci", "", 1.0),
-                             ("cycle_time_s", "ms", 1e3)):
+    for key, unit, scale in (("radius_m", " mm", 1e3), ("gci", "", 1.0),
+                             ("cycle_time_s", " ms", 1e3)):
         if f"best_{key}" in sm:
             b = sm[f"best_{key}"]
-            print(f"best {key}: design {b['number']}, {b[key] * scale:.4g} {unit} (the paper's "
-                  f"{sm['paper'][key] * scale:.4g})")
+            print(f"best {key}: design {b['number']}, {b[key] * scale:.4g}{unit} (the paper's "
+                  f"{sm['paper'][key] * scale:.4g}{unit})")
     print(f"wrote {out} (pareto.csv, pareto.png, designs/*.toml; study in {url})")
     return 0
 

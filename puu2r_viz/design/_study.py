@@ -191,7 +191,8 @@ def design_study(layout: str, budget: int, storage: Any, *, seed: int = 0,
     env = paper_envelope(spec) if max_envelope is None else float(max_envelope)
     study = _open_study(storage, space, _signature(space, seed, spec, env, min_radius), seed)
     dists = space.distributions()
-    done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+    recs_done = _records(study)
+    done, feasible = len(recs_done), sum(r["feasible"] for r in recs_done)
     if done == 0 and not study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
         study.enqueue_trial(space.paper_dims())
     while done < budget:
@@ -212,8 +213,9 @@ def design_study(layout: str, budget: int, storage: Any, *, seed: int = 0,
             fail_unfinished(study)
             raise
         done += len(asked)
+        feasible += sum(r["feasible"] for r in recs)
         if progress is not None:
-            progress(done, budget, sum(r["feasible"] for r in _records(study)))
+            progress(done, budget, feasible)
     return DesignResult(space, _records(study), env, min_radius, spec,
                         storage if isinstance(storage, str) else "", seed, budget)
 
