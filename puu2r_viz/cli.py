@@ -1,5 +1,5 @@
-"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, cycle, export-mjcf,
-app}``.
+"""Command line: ``python -m puu2r_viz {reproduce, run, tune, sweep, map, cycle, design,
+export-mjcf, app}``.
 
 Errors in the input (config, flags, an unreachable trajectory) print one line to stderr
 and exit with status 2; nothing is written.
@@ -479,6 +479,85 @@ def _add_cycle(sub: Any) -> None:
     c.set_defaults(func=_cmd_cycle)
 
 
+@_study_command
+def _cmd_design(args: argparse.Namespace) -> int:
+    from .design import WorkspaceSpec, design_space, design_study
+    from .studies import Cancelled, open_storage
+
+    design_space(args.layout)  # an unknown layout: refused before anything is written
+    spec = WorkspaceSpec(max_cond=args.max_cond, min_constraint=args.min_constraint,
+                         alpha_max=args.alpha, height_ratio=args.height_ratio,
+                         height=args.height)
+    _check_budget(args.budget)
+    if args.batch < 1:
+        raise ConfigError(f"--batch: must be a whole number >= 1, got {args.batch}")
+    out = Path(args.out)
+    say = _progress(not args.quiet)
+    with _executor(args) as ex, _ctrl_c_between_runs() as cancel:
+        if not args.storage:
+            out.mkdir(parents=True, exist_ok=True)
+        url = args.storage or f"sqlite:///{out / 'study.db'}"
+        storage = open_storage(url)
+        try:
+            res = design_study(args.layout, args.budget, storage, seed=args.seed,
+                               max_envelope=args.envelope, min_radius=args.min_radius,
+                               spec=spec, executor=ex, batch=args.batch, cancel=cancel,
+                               progress=lambda d, b, f: say(f"design {args.layout}: {d}/{b} "
+                                                            f"trials, {f} feasible"))
+        except (KeyboardInterrupt, Cancelled):
+            print(f"interrupted: the finished trials are kept in {url}; the same command "
+                  "continues the study", file=sys.stderr)
+            return 130
+    res.storage = url
+    res.write(out)
+    sm = res.summary()
+    print(f"{sm['trials']} trials, {sm['feasible']} feasible, {sm['front']} on the front; the "
+          f"paper's dimensions are {'on' if sm['paper_on_front'] else 'not on'} it"
+          + ("" if sm["paper_feasible"] else " (infeasible under these constraints)")
+          + f"; {len(sm.get('dominating_paper', []))} designs dominate them")
+    for key, unit, scale in (("radius_m", " mm", 1e3), ("gci", "", 1.0),
+                             ("cycle_time_s", " ms", 1e3)):
+        if f"best_{key}" in sm:
+            b = sm[f"best_{key}"]
+            print(f"best {key}: design {b['number']}, {b[key] * scale:.4g}{unit} (the paper's "
+                  f"{sm['paper'][key] * scale:.4g}{unit})")
+    print(f"wrote {out} (pareto.csv, pareto.png, designs/*.toml; study in {url})")
+    return 0
+
+
+def _add_design(sub: Any) -> None:
+    d = sub.add_parser("design", help="multi-objective design study of a layout's dimensions "
+                       "(Optuna TPE): pareto.csv, pareto.png, designs/*.toml")
+    d.add_argument("--layout", default="pinwheel",
+                   help="the layout whose dimensions are searched (default: the paper's, "
+                        "pinwheel)")
+    d.add_argument("--budget", type=int, required=True, help="finished trials wanted")
+    d.add_argument("--out", required=True, help="output folder (holds study.db by default)")
+    d.add_argument("--storage", help="Optuna storage URL (default sqlite:///OUT/study.db)")
+    d.add_argument("--seed", type=int, default=0, help="TPE seed (default 0)")
+    d.add_argument("--envelope", type=float, default=None,
+                   help="largest envelope half-width in m (default: the paper's design's)")
+    d.add_argument("--min-radius", type=float, default=0.05,
+                   help="smallest regular-workspace radius in m (default 0.05)")
+    d.add_argument("--max-cond", type=float, default=20.0,
+                   help="cond(J) bound inside the regular workspace (default 20)")
+    d.add_argument("--min-constraint", type=float, default=0.08,
+                   help="constraint-margin bound inside it (default 0.08)")
+    d.add_argument("--alpha", type=float, default=0.5,
+                   help="its alpha range +- in rad (default 0.5)")
+    d.add_argument("--height-ratio", type=float, default=0.5,
+                   help="its height over its radius, h/R (default 0.5)")
+    d.add_argument("--height", type=float, default=0.0,
+                   help="a fixed height h in m instead (default 0: h/R fixed)")
+    d.add_argument("--batch", type=int, default=1,
+                   help="trials asked and scored together (on Dask: one task each; default 1)")
+    d.add_argument("--dask", metavar="ADDRESS",
+                   help="score the designs on a Dask cluster: a scheduler address, or 'local'")
+    d.add_argument("--workers", type=int, default=None, help="processes of --dask local")
+    d.add_argument("--quiet", action="store_true", help="no progress lines")
+    d.set_defaults(func=_cmd_design)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m puu2r_viz", description=(
         "2-(PUU)2R mechanism: reproduce the paper's experiments, run one simulation, "
@@ -488,6 +567,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_studies(sub)
     _add_run(sub)
     _add_cycle(sub)
+    _add_design(sub)
     _add_export(sub)
     a = sub.add_parser("app", help="start the browser app (same flags as app.py)",
                        add_help=False)

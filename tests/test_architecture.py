@@ -99,7 +99,7 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"plots"}),
     frozenset({"config"}),
     frozenset({"studies"}),
-    frozenset({"experiments", "app"}),
+    frozenset({"experiments", "app", "design"}),
     frozenset({"cli"}),
     frozenset({"__main__"}),
 )
