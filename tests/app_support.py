@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
+
+import msgspec
+import viser
+from websockets.sync.client import connect
 
 
 def poll(cond: Callable[[], object], timeout: float, period: float = 0.02) -> bool:
@@ -20,3 +25,52 @@ def wait_for(cond: Callable[[], object], timeout: float = 30.0, period: float = 
     """``poll`` with a generous deadline: the machine's cores are shared with other jobs and
     a first step may compile kernels; a condition that holds returns at once."""
     return poll(cond, timeout, period)
+
+
+CAMERA = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0),
+          "position": (0.6, 0.6, 0.3),
+          "fov": 1.0, "near": 0.01, "far": 100.0, "image_height": 720, "image_width": 1080,
+          "look_at": (0.0, 0.0, -0.3), "up_direction": (0.0, 0.0, 1.0)}
+"""The first camera message: viser counts a connection as a client from then on."""
+
+
+class WsClient:
+    """A minimal viser client: reads everything the server sends, can send GUI updates."""
+
+    def __init__(self, port: int):
+        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
+                          max_size=None, open_timeout=30)
+        self.ws.send(msgspec.msgpack.encode(CAMERA))
+        self.received = 0
+        self.error: BaseException | None = None
+        self._halt = threading.Event()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        try:
+            while not self._halt.is_set():
+                try:
+                    self.ws.recv(timeout=0.5)
+                except TimeoutError:
+                    continue
+                self.received += 1
+        except Exception as exc:  # noqa: BLE001
+            if not self._halt.is_set():
+                self.error = exc
+
+    def send_value(self, handle, value) -> None:
+        """What the page sends when a control changes."""
+        msg = {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": value}}
+        self.ws.send(msgspec.msgpack.encode(msg))
+
+    def close(self) -> None:
+        self._halt.set()
+        self.ws.close()
+        self._thread.join(5)
+
+    def drop(self) -> None:
+        """Leave without a closing handshake (a tab killed, a network gone)."""
+        self._halt.set()
+        self.ws.socket.close()
+        self._thread.join(5)

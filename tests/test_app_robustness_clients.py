@@ -6,61 +6,9 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 
-import msgspec
 import pytest
-import viser
-from app_support import wait_for
-from websockets.sync.client import connect
-
-CAMERA = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0),
-          "position": (0.6, 0.6, 0.3),
-          "fov": 1.0, "near": 0.01, "far": 100.0, "image_height": 720, "image_width": 1080,
-          "look_at": (0.0, 0.0, -0.3), "up_direction": (0.0, 0.0, 1.0)}
-"""The first camera message: viser counts a connection as a client from then on."""
-
-
-class WsClient:
-    """A minimal viser client: reads everything the server sends, can send GUI updates."""
-
-    def __init__(self, port: int):
-        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-                          max_size=None, open_timeout=30)
-        self.ws.send(msgspec.msgpack.encode(CAMERA))
-        self.received = 0
-        self.error: BaseException | None = None
-        self._halt = threading.Event()
-        self._thread = threading.Thread(target=self._read, daemon=True)
-        self._thread.start()
-
-    def _read(self) -> None:
-        try:
-            while not self._halt.is_set():
-                try:
-                    self.ws.recv(timeout=0.5)
-                except TimeoutError:
-                    continue
-                self.received += 1
-        except Exception as exc:  # noqa: BLE001
-            if not self._halt.is_set():
-                self.error = exc
-
-    def send_value(self, handle, value) -> None:
-        """What the page sends when a control changes."""
-        msg = {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": value}}
-        self.ws.send(msgspec.msgpack.encode(msg))
-
-    def close(self) -> None:
-        self._halt.set()
-        self.ws.close()
-        self._thread.join(5)
-
-    def drop(self) -> None:
-        """Leave without a closing handshake (a tab killed, a network gone)."""
-        self._halt.set()
-        self.ws.socket.close()
-        self._thread.join(5)
+from app_support import WsClient, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -215,30 +163,3 @@ def test_two_exports_at_once_both_whole_or_refused(app) -> None:
         assert b.zip_path.exists() and (b.folder / "settings.json").exists()
     assert not [f for f in p["export"].export_dir.iterdir() if f.name.startswith(".")]
     assert _alive(app)
-
-
-def test_typed_prefixes_from_a_client_never_apply(app, monkeypatch) -> None:
-    """What the page sends while a person types 0.5 into the speed box (0, 0., 0.5, a key
-    every 0.3 s), at the default commit pause: only 0.5 reaches the runner, no refusal."""
-    r, p = app.runner, app.panel
-    assert p.ctx.settle_seconds == 1.0 and p.ctx.refuse_seconds == 3.0
-    calls: list[float] = []
-    real = r.set_speed
-    monkeypatch.setattr(r, "set_speed", lambda v: (calls.append(v), real(v))[1])
-    notes: list[str] = []
-    monkeypatch.setattr(p.ctx, "notify", lambda ev, title, body, color=None: notes.append(body))
-    a = WsClient(app.port)
-    try:
-        assert wait_for(lambda: len(app.server.get_clients()) >= 1)
-        for v in (0.0, 0.0, 0.5):  # '0', '0.' (the same number), '0.5'
-            a.send_value(p["run"].speed, v)
-            time.sleep(0.3)  # a person's pace: the input under test, not a wait
-        assert wait_for(lambda: r.speed == 0.5)
-        assert calls == [0.5] and not notes, (calls, notes)
-        # a value that stays refused is refused after its longer pause, and put back
-        a.send_value(p["run"].speed, 9.0)
-        assert wait_for(lambda: notes and p["run"].speed.value == 0.5)
-        assert r.speed == 0.5 and "outside" in notes[0]
-    finally:
-        a.close()
-        r.set_speed(1.0)

@@ -23,6 +23,7 @@ import numpy as np
 import viser
 
 from .._state import SimulationRunner, Snapshot
+from ._typing import REFUSE_SECONDS, SETTLE_SECONDS, TypedInput, typed_text
 
 if TYPE_CHECKING:
     from ._plot import PlotData
@@ -30,18 +31,6 @@ if TYPE_CHECKING:
 log = logging.getLogger("puu2r_viz.app")
 
 AXES = ("x", "y", "z", "alpha")
-
-SETTLE_SECONDS = 1.0
-"""How long a number typed (or dragged) in the browser must stay unchanged before it is
-taken (s). viser 1.1.1 sends a number box's value on every keystroke and has no commit
-event (its client's NumberInput calls ``setValue`` in ``onChange``), so ``300`` arrives as
-3, 30, 300: a pause of 1 s is longer than a person's gap between keys (0.2-0.5 s) and short
-enough to feel like Enter. Programmatic assignments (``handle.value = v``) apply at once."""
-
-REFUSE_SECONDS = 3.0
-"""A typed value that would be refused (e.g. speed ``0`` on the way to ``0.5``; ``0.`` sends
-nothing new, so the pause before ``5`` is two key gaps) is refused, with its message, only
-once it has stood this long (s): a person has stopped there."""
 
 REFUSED: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, OSError)
 """Exceptions that mean "this input or action was refused" (a message for people)."""
@@ -85,7 +74,8 @@ def checked_value(handle: Any, label: str | None = None,
     lo, hi = float(handle.min), float(handle.max)
     tol = 1e-9 * max(1.0, abs(lo), abs(hi))
     if not math.isfinite(v) or not lo - tol <= v <= hi + tol:
-        raise ValueError(f"{name}: {v!r} is outside {lo:g} to {hi:g}; nothing changed")
+        raise ValueError(f"{name}: {typed_text(v)} is outside {lo:g} to {hi:g}; nothing "
+                         "changed")
     c = min(max(v, lo), hi)
     if c != v and snap is not None:
         snap(handle, c)
@@ -148,12 +138,6 @@ def update_note(note: Any, title: str, body: str, auto_close: float | None = Non
         pass
 
 
-def _timer(seconds: float, fn: Callable[[], None]) -> None:
-    t = threading.Timer(max(seconds, 0.0), fn)
-    t.daemon = True
-    t.start()
-
-
 class NoReplay:
     """The replay seen by components when no component offers one."""
 
@@ -189,65 +173,34 @@ class PanelContext:
         self.rebuild_scene: Callable[[], None] = lambda: None
         """Rebuild the 3-D views on ``runner.params`` (set by ``AppPanel``)."""
         self.components: list[Component] = []
-        self.settle_seconds = SETTLE_SECONDS
-        """See ``SETTLE_SECONDS``; 0 applies every client value at once."""
-        self.refuse_seconds = REFUSE_SECONDS
-        """See ``REFUSE_SECONDS``."""
+        self.typing = TypedInput()
+        """When a typed number is taken (``_typing``)."""
+        self.typing.watch(server)
         self._quiet = threading.local()
         self._force = threading.Event()
-        self._pending: dict[int, int] = {}
-        self._pending_lock = threading.Lock()
 
-    def settle(self, event: Any, attempt: Callable[[Any, bool], bool]) -> bool:
-        """Hold a client's number until it has been stable ``settle_seconds``, then
-        ``attempt(latest event, final)`` it; an attempt that returns False (the value was
-        refused, nothing changed) is tried once more, with ``final`` True, when the value
-        has been stable ``refuse_seconds``. Returns False if ``event`` is not a client's
-        number (the caller applies it now).
+    @property
+    def settle_seconds(self) -> float:
+        """The shortest commit pause of typed numbers (s); see ``_typing``."""
+        return self.typing.settle_seconds
 
-        The pause is measured from viser's ``update_timestamp`` (set when the message
-        arrives), so a busy thread pool does not shorten it; a newer value of the same
-        control cancels the older one's wait.
-        """
-        target = getattr(event, "target", None)
-        value = getattr(target, "value", None)
-        if (self.settle_seconds <= 0 or getattr(event, "client", None) is None
-                or isinstance(value, bool) or not isinstance(value, (int, float))):
-            return False
-        key = id(target)
-        with self._pending_lock:
-            gen = self._pending.get(key, 0) + 1
-            self._pending[key] = gen
+    @settle_seconds.setter
+    def settle_seconds(self, v: float) -> None:
+        self.typing.settle_seconds = float(v)
 
-        def check() -> None:
-            with self._pending_lock:
-                if self._pending.get(key) != gen:
-                    return  # a newer value of this control has its own timer
-            age = time.time() - float(getattr(target, "update_timestamp", 0.0))
-            if age < self.settle_seconds - 1e-3:
-                _timer(self.settle_seconds - age, check)
-                return
-            final = age >= self.refuse_seconds - 1e-3
-            if final:  # no longer pending: a refusal puts this control back
-                done(gen)
-            if attempt(event, final):
-                done(gen)
-            elif not final:
-                _timer(self.refuse_seconds - age, check)
+    @property
+    def refuse_seconds(self) -> float:
+        """The shortest pause before a typed value is refused (s); see ``_typing``."""
+        return self.typing.refuse_seconds
 
-        def done(g: int) -> None:
-            with self._pending_lock:
-                if self._pending.get(key) == g:
-                    del self._pending[key]
-
-        _timer(self.settle_seconds, check)
-        return True
+    @refuse_seconds.setter
+    def refuse_seconds(self, v: float) -> None:
+        self.typing.refuse_seconds = float(v)
 
     def pending(self, handle: Any = None) -> bool:
-        """Whether a typed value (of ``handle``, or of any control) is waiting for its
-        pause: showing the state in that control would overwrite what is being typed."""
-        with self._pending_lock:
-            return id(handle) in self._pending if handle is not None else bool(self._pending)
+        """Whether a typed value (of ``handle``, or of any control) is held: showing the
+        state in that control would overwrite what is being typed."""
+        return self.typing.pending(handle)
 
     def set_quiet(self, handle: Any, value: Any) -> None:
         """Assign a GUI value without running its callback (viser calls it synchronously)."""
@@ -337,9 +290,10 @@ class Component:
 
     # ------------------------------------------------------------------ services
     def put(self, handle: Any, value: Any) -> None:
-        """Inside ``sync``: show ``value`` in ``handle`` quietly (unless narrowed away)."""
+        """Inside ``sync``: show ``value`` in ``handle`` quietly (unless narrowed away, or
+        the handle holds a typed value: never write into a box being typed into)."""
         only = getattr(self._only, "handle", None)
-        if only is None or handle is only:
+        if (only is None or handle is only) and not self.ctx.pending(handle):
             self.ctx.set_quiet(handle, value)
 
     def restoring(self, handles: Iterable[Any]) -> bool:
@@ -373,13 +327,22 @@ class Component:
         """A slider's checked value converted to SI by its ``Field``."""
         return field.to_si(self.value(handle, field.name))
 
+    def read_if(self, event: Any, handle: Any, field: Field, current: float) -> float:
+        """``read`` of ``handle`` if it is what ``event`` changed, else ``current`` (SI):
+        a command of one control never takes another box's value (which may hold a typed
+        value still waiting, or refused)."""
+        if getattr(event, "target", None) is handle:
+            return self.read(handle, field)
+        return float(current)
+
     def callback(self, fn: Callable[[Any], None]) -> Callable[[Any], None]:
         """Wrap a callback: skip programmatic updates; on any exception put the controls
         back to what the runner holds (nothing half-applied), log it and tell the client.
 
-        A client's number (slider or number box) is taken only once it has been stable
-        for ``ctx.settle_seconds`` (``PanelContext.settle``): never a prefix of what is being
-        typed. Refused input (ValueError, TypeError, KeyError, OSError: a message for people) is
+        A client's number (slider or number box) is taken only when the person is done
+        typing (``TypedInput.hold``): never a prefix; a typed value that is refused stays in
+        its box, the notification quoting it, until the person has left the box. Other
+        refused input (ValueError, TypeError, KeyError, OSError: a message for people) is
         logged at INFO, notified as "Refused" and puts back only its own control; anything
         else is a bug: logged with its traceback, notified as "Error", shown in the status
         line, and every control of every component is put back. Neither reaches viser's
@@ -393,10 +356,15 @@ class Component:
         def wrapped(event: Any) -> None:
             if ctx.quiet:
                 return
-            if not ctx.settle(event, apply):
+            target = getattr(event, "target", None)
+            if not ctx.typing.hold(event, typed, lambda: self.restore(
+                    target, getattr(target, "value", None))):
                 apply(event)
 
-        def apply(event: Any, final: bool = True) -> bool:
+        def typed(event: Any, final: bool) -> bool:
+            return apply(event, final, typed=True)
+
+        def apply(event: Any, final: bool = True, typed: bool = False) -> bool:
             target = getattr(event, "target", None)
             refused_value = getattr(target, "value", None)
             try:
@@ -406,8 +374,14 @@ class Component:
                     log.debug("typed value %r held (%s): %s", refused_value, name, exc)
                     return False
                 log.info("GUI action refused (%s): %s", name, exc)
-                self.restore(target, refused_value)
-                ctx.notify(event, "Refused", message(exc), color="red")
+                body = message(exc)
+                if typed:  # quote what was typed; the box keeps it until the person leaves
+                    body = (f"typed {typed_text(refused_value)} in "
+                            f"{getattr(target, 'label', 'a box')}: {body}")
+                else:
+                    self.restore(target, refused_value)
+                ctx.notify(event, "Refused", body, color="red")
+                return False
             except Reported as rep:
                 log.info("GUI action failed (%s): %s", name, rep.__cause__)
                 self.restore(target, refused_value)
@@ -430,4 +404,4 @@ class Component:
 
 __all__ = ["AXES", "REFUSE_SECONDS", "REFUSED", "SETTLE_SECONDS", "Component", "Field",
            "PanelContext", "Reported", "checked_value", "md_text", "message", "same_value",
-           "swatch", "update_note"]
+           "swatch", "typed_text", "update_note"]

@@ -52,8 +52,10 @@ class GeometryTab(Component):
         self.info = gui.add_markdown("")
 
     def _on_field(self, event: Any) -> None:
-        values = {n: self.read(h, FIELDS[n]) for n, h in self.inputs.items()}
-        self._apply(dataclasses.replace(self.runner.params, **values))
+        p = self.runner.params
+        values = {n: self.read_if(event, h, FIELDS[n], getattr(p, n))
+                  for n, h in self.inputs.items()}
+        self._apply(dataclasses.replace(p, **values))
 
     def _on_reset(self, event: Any) -> None:
         spec = MechanismParams()

@@ -61,19 +61,22 @@ class PlantTab(Component):
             self.impulse_size.on_update(self.callback(self._on_impulse_size))
 
     def _on_plant(self, event: Any) -> None:
-        npos = self.read(self.noise_pos, NOISE_POS)
-        nvel = self.read(self.noise_vel, NOISE_VEL)
+        p = self.runner.plant
+        npos = self.read_if(event, self.noise_pos, NOISE_POS, p.noise_pos[0])
+        nvel = self.read_if(event, self.noise_vel, NOISE_VEL, p.noise_vel[0])
         plant = dataclasses.replace(
-            self.runner.plant, payload=self.read(self.payload, PAYLOAD),
-            mass_mismatch=self.read(self.mismatch, MISMATCH),
+            p, payload=self.read_if(event, self.payload, PAYLOAD, p.payload),
+            mass_mismatch=self.read_if(event, self.mismatch, MISMATCH, p.mass_mismatch),
             noise_pos=(npos,) * 4, noise_vel=(nvel,) * 4)
         self.runner.set_plant(plant)
 
     def _on_disturbance(self, event: Any) -> None:
+        d = self.runner.disturbance
         d = dataclasses.replace(
-            self.runner.disturbance,
-            amplitude=tuple(self.read(h, f) for h, f in zip(self.amp, AMPLITUDE, strict=True)),
-            frequency=tuple(self.read(h, f) for h, f in zip(self.freq, FREQUENCY, strict=True)))
+            d, amplitude=tuple(self.read_if(event, h, f, v) for h, f, v in
+                               zip(self.amp, AMPLITUDE, d.amplitude, strict=True)),
+            frequency=tuple(self.read_if(event, h, f, v) for h, f, v in
+                            zip(self.freq, FREQUENCY, d.frequency, strict=True)))
         self.runner.set_disturbance(d)
 
     def _on_dist_preset(self, event: Any) -> None:
