@@ -55,21 +55,6 @@ def chromium() -> Iterator[Any]:
 
 
 # ---------------------------------------------------------------- the app's page
-SLOW_TYPING_PAUSES = (10.0, 20.0)
-"""(settle, refuse) pauses (s) for apps typed into from Chromium. With software WebGL on a
-loaded 2-core machine the page delivers keys late (gaps of 2.5 s and more were seen at load
-6-13 with a 0.3 s typing delay, and a prefix that stands that long is, by the rule,
-committed): stretched, the tests check what the page sends (every keystroke, the last one
-landing whole); the default 1 s / 3 s are tested over the websocket with controlled timing
-(test_app_robustness_clients)."""
-
-
-def stretch_pauses(app: Any) -> Any:
-    """``app`` with its commit pauses set to ``SLOW_TYPING_PAUSES``."""
-    app.panel.ctx.settle_seconds, app.panel.ctx.refuse_seconds = SLOW_TYPING_PAUSES
-    return app
-
-
 def open_app(browser: Any, url: str, viewport: dict[str, int]) -> Any:
     """A page on the app, once its canvas and a RUNNING status are shown."""
     pg = browser.new_page(viewport=viewport, accept_downloads=True)
@@ -87,8 +72,8 @@ APP_VIEWPORT = {"width": 1000, "height": 760}
 def typing_app(app_server: Any) -> Any:
     """``app`` of a browser test module: 20 scene updates/s (plenty to test with, and it
     leaves the CPU to the browser), an endless reference (finite runs end: looping is off
-    by default), the commit pauses stretched (``SLOW_TYPING_PAUSES``)."""
-    return stretch_pauses(app_server(fps=20, trajectory="pick_and_place"))
+    by default), the app's own commit pauses for typed numbers (what people get)."""
+    return app_server(fps=20, trajectory="pick_and_place")
 
 
 @pytest.fixture(scope="module", name="page")
@@ -125,12 +110,12 @@ def select(page: Any, handle: Any, option: str, timeout: float = 90.0) -> None:
         assert time.monotonic() < deadline, f"the dropdown shows {box.input_value()!r}"
 
 
-def type_slowly(page: Any, box: Any, text: str) -> None:
-    """Replace a number box's text, one key every 0.3 s (a person's pace)."""
+def type_slowly(page: Any, box: Any, text: str, delay: float = 0.3) -> None:
+    """Replace a number box's text, one key every ``delay`` s (a person's pace)."""
     box.wait_for(timeout=30_000)
     box.click()
     box.press("Control+a")
-    box.press_sequentially(text, delay=300)
+    box.press_sequentially(text, delay=delay * 1000)
 
 
 def slider_box(page: Any, handle: Any) -> Any:

@@ -176,3 +176,39 @@ def test_one_export_at_a_time(app) -> None:
             p["export"].export(None)
     finally:
         p["export"]._export_lock.release()
+
+
+def test_a_view_the_browser_did_not_draw_is_named_missing(app) -> None:
+    """A page that does not render within the export's wait: the bundle is written
+    without view.png, and the page says which file is missing and why (not "Exported")."""
+    p = app.panel
+    notes: list[tuple[str, str]] = []
+
+    class Note:
+        def __setattr__(self, name, value):
+            object.__setattr__(self, name, value)
+            if name == "body":
+                notes.append((self.title, value))
+
+    class SlowPage:
+        client_id = -1
+
+        def get_render(self, **kwargs):
+            raise TimeoutError("no frame")
+
+        def add_notification(self, *a, **k):
+            return Note()
+
+        def send_file_download(self, *a, **k):
+            pass
+
+    class Event:
+        client = SlowPage()
+
+    p["export"].callback(p["export"]._on_export)(Event())
+    bundle = p["export"].last_export
+    assert "view.png" not in bundle.files and "history.csv" in bundle.files
+    title, body = notes[-1]
+    assert title == "Exported, one file missing", notes
+    assert "view.png is left out" in body and "within 15 s" in body
+    assert "view.png is left out" in p["export"].export_info.content

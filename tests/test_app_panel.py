@@ -12,7 +12,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import WsClient, wait_for
 from browser_support import png_to_array
 
 from puu2r_viz.app import _app_options, _is_loopback, build_parser, main, start_app
@@ -214,6 +214,21 @@ def test_main_runs_for_a_while_and_stops_cleanly(capsys, tmp_path) -> None:
     assert main(["--port", "0", "--run-for", "0.5", "--export-dir", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "serving at http://127.0.0.1:" in out and "stopped" in out
+
+
+def test_the_run_waits_for_the_first_page(app_server) -> None:
+    """As ``main`` starts it: the run stays at t = 0 until a browser connects, then plays
+    from its start (a late visitor does not find it FINISHED)."""
+    a = app_server(play_on_connect=True)
+    time.sleep(1.0)  # the server idles: the time under test, not a wait for a condition
+    snap = a.runner.snapshot()
+    assert snap.t == 0.0 and snap.state == "paused"
+    c = WsClient(a.port)
+    try:
+        assert wait_for(lambda: a.runner.snapshot().t > 0.1)
+        assert a.runner.playing
+    finally:
+        c.close()
 
 
 def test_main_busy_port_moves_on(capsys, tmp_path) -> None:

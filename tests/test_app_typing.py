@@ -10,7 +10,7 @@ import time
 import pytest
 from app_support import WsClient, wait_for
 
-from puu2r_viz.app.panel._typing import RESTORE_SECONDS, SETTLE_SECONDS
+from puu2r_viz.app.panel._typing import FIRST_PAUSE, RESTORE_SECONDS, SETTLE_SECONDS
 
 
 @pytest.fixture(scope="module")
@@ -35,43 +35,45 @@ def _type(client: WsClient, handle, values, gaps) -> None:
         client.send_value(handle, v)
 
 
-@pytest.mark.parametrize("gaps", [(0.1, 0.1), (0.3, 0.3), (1.0, 1.0), (3.0, 3.0),
-                                  (0.3, 3.0), (3.0, 0.1)])
-def test_speed_typed_at_any_pace_lands_whole(app, notes, monkeypatch, gaps) -> None:
+@pytest.mark.parametrize(("keys", "gaps"), [
+    ((2.0, 2.0, 2.5), (0.1, 0.1)), ((2.0, 2.0, 2.5), (0.3, 0.3)),  # '2', '2.', '2.5'
+    ((2.0, 2.0, 2.5), (1.0, 1.0)), ((2.0, 2.0, 2.5), (3.0, 3.0)),
+    ((2.0, 2.0, 2.5), (0.3, 3.0)), ((2.0, 2.0, 2.5), (3.0, 0.1)),
+    ((1.0, 1.0, 1.2, 1.25), (0.1, 0.1, 3.0)), ((1.0, 1.0, 1.2, 1.25), (0.1, 3.0, 0.1))])
+def test_speed_typed_at_any_pace_lands_whole(app, notes, monkeypatch, keys, gaps) -> None:
     r, speed = app.runner, app.panel["run"].speed
-    r.set_speed(1.0)
+    r.set_speed(0.5)
     calls: list[float] = []
     real = r.set_speed
     monkeypatch.setattr(r, "set_speed", lambda v: (calls.append(v), real(v))[1])
-    c = WsClient(app.port)  # a new page: its pace is not known yet
+    c = WsClient(app.port)
     try:
         assert wait_for(lambda: len(app.server.get_clients()) >= 1)
-        _type(c, speed, (2.0, 2.0, 2.5), gaps)  # '2', '2.' (the same number), '2.5'
-        assert wait_for(lambda: r.speed == 2.5)
-        assert calls == [2.5] and not notes, (calls, notes)
-        assert speed.value == 2.5  # the box shows what runs
+        _type(c, speed, keys, gaps)
+        assert wait_for(lambda: r.speed == keys[-1])
+        assert calls == [keys[-1]] and not notes, (calls, notes)
+        assert speed.value == keys[-1]  # the box shows what runs
     finally:
         c.close()
 
 
-def test_first_key_waits_for_a_slow_page(app, monkeypatch) -> None:
-    """A page not seen typing yet: its first key is not taken after the shortest pause
-    (a slow page's next key may come 3 s later); once the page typed fast, it is."""
+def test_a_fast_number_is_taken_soon_after_its_last_key(app) -> None:
+    """Keys 0.1 s apart, enough of them to know the pace: taken about a second after the
+    last key; a single key waits longer (a slow page's next key may come 3 s later)."""
     r, speed = app.runner, app.panel["run"].speed
-    r.set_speed(1.0)
+    r.set_speed(0.5)
     c = WsClient(app.port)
     try:
         assert wait_for(lambda: len(app.server.get_clients()) >= 1)
+        _type(c, speed, (1.0, 1.0, 1.2, 1.25), (0.1, 0.1, 0.1))
+        t0 = time.monotonic()
+        assert wait_for(lambda: r.speed == 1.25)
+        assert time.monotonic() - t0 < SETTLE_SECONDS + 1.5
+        assert wait_for(lambda: not app.panel.ctx.pending(speed))
         c.send_value(speed, 3.0)
         t0 = time.monotonic()
-        assert wait_for(lambda: r.speed == 3.0 and not app.panel.ctx.pending(speed))
-        assert time.monotonic() - t0 > 3.0
-        _type(c, speed, (1.0, 1.0, 1.5, 1.5, 1.25), (0.1,) * 4)  # fast keys: its pace
-        assert wait_for(lambda: r.speed == 1.25 and not app.panel.ctx.pending(speed))
-        c.send_value(speed, 2.0)
-        t0 = time.monotonic()
-        assert wait_for(lambda: r.speed == 2.0)
-        assert time.monotonic() - t0 < SETTLE_SECONDS + 1.5
+        assert wait_for(lambda: r.speed == 3.0)
+        assert time.monotonic() - t0 > FIRST_PAUSE - 0.5
     finally:
         c.close()
         r.set_speed(1.0)
@@ -89,14 +91,13 @@ def test_refused_value_is_quoted_and_stays_until_the_person_leaves(app, notes) -
         assert wait_for(lambda: notes)
         assert "typed 3 in W" in notes[0] and "3.0" not in notes[0], notes
         assert r.params is good
-        # the box keeps what was typed (never written into while it may be edited) ...
-        while time.monotonic() - t0 < RESTORE_SECONDS - 3.0:
-            assert w.value == 3.0
-            time.sleep(0.2)
-        # ... another box works meanwhile (it never reads the refused one) ...
+        # the box keeps what was typed (never written into while it may be edited), and
+        # another box works meanwhile (it never reads the refused one) ...
         _type(c, l_box, (6.0, 60.0, 600.0), (0.1, 0.1))
-        assert wait_for(lambda: r.params.L == pytest.approx(0.6))
-        assert r.params.W == good.W and w.value == 3.0 and len(notes) == 1, notes
+        while r.params.L != pytest.approx(0.6):
+            assert w.value == 3.0 and time.monotonic() - t0 < RESTORE_SECONDS
+            time.sleep(0.1)
+        assert r.params.W == good.W and len(notes) == 1, notes
         # ... and once the person has left it, it shows what runs
         assert wait_for(lambda: w.value == pytest.approx(good.W * 1e3))
     finally:

@@ -61,3 +61,36 @@ def test_canvas_not_blank(chromium, served_view, tmp_path) -> None:  # noqa: F81
         assert colourful > MIN_COLOURFUL, f"no mechanism colours ({colourful:.4f}), see {tmp_path}"
     finally:
         page.close()
+
+
+REPLAY_COLOURFUL = 0.03
+"""Fraction of the replay view's pixels (above its overlay panel) with a channel spread
+> 0.15: measured here 0.000 with the environment map (the scene drawn near white), 0.09
+with the replay's lights."""
+
+
+def test_offline_replay_keeps_its_colours(chromium, tmp_path) -> None:  # noqa: F811
+    """replay.html opened from disk in a browser without a GPU draws the mechanism in its
+    colours, not washed out to white."""
+    from puu2r_viz.app._export import replay_html
+    from puu2r_viz.app._state import SimulationRunner
+
+    r = SimulationRunner(playing=False, controller="aftsmco", history_seconds=1.0)
+    r.step(300)
+    path = tmp_path / "replay.html"
+    path.write_text(replay_html(r.params, r.results(), r.scenario_names()))
+    page = chromium.new_page(viewport={"width": 800, "height": 560})
+    try:
+        page.goto(path.as_uri())
+        canvas = page.wait_for_selector("canvas", timeout=30_000)
+        deadline = time.monotonic() + 40.0
+        while True:
+            img = png_to_array(canvas.screenshot())[..., :3]
+            top = img[: img.shape[0] // 2, img.shape[1] // 3:]  # above the overlay panel
+            colourful = float(((top.max(-1) - top.min(-1)) > 0.15).mean())
+            if colourful > REPLAY_COLOURFUL or time.monotonic() > deadline:
+                break
+            page.wait_for_timeout(500)
+        assert colourful > REPLAY_COLOURFUL, f"replay washed out ({colourful:.3f})"
+    finally:
+        page.close()

@@ -92,8 +92,12 @@ def runner_kwargs_from_config(path: str | Path) -> dict[str, Any]:
 
 def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path | None = None,
               export_dir: str | Path = "exports", fps: float = 60.0, playing: bool = True,
-              **runner_kwargs: Any) -> App:
+              play_on_connect: bool = False, **runner_kwargs: Any) -> App:
     """Start the server, the simulation thread and the render loop; return at once.
+
+    ``play_on_connect``: the run waits at t = 0 (paused) until the first browser connects,
+    then plays (a person who opens the page late still sees the run from its start);
+    ``playing`` is ignored then.
 
     A busy ``port`` moves to the next free one (``App.port`` says which). Any ``host`` but a
     loopback one is logged as a warning: the app has no authentication.
@@ -119,7 +123,7 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
     kwargs.setdefault("loop", False)  # a finite run ends and says so; looping is a choice
     kwargs.update(runner_kwargs)
     check_meshes()  # a broken install says which file, before anything is bound
-    runner = SimulationRunner(playing=playing, **kwargs)
+    runner = SimulationRunner(playing=playing and not play_on_connect, **kwargs)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     server.gui.set_panel_label("puu2r-viz: 2-(PUU)2R")
     try:
@@ -127,9 +131,24 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
     except BaseException:
         server.stop()
         raise
+    if play_on_connect:
+        _play_on_first_client(server, runner)
     runner.start()
     panel.start()
     return App(server, runner, panel, host, server.get_port(), time.monotonic() - t0)
+
+
+def _play_on_first_client(server: Any, runner: SimulationRunner) -> None:
+    """Play the runner when the first browser connects (once; later ones join the run)."""
+    first = threading.Event()
+
+    def on_connect(client: Any) -> None:
+        if not first.is_set():
+            first.set()
+            if runner.snapshot().t == 0.0:  # nobody pressed anything meanwhile
+                runner.play()
+
+    server.on_client_connect(on_connect)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -178,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         app = start_app(args.host, args.port, config=args.config, export_dir=args.export_dir,
-                        **extra)
+                        play_on_connect=True, **extra)
     except MeshError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -232,7 +251,7 @@ def _serve(app: App, args: argparse.Namespace) -> None:
         if args.port and app.port != args.port:
             print(f"port {args.port} is busy: serving on {app.port} instead")
         print(f"puu2r-viz serving at {app.url}  (up in {app.startup_seconds:.1f} s; "
-              "Ctrl-C stops)", flush=True)
+              "Ctrl-C stops); the run starts when the page opens", flush=True)
         if args.open:
             webbrowser.open(app.url)
         stop.wait(args.run_for) if args.run_for is not None else _wait_forever(stop)

@@ -91,7 +91,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
     import rich
     import viser
 
-    from ._scene import MechanismView, configure_scene
+    from ._scene import MechanismView, configure_replay_lights, configure_scene
 
     console = rich.get_console()
     quiet = console.quiet
@@ -99,6 +99,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         configure_scene(server)
+        configure_replay_lights(server)
         main = MechanismView(server.scene, params, prefix="/mechanism")
         desired = MechanismView(server.scene, params, prefix="/desired", color=DESIRED,
                                 opacity=0.25, static_parts=False)

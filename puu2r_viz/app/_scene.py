@@ -304,6 +304,17 @@ def _set_polyline(handle: viser.LineSegmentsHandle, points: NDArray[np.float64] 
     handle.visible = True
 
 
+def configure_replay_lights(server: viser.ViserServer) -> None:
+    """The offline replay's lighting: no environment map (played back from the file, the
+    embedded one draws the whole scene near white in a browser without a GPU: a pixel
+    spread of 0 in the view, checked in headless Chromium), ambient and hemisphere lights
+    instead, so the parts keep their colours."""
+    server.scene.configure_environment_map(None)
+    server.scene.add_light_ambient("/lights/ambient", intensity=0.9)
+    server.scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
+                                      ground_color=(140, 140, 150), intensity=1.2)
+
+
 def configure_scene(server: viser.ViserServer) -> None:
     """Scene-wide setup: Z up, lights, a floor grid below the mechanism, the default camera."""
     server.scene.set_up_direction("+z")

@@ -13,12 +13,15 @@ import viser
 
 from .._export import encode_png, safe_name, write_bundle
 from .._state import Snapshot
-from ._base import Component, Field, PanelContext, Reported, message, update_note
+from ._base import Component, Field, PanelContext, Reported, md_text, message, update_note
 
 log = logging.getLogger("puu2r_viz.app")
 
 REPLAY_TIME = Field("replay time", "Time", "s", 0.0, 1.0, 0.001)
 """The scrubber (its range is set to the recorded span when the replay starts)."""
+
+RENDER_TIMEOUT = 15.0
+"""How long an export waits for the browser's render of the 3-D view (s)."""
 
 
 class ExportTab(Component):
@@ -38,6 +41,8 @@ class ExportTab(Component):
         super().__init__(ctx)
         self.export_dir = Path(export_dir)
         self.last_export: Any = None
+        self.missing = ""
+        """Why the last export left a file out ('' when it is whole)."""
         self._export_lock = threading.Lock()
         self._time = 0.0
 
@@ -120,8 +125,13 @@ class ExportTab(Component):
                 raise Reported(exc) from exc
             raise
         if note is not None:
-            update_note(note, "Exported",
-                        f"{bundle.folder} ({len(bundle.files)} files); download started", 8.0)
+            text = f"{bundle.folder} ({len(bundle.files)} files); download started"
+            if self.missing:
+                update_note(note, "Exported, one file missing",
+                            f"{text}. {self.missing}")
+                note.color = "yellow"
+            else:
+                update_note(note, "Exported", text, 8.0)
         if client is not None:
             try:
                 client.send_file_download(bundle.zip_path.name, bundle.zip_path.read_bytes(),
@@ -130,16 +140,21 @@ class ExportTab(Component):
                 log.info("export download not sent (%s); the bundle is in %s", exc,
                          bundle.folder)
 
-    def _view_png(self, client: Any) -> bytes | None:
+    def _view_png(self, client: Any) -> tuple[bytes | None, str]:
+        """(the 3-D view as PNG or None, why it is missing: '' when it is there)."""
         if client is None:
-            return None
+            return None, "view.png is left out: no browser to draw the 3-D view."
         try:
             img = client.get_render(height=720, width=1080, transport_format="png",
-                                    timeout=15.0)
-            return encode_png(img)
+                                    timeout=RENDER_TIMEOUT)
+            return encode_png(img), ""
         except Exception as exc:  # noqa: BLE001  the bundle is useful without it
             log.info("no render of the 3-D view: %s", exc)
-            return None
+            why = (f"the browser did not draw it within {RENDER_TIMEOUT:.0f} s (a page "
+                   "without a GPU draws about one frame per second)"
+                   if isinstance(exc, TimeoutError) else f"the render failed ({message(exc)})")
+            return None, (f"view.png is left out: {why}; replay.html has the 3-D scene, or "
+                          "export again.")
 
     def export(self, client: Any = None, label: str = "") -> Any:
         """Write an export bundle now (this thread; the run goes on); returns the Bundle.
@@ -157,7 +172,7 @@ class ExportTab(Component):
             self.export_button.disabled = True
             r = self.runner
             results, names, settings = r.results(), r.scenario_names(), r.settings()
-            view_png = self._view_png(client)
+            view_png, self.missing = self._view_png(client)
             stamp = time.strftime("run-%Y%m%d-%H%M%S")
             label = safe_name(label, "") if label else ""
             if label:
@@ -170,7 +185,9 @@ class ExportTab(Component):
                                          f"{exc.strerror or exc}; the run goes on") from exc
             self.last_export = bundle
             self.export_info.content = (f"Last export: `{bundle.folder}`  \n"
-                                        + ", ".join(bundle.files))
+                                        + ", ".join(bundle.files)
+                                        + (f"  \n**{md_text(self.missing)}**"
+                                           if self.missing else ""))
             return bundle
         finally:
             self.export_button.disabled = False

@@ -9,9 +9,10 @@ written into while the person may still be typing:
 
 - every key message of a box is seen (also those that repeat the number, such as '.'), and
   the pause is measured from the last one, on the server's clock when it arrived;
-- the pause grows with the client's pace: ``PACE_FACTOR`` times the longest gap between two
-  keys seen from that client lately (a slow page sends slow keys; ``PRIOR_PACE`` before
-  any), at least ``settle_seconds``, at most ``SETTLE_MAX``;
+- the pause follows the number's pace: ``FIRST_PAUSE`` after its first keys (a slow page
+  sends keys seconds apart, and a pause cannot tell a prefix from a number yet), then
+  ``PACE_FACTOR`` times the longest gap between its keys, at least ``settle_seconds``, at
+  most ``SETTLE_MAX``;
 - a value that would be refused is refused (the notification quotes what was typed) only
   after a longer pause, and it stays in its box; the box shows what runs again only after
   ``restore_seconds`` without a key (the person has left it).
@@ -19,7 +20,6 @@ written into while the person may still be typing:
 
 from __future__ import annotations
 
-import collections
 import logging
 import threading
 import time
@@ -29,28 +29,26 @@ from typing import Any
 log = logging.getLogger("puu2r_viz.app")
 
 SETTLE_SECONDS = 1.0
-"""The shortest pause after the last key before a typed number is taken (s): longer than a
-person's gap between keys on a responsive page (0.2-0.5 s), short enough to feel like Enter.
-Programmatic assignments (``handle.value = v``) apply at once."""
+"""The shortest pause after the last key before a typed number is taken (s), for a number
+typed fast (``SHORT_KEYS`` key gaps or more, all short). Programmatic assignments
+(``handle.value = v``) apply at once."""
+FIRST_PAUSE = 4.0
+"""The pause (s) after a number's first keys (fewer than ``SHORT_KEYS`` gaps seen): its
+pace is not known yet, and a busy page delivers keys 3 s apart."""
+SHORT_KEYS = 3
+"""Key gaps of one number after which its own pace sets the pause."""
 REFUSE_SECONDS = 3.0
-"""The shortest pause before a typed value that would be refused is refused (s): ``0`` on
-the way to ``0.5`` waits for two key gaps."""
-RESTORE_SECONDS = 10.0
+"""The shortest pause before a typed value that would be refused is refused (s); it is
+at least 2 s more than the commit pause."""
+RESTORE_SECONDS = 15.0
 """How long a refused value stays in its box after the last key (s) before the box shows
 what runs again (the notification has said why meanwhile)."""
 SETTLE_MAX = 8.0
 """The longest commit pause (s), whatever the pace."""
 PACE_FACTOR = 1.6
-"""The commit pause as a multiple of the longest recent gap between keys."""
+"""The commit pause as a multiple of the longest gap between the number's keys."""
 GAP_MAX = 6.0
-"""A gap between two keys of one box longer than this (s) is not typing: not a pace."""
-PACE_MEMORY = 120.0
-"""How long a client's key gaps count towards its pace (s)."""
-PRIOR_PACE = 2.5
-"""The pace (s) of a client whose keys have not been seen yet: a slow page's (keys 3 s
-apart are not cut at the first one), counted until ``PRIOR_KEYS`` gaps of its own set it."""
-PRIOR_KEYS = 4
-"""Key gaps of a client after which its pace is its own."""
+"""A gap between two keys of one box longer than this (s) starts a new number."""
 
 
 def typed_text(value: Any) -> str:
@@ -75,8 +73,8 @@ class TypedInput:
         self.restore_seconds = RESTORE_SECONDS
         self._lock = threading.Lock()
         self._pending: dict[int, int] = {}
-        self._keys: dict[tuple[Any, str], float] = {}
-        self._gaps: dict[Any, collections.deque[tuple[float, float]]] = {}
+        self._keys: dict[tuple[Any, str], tuple[float, float, int]] = {}
+        """(client, box uuid) -> (last key time, longest gap, gaps) of the number typed."""
 
     def watch(self, server: Any) -> None:
         """See every GUI value message of ``server``'s clients, repeats included (viser
@@ -98,30 +96,27 @@ class TypedInput:
         """A key message of box ``uuid`` from a client arrived (at ``now``, time.time())."""
         now = time.time() if now is None else now
         with self._lock:
-            prev = self._keys.get((client_id, uuid))
-            self._keys[(client_id, uuid)] = now
-            if prev is not None and 0.0 < now - prev <= GAP_MAX:
-                gaps = self._gaps.setdefault(client_id, collections.deque(maxlen=64))
-                gaps.append((now, now - prev))
-            if len(self._keys) > 4096:  # clients that left: forget their old keys
-                self._keys = {k: t for k, t in self._keys.items() if now - t < PACE_MEMORY}
+            last, longest, n = self._keys.get((client_id, uuid), (0.0, 0.0, -1))
+            gap = now - last
+            if n < 0 or gap > GAP_MAX:  # the first key of a number
+                self._keys[(client_id, uuid)] = (now, 0.0, 0)
+            else:
+                self._keys[(client_id, uuid)] = (now, max(longest, gap), n + 1)
+            if len(self._keys) > 4096:  # clients that left: forget their old numbers
+                self._keys = {k: v for k, v in self._keys.items() if now - v[0] < GAP_MAX}
 
-    def pauses(self, client_id: Any) -> tuple[float, float, float]:
-        """(settle, refuse, restore) pauses (s) for this client's pace."""
-        now = time.time()
-        with self._lock:
-            gaps = [g for t, g in self._gaps.get(client_id, ()) if now - t < PACE_MEMORY]
-        pace = max(gaps + ([PRIOR_PACE] if len(gaps) < PRIOR_KEYS else []))
-        settle = min(SETTLE_MAX, max(self.settle_seconds, PACE_FACTOR * pace))
-        refuse = max(self.refuse_seconds, settle + 2.0)
-        return settle, refuse, max(self.restore_seconds, refuse + 4.0)
-
-    def last_key(self, client_id: Any, target: Any) -> float:
-        """When the last key (or value) of ``target`` from this client arrived."""
+    def pauses(self, client_id: Any, target: Any) -> tuple[float, float, float, float]:
+        """(last key time, settle, refuse, restore pauses (s)) of the number in ``target``."""
         uuid = str(getattr(getattr(target, "_impl", None), "uuid", ""))
         with self._lock:
-            seen = self._keys.get((client_id, uuid), 0.0)
-        return max(seen, float(getattr(target, "update_timestamp", 0.0)))
+            last, longest, n = self._keys.get((client_id, uuid), (0.0, 0.0, 0))
+        last = max(last, float(getattr(target, "update_timestamp", 0.0)))
+        settle = max(self.settle_seconds, PACE_FACTOR * longest)
+        if n < SHORT_KEYS:
+            settle = max(settle, FIRST_PAUSE, self.settle_seconds)
+        settle = min(settle, max(SETTLE_MAX, self.settle_seconds))
+        refuse = max(self.refuse_seconds, settle + 2.0)
+        return last, settle, refuse, max(self.restore_seconds, refuse + 4.0)
 
     def hold(self, event: Any, attempt: Callable[[Any, bool], bool],
              restore: Callable[[], None]) -> bool:
@@ -150,8 +145,8 @@ class TypedInput:
             nonlocal refused
             if not self._current(key, gen):
                 return  # a newer value of this box has its own timer
-            settle, refuse, restore_after = self.pauses(cid)
-            age = time.time() - self.last_key(cid, target)
+            last, settle, refuse, restore_after = self.pauses(cid, target)
+            age = time.time() - last
             if age < settle - 1e-3:
                 _timer(settle - age, check)
             elif refused:
@@ -196,4 +191,5 @@ def _timer(seconds: float, fn: Callable[[], None]) -> None:
     t.start()
 
 
-__all__ = ["REFUSE_SECONDS", "RESTORE_SECONDS", "SETTLE_SECONDS", "TypedInput", "typed_text"]
+__all__ = ["FIRST_PAUSE", "REFUSE_SECONDS", "RESTORE_SECONDS", "SETTLE_SECONDS", "TypedInput",
+           "typed_text"]
