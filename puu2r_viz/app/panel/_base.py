@@ -374,13 +374,7 @@ class Component:
                     log.debug("typed value %r held (%s): %s", refused_value, name, exc)
                     return False
                 log.info("GUI action refused (%s): %s", name, exc)
-                body = message(exc)
-                if typed:  # quote what was typed; the box keeps it until the person leaves
-                    body = (f"typed {typed_text(refused_value)} in "
-                            f"{getattr(target, 'label', 'a box')}: {body}")
-                else:
-                    self.restore(target, refused_value)
-                ctx.notify(event, "Refused", body, color="red")
+                self._refused(event, exc, refused_value, typed)
                 return False
             except Reported as rep:
                 log.info("GUI action failed (%s): %s", name, rep.__cause__)
@@ -400,6 +394,17 @@ class Component:
 
         wrapped.__name__ = name
         return wrapped
+
+    def _refused(self, event: Any, exc: BaseException, value: Any, typed: bool) -> None:
+        """Tell the client why; a typed value is quoted and stays in its box (until the
+        person leaves it), other controls are put back now."""
+        target = getattr(event, "target", None)
+        body = message(exc)
+        if typed:
+            body = f"typed {typed_text(value)} in {getattr(target, 'label', 'a box')}: {body}"
+        else:
+            self.restore(target, value)
+        self.ctx.notify(event, "Refused", body, color="red")
 
 
 __all__ = ["AXES", "REFUSE_SECONDS", "REFUSED", "SETTLE_SECONDS", "Component", "Field",
