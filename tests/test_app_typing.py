@@ -39,10 +39,11 @@ def _type(client: WsClient, handle, values, gaps) -> None:
     ((2.0, 2.0, 2.5), (0.1, 0.1)), ((2.0, 2.0, 2.5), (0.3, 0.3)),  # '2', '2.', '2.5'
     ((2.0, 2.0, 2.5), (1.0, 1.0)), ((2.0, 2.0, 2.5), (3.0, 3.0)),
     ((2.0, 2.0, 2.5), (0.3, 3.0)), ((2.0, 2.0, 2.5), (3.0, 0.1)),
-    ((1.0, 1.0, 1.2, 1.25), (0.1, 0.1, 3.0)), ((1.0, 1.0, 1.2, 1.25), (0.1, 3.0, 0.1))])
+    ((1.0, 1.0, 1.2, 1.25), (0.1, 0.1, 3.0)), ((1.0, 1.0, 1.2, 1.25), (0.1, 3.0, 0.1)),
+    ((2.0, 2.5), (6.0,)), ((0.0, 0.5), (6.0,))])  # keys 3 s apart, the '.' sending nothing
 def test_speed_typed_at_any_pace_lands_whole(app, notes, monkeypatch, keys, gaps) -> None:
     r, speed = app.runner, app.panel["run"].speed
-    r.set_speed(0.5)
+    r.set_speed(1.5)
     calls: list[float] = []
     real = r.set_speed
     monkeypatch.setattr(r, "set_speed", lambda v: (calls.append(v), real(v))[1])

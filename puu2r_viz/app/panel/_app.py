@@ -294,6 +294,8 @@ class AppPanel:
         line += f"{CONTROLLERS[snap.controller].label}{named}, {snap.trajectory}"
         if warns:
             line += "  \n**Warning:** " + ", ".join(warns)
+        if self.ctx.pending():
+            line += "  \n<small>A typed value is taken when you pause typing.</small>"
         err = self.ctx.gui_error
         if err is not None and time.monotonic() - err[1] < ERROR_SECONDS:
             line += f"  \n**Error:** {md_text(err[0])}"

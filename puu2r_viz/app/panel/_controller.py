@@ -65,7 +65,7 @@ class ControllerTab(Component):
         self.reset_gains.on_click(self.callback(self._on_reset_gains))
         gui.add_markdown(
             "<small>Gains apply at the next control step, the run goes on. Type a gain in "
-            "its units (taken after a 1 s pause) or drag its slider ('log10' sliders move "
+            "its units (taken when you pause typing) or drag its slider ('log10' sliders move "
             "the exponent; ticks show the gain).</small>")
         self._build_gains(enter=False)
 
@@ -170,8 +170,8 @@ class ControllerTab(Component):
                         lo, hi = spec.number_range(v)
                         n = gui.add_number(a, float(v), min=lo, max=hi,
                                            step=number_step(spec),
-                                           hint=f"{a}: {fmt(lo)} to {fmt(hi)} (typed, taken "
-                                                "after a 1 s pause)")
+                                           hint=f"{a}: {fmt(lo)} to {fmt(hi)} (typed: taken "
+                                                "when you pause a few seconds)")
                         n.on_update(cb)
                         self.gain_numbers[key] = n
                         h = gui.add_slider(f"{a} log10" if spec.kind == "log" else f"{a} slide",

@@ -10,7 +10,8 @@ written into while the person may still be typing:
 - every key message of a box is seen (also those that repeat the number, such as '.'), and
   the pause is measured from the last one, on the server's clock when it arrived;
 - the pause follows the number's pace: ``FIRST_PAUSE`` after its first keys (a slow page
-  sends keys seconds apart, and a pause cannot tell a prefix from a number yet), then
+  sends keys seconds apart, and a pause cannot tell a prefix from a number yet;
+  ``DECIMAL_PAUSE`` for a whole number in a box that takes decimals), then
   ``PACE_FACTOR`` times the longest gap between its keys, at least ``settle_seconds``, at
   most ``SETTLE_MAX``;
 - a value that would be refused is refused (the notification quotes what was typed) only
@@ -35,6 +36,10 @@ typed fast (``SHORT_KEYS`` key gaps or more, all short). Programmatic assignment
 FIRST_PAUSE = 4.0
 """The pause (s) after a number's first keys (fewer than ``SHORT_KEYS`` gaps seen): its
 pace is not known yet, and a busy page delivers keys 3 s apart."""
+DECIMAL_PAUSE = 7.0
+"""The pause (s) after the first keys of a whole number in a box that takes decimals: the
+key '.' sends nothing (``2.`` is the number 2), so on a busy page the message after ``2``
+may come two key gaps (6 s) later."""
 SHORT_KEYS = 3
 """Key gaps of one number after which its own pace sets the pause."""
 REFUSE_SECONDS = 3.0
@@ -113,7 +118,8 @@ class TypedInput:
         last = max(last, float(getattr(target, "update_timestamp", 0.0)))
         settle = max(self.settle_seconds, PACE_FACTOR * longest)
         if n < SHORT_KEYS:
-            settle = max(settle, FIRST_PAUSE, self.settle_seconds)
+            first = DECIMAL_PAUSE if _maybe_decimal(target) else FIRST_PAUSE
+            settle = max(settle, first, self.settle_seconds)
         settle = min(settle, max(SETTLE_MAX, self.settle_seconds))
         refuse = max(self.refuse_seconds, settle + 2.0)
         return last, settle, refuse, max(self.restore_seconds, refuse + 4.0)
@@ -185,11 +191,20 @@ class TypedInput:
             return id(handle) in self._pending if handle is not None else bool(self._pending)
 
 
+def _maybe_decimal(target: Any) -> bool:
+    """Whether the box holds a whole number but takes decimals (a '.' may be on its way)."""
+    try:
+        v, step = float(target.value), getattr(target, "step", None)
+        return v == int(v) and step is not None and float(step) % 1.0 != 0.0
+    except (TypeError, ValueError, OverflowError):
+        return False
+
+
 def _timer(seconds: float, fn: Callable[[], None]) -> None:
     t = threading.Timer(max(seconds, 0.0), fn)
     t.daemon = True
     t.start()
 
 
-__all__ = ["FIRST_PAUSE", "REFUSE_SECONDS", "RESTORE_SECONDS", "SETTLE_SECONDS", "TypedInput",
-           "typed_text"]
+__all__ = ["DECIMAL_PAUSE", "FIRST_PAUSE", "REFUSE_SECONDS", "RESTORE_SECONDS",
+           "SETTLE_SECONDS", "TypedInput", "typed_text"]
