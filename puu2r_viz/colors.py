@@ -27,15 +27,14 @@ WARNING_TINT: RGB = (245, 180, 0)
 DESIRED: RGB = (70, 130, 255)
 """The desired pose (ghost) and the desired path."""
 
-TRACE: RGB = (230, 40, 120)
-"""The actual path of the platform centre."""
-
 CONTROLLER_COLORS: dict[str, RGB] = {
     "pid": (235, 125, 30), "smc": (165, 70, 205), "aftsmco": (30, 170, 90),
     "ctc": (200, 180, 30), "tsm": (90, 160, 220), "tsmo": (220, 90, 140),
     "smc_robust": (200, 40, 40), "smc_bl": (130, 130, 40),
 }
-"""Controllers (and named variants) in compare mode, exported figures and tables."""
+"""A controller (or named variant), everywhere it is drawn: its actual path in the 3-D view
+and the replay, its compare ghost, its row in the figures table, its curves in the compare
+plot and the exported figures, the legends."""
 
 OTHER_CONTROLLER: RGB = (150, 150, 150)
 """A controller without an entry above (e.g. a user's own)."""
@@ -94,5 +93,5 @@ def hex_color(rgb: RGB) -> str:
 
 __all__ = ["AXIS_COLORS", "CONTROLLER_COLORS", "DESIRED", "DESIRED_PATH", "EXPERIMENT_COLORS",
            "FORCE_COLORS", "OTHER_CONTROLLER", "PART_COLORS", "RGB", "SATURATED",
-           "STUDY_COLORS", "TRACE", "WARNING_TINT", "WORKSPACE_SCALE", "controller_color",
+           "STUDY_COLORS", "WARNING_TINT", "WORKSPACE_SCALE", "controller_color",
            "hex_color", "scale_colors"]

@@ -30,7 +30,6 @@ from .colors import (
     RGB,
     SATURATED,
     STUDY_COLORS,
-    TRACE,
     controller_color,
     hex_color,
 )
@@ -172,7 +171,8 @@ def legend_entries(names: Sequence[str]) -> list[tuple[str, RGB]]:
     controllers, the desired pose and path, the actual path, a saturated slider."""
     out = [(f"{names[0]}: the mechanism", PART_COLORS["platform"])] if names else []
     out += [(f"{n} (ghost)", controller_color(n)) for n in names[1:]]
-    return out + [("desired pose and path", DESIRED), ("actual path", TRACE),
+    path = [("actual path", controller_color(names[0]))] if names else []
+    return out + [("desired pose and path", DESIRED), *path,
                   ("slider at its force limit", SATURATED)]
 
 

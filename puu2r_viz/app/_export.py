@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import plots
-from ..colors import DESIRED, TRACE, controller_color, hex_color
+from ..colors import DESIRED, controller_color, hex_color
 from ..model import MechanismParams, mechanism_points
 from ..plots import encode_png as encode_png  # the panel encodes the view with it
 from ..sim import RunResult
@@ -113,7 +113,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
         main.trace.visible = False
         server.scene.add_line_segments(
             "/actual_path", points=_segments(results[0]["X"][:, 0, :3][::10]),
-            colors=TRACE, thickness=0.003)
+            colors=controller_color(names[0]), thickness=0.003)
         dt = float(np.median(np.diff(t)))
         stride = max(1, int(round(1.0 / (fps * dt))))
         ser = server.get_scene_serializer()

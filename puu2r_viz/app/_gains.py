@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +21,8 @@ from ._runstate import RunState
 from ._scenarios import Scenario, Scenarios
 
 COMPARE_CONTROLLERS: tuple[str, ...] = ("pid", "smc", "aftsmco")
-"""The controllers compare mode runs side by side (the paper's comparison)."""
+"""The controllers compare mode runs side by side by default (the paper's comparison); the
+person picks others with ``set_compare_controllers``."""
 
 
 def check_name(name: str) -> str:
@@ -125,6 +126,7 @@ class ControllerCommands:
     _controller: str
     _preset: str
     _compare: bool
+    _compare_set: tuple[str, ...]
     _new_scenario: Callable[[str], Scenario]
 
     @property
@@ -227,9 +229,9 @@ class ControllerCommands:
         return self._compare
 
     def set_compare(self, on: bool) -> None:
-        """Compare mode: PID, SMC and AFTSMCO (plus the selected controller) side by side on
-        the same reference and disturbance, restarted together at t = 0. Off: the primary
-        scenario goes on alone."""
+        """Compare mode: the picked controllers (``compare_controllers``, plus the primary
+        one) side by side on the same reference and disturbance, restarted together at
+        t = 0. Off: the primary scenario goes on alone."""
         with self._lock:
             if bool(on) == self._compare:
                 return
@@ -240,8 +242,28 @@ class ControllerCommands:
                 self._sc.items = self._sc.items[:1]
                 self._controller = self._sc.primary.name
 
+    @property
+    def compare_controllers(self) -> tuple[str, ...]:
+        """The controllers compare mode runs beside the primary one (registry ids)."""
+        return self._compare_set
+
+    def set_compare_controllers(self, names: Sequence[str]) -> None:
+        """Pick the controllers compare mode runs (the primary one always runs too); in
+        compare mode the comparison restarts at t = 0 with them.
+
+        Raises:
+            ValueError: an unknown controller id (nothing changed).
+        """
+        picked = tuple(dict.fromkeys(check_name(n) for n in names))
+        with self._lock:
+            if picked == self._compare_set:
+                return
+            self._compare_set = picked
+            if self._compare:
+                self._build_compare()
+
     def _build_compare(self) -> None:
-        names = [self._controller] + [n for n in COMPARE_CONTROLLERS if n != self._controller]
+        names = [self._controller] + [n for n in self._compare_set if n != self._controller]
         self._sc.items = [self._new_scenario(n) for n in names]
         self._run.reset()
 

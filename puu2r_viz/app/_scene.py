@@ -17,7 +17,7 @@ import viser
 import viser.transforms as vtf
 from numpy.typing import NDArray
 
-from ..colors import DESIRED, PART_COLORS, RGB, SATURATED, TRACE, WARNING_TINT
+from ..colors import DESIRED, OTHER_CONTROLLER, PART_COLORS, RGB, SATURATED, WARNING_TINT
 from ..model import RAIL_DIRECTIONS, MechanismParams, MechanismPoints, mechanism_points
 
 _PACKAGE_MESHES = Path(__file__).resolve().parents[1] / "meshes"
@@ -206,7 +206,8 @@ class MechanismView:
             parts.name("path"), points=np.zeros((1, 2, 3)), colors=DESIRED, thickness=0.003,
             visible=False)
         self.trace = scene.add_line_segments(
-            parts.name("trace"), points=np.zeros((1, 2, 3)), colors=TRACE, thickness=0.003,
+            parts.name("trace"), points=np.zeros((1, 2, 3)),
+            colors=OTHER_CONTROLLER if color is None else color, thickness=0.003,
             visible=False)
         self._trace_buf = np.zeros((0, 3))
         self._trace_capacity = int(trace_capacity)

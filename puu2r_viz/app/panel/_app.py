@@ -77,6 +77,9 @@ class AppPanel:
         self.frames = 0
         """Scene updates sent so far (for the measured rate)."""
         self._frame_times: list[float] = []
+        self._trace_of = ""
+        """The scenario whose colour the actual path is drawn in."""
+        self._plots_empty = False
         configure_scene(server)
         self._scene_lock = threading.RLock()
         self._build_scene()
@@ -106,6 +109,7 @@ class AppPanel:
                 v.remove()
             self.params = self.ctx.params = self.runner.params
             self._build_scene()
+            self._trace_of = ""
         self.ctx.redraw()
 
     def _build_scene(self) -> None:
@@ -142,6 +146,9 @@ class AppPanel:
         used = {s.name for s in others}
         ghost_pts = [(self._ghost(s.name), self._points(s.X), s) for s in others]
         with self.server.atomic():
+            if p.name != self._trace_of:  # the actual path in the primary's colour
+                self.view.trace.colors = np.array(controller_color(p.name), np.uint8)
+                self._trace_of = p.name
             if pts is not None:
                 self.view.update(pts)
                 self.view.trace_append(p.X[:3])
@@ -208,15 +215,18 @@ class AppPanel:
         period = 1.0 / self.fps
         seen = {"steps": -1, "run": -1, "traj": -1, "status": ""}
         next_plot = next_text = 0.0
+        plot_owed = False  # a forced redraw waits for the plots' next turn, not lost
         while not self._stop.is_set():
             t0 = time.monotonic()
             try:
                 snap = self.runner.snapshot()
                 forced = self.ctx.take_redraw()
+                plot_owed |= forced
                 self._frame(snap, forced, seen)
                 if t0 >= next_plot and not self.ctx.replay.active:
                     next_plot = t0 + 1.0 / self.plot_hz
-                    if snap.state == "running" or forced:
+                    if snap.state == "running" or plot_owed:
+                        plot_owed = False
                         self._plots(snap)
                 if t0 >= next_text:
                     next_text = t0 + 0.2
@@ -249,8 +259,10 @@ class AppPanel:
 
     def _plots(self, snap: Snapshot) -> None:
         data = self.runner.plot_data(seconds=self.ctx.plot_seconds, points=400)
-        if len(data["t"]) < 2:
+        empty = len(data["t"]) < 2
+        if empty and self._plots_empty:
             return
+        self._plots_empty = empty  # a new run (reset, restart) clears the old curves once
         data["t"] = data["t"] - snap.t
         for c in self.components.values():
             c.plot(snap, data)

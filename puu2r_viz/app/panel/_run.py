@@ -9,7 +9,7 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
-from ...colors import TRACE, controller_color, hex_color
+from ...colors import controller_color, hex_color
 from ...control import CONTROLLERS
 from .._state import TRAJECTORIES, Snapshot
 from ._base import AXES, Component, Field, PanelContext, swatch
@@ -22,7 +22,7 @@ RUN_COMMANDS = ("Play", "Pause", "Step", "Reset")
 
 def figures_md(snap: Snapshot) -> str:
     """The figures table of every scenario (markdown), each row with the colour it is
-    drawn in (the primary: its actual trace; the others: their compare ghosts), and the
+    drawn in (its controller's colour: the actual path, the compare ghost), and the
     span of time the figures cover."""
     rows = ["| | | Jc | Jc t>1s | max e xyz mm | max e alpha mrad | chatter N |",
             "|---|---|---|---|---|---|---|"]
@@ -30,11 +30,11 @@ def figures_md(snap: Snapshot) -> str:
     def num(v: float | None, scale: float, digits: int) -> str:
         return "-" if v is None else f"{v * scale:.{digits}f}"
 
-    for k, s in enumerate(snap.scenarios):
+    for s in snap.scenarios:
         f = s.figures
         me = f["max_error_mm"]
         label = s.label + ("" if s.alive else " (stopped)")
-        colour = TRACE if k == 0 else controller_color(s.name)
+        colour = controller_color(s.name)
         xyz = None if me[0] is None else max(me[:3])
         rows.append(f"| {swatch(colour)} | {label} | {num(f['jc'], 1e3, 3)} | "
                     f"{num(f['jc_after_1s'], 1e3, 3)} | {num(xyz, 1, 2)} | "
@@ -73,9 +73,15 @@ class RunTab(Component):
             self.loop.on_update(self.callback(self._on_loop))
             self.compare = gui.add_checkbox(
                 "Compare mode", r.compare,
-                hint="PID, SMC and AFTSMCO side by side on the same reference and "
-                     "disturbance (restarts the run); the others are drawn as ghosts.")
+                hint="The controllers ticked below side by side with the selected one, on "
+                     "the same reference and disturbance (restarts the run); the others "
+                     "are drawn as ghosts, each in its colour.")
             self.compare.on_update(self.callback(self._on_compare))
+        with gui.add_folder("Compare with", expand_by_default=False):
+            self.compare_with = {n: gui.add_checkbox(c.label, n in r.compare_controllers)
+                                 for n, c in CONTROLLERS.items()}
+            for h in self.compare_with.values():
+                h.on_update(self.callback(self._on_compare_with))
         with gui.add_folder("Trajectory"):
             self.trajectory = gui.add_dropdown("Reference", tuple(TRAJECTORIES.values()),
                                                initial_value=TRAJECTORIES[r.trajectory_name])
@@ -118,6 +124,11 @@ class RunTab(Component):
 
     def _on_compare(self, event: Any) -> None:
         self.runner.set_compare(self.compare.value)
+        self.ctx.redraw()
+
+    def _on_compare_with(self, event: Any) -> None:
+        self.runner.set_compare_controllers(
+            [n for n, h in self.compare_with.items() if h.value])
         self.ctx.redraw()
 
     # ------------------------------------------------------------------ trajectory, target
@@ -177,6 +188,9 @@ class RunTab(Component):
         self.put(self.speed, SPEED.to_gui(snap.speed))
         self.put(self.loop, snap.loop)
         self.put(self.compare, snap.compare)
+        picked = self.runner.compare_controllers
+        for n, h in self.compare_with.items():
+            self.put(h, n in picked)
         self.put(self.trajectory, TRAJECTORIES[snap.trajectory])
 
     def plot(self, snap: Snapshot, data: PlotData) -> None:
@@ -203,7 +217,6 @@ class RunTab(Component):
         plot = self._cmp_plots.get(order)
         if plot is None:
             strokes = [hex_color(controller_color(n)) for n in order]
-            strokes[0] = "#222222"
             with self.ctx.gui_lock, self.tab:
                 plot = LivePlot(self.ctx.server.gui, "Position error |e| (mm) per controller",
                                 [CONTROLLERS[n].label for n in order], strokes, 1.0,

@@ -15,13 +15,12 @@ import numpy as np
 import viser
 
 from ...colors import (
-    CONTROLLER_COLORS,
     DESIRED,
     PART_COLORS,
     SATURATED,
-    TRACE,
     WARNING_TINT,
     WORKSPACE_SCALE,
+    controller_color,
     scale_colors,
 )
 from ...control import CONTROLLERS
@@ -90,8 +89,7 @@ def workspace_grid(pose: np.ndarray) -> np.ndarray:
 
 def legend_md() -> str:
     """Every colour in the scene, with what it means (markdown with inline swatches)."""
-    ghosts = ", ".join(swatch(CONTROLLER_COLORS[n], CONTROLLERS[n].label)
-                       for n in ("pid", "smc", "aftsmco") if n in CONTROLLERS)
+    ghosts = ", ".join(swatch(controller_color(n), CONTROLLERS[n].label) for n in CONTROLLERS)
     stops = ", ".join(f"rgb{c}" for c in WORKSPACE_SCALE)
     bar = (f'<span style="display:inline-block;width:8em;height:0.9em;border:1px solid #555;'
            f'vertical-align:middle;background:linear-gradient(to right, {stops})"></span>')
@@ -100,8 +98,7 @@ def legend_md() -> str:
         swatch(PART_COLORS["arm"], "arms") + " " + swatch(PART_COLORS["slider"], "sliders")
         + " " + swatch(PART_COLORS["lateral_bar"], "lateral bars"),
         swatch(DESIRED, "desired pose (ghost) and desired path"),
-        swatch(TRACE, "actual trace of the platform centre"),
-        "compare ghosts: " + ghosts,
+        "each controller (its actual path, its compare ghost, its row and curves): " + ghosts,
         swatch(SATURATED, "slider whose force is at its limit (saturated)"),
         swatch(WARNING_TINT, "platform and bars: near a singularity or stroke limit, or "
                              "stopped"),
