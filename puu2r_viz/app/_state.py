@@ -98,8 +98,7 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         self._speed = clamp_speed(speed)
         self._pacer = Pacer(self.sim_config.dt, self._runnable, self._advance_chunk,
                             lambda: self._speed, self._thread_failed)
-        self._compare = False
-        self._compare_set = COMPARE_CONTROLLERS
+        self._compare, self._compare_set = False, COMPARE_CONTROLLERS
         self._preset, self._controller = self._book.choose(controller)
         self._ref = Reference(self.params, trajectory)
         self._sc = Scenarios(self.params, self.sim_config, self._capacity)
