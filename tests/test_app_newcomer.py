@@ -5,12 +5,16 @@ compare plot, the 3-D view's path and the View legend (the colour table's)."""
 
 from __future__ import annotations
 
+import contextlib
 import re
 
+import numpy as np
 import pytest
 from app_support import wait_for
 
+from puu2r_viz.app.panel._view import CENTRE, PANEL_PX, place_camera
 from puu2r_viz.colors import controller_color, hex_color
+from puu2r_viz.model import MechanismParams, mechanism_points
 
 
 @pytest.fixture(scope="module")
@@ -80,3 +84,55 @@ def test_one_colour_per_controller_everywhere(app) -> None:
                              legend), n
     finally:
         p["run"].compare.value = False
+
+
+class _Camera:
+    """What a page reports of its camera (1400 x 900 CSS px, viser's 45 deg fov)."""
+
+    image_width, image_height = 1400, 900
+    aspect = 1400 / 900
+    fov = np.deg2rad(45.0)
+    position = look_at = up_direction = None
+
+
+class _Page:
+    def __init__(self) -> None:
+        self.camera = _Camera()
+
+    def atomic(self):
+        return contextlib.nullcontext()
+
+
+def _pixels(cam: _Camera, pts: np.ndarray) -> np.ndarray:
+    """(N, 2) page pixels (x right, y down) of world points, by a pinhole camera at the
+    camera's reported pose."""
+    pos, look = np.asarray(cam.position), np.asarray(cam.look_at)
+    fwd = (look - pos) / np.linalg.norm(look - pos)
+    right = np.cross(fwd, cam.up_direction)
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    d = pts - pos
+    z = d @ fwd
+    assert np.all(z > 0), "a part behind the camera"
+    f = (cam.image_height / 2) / np.tan(cam.fov / 2)
+    return np.stack([cam.image_width / 2 + f * (d @ right) / z,
+                     cam.image_height / 2 - f * (d @ up) / z], axis=1)
+
+
+@pytest.mark.parametrize("preset", ["Iso", "Front", "Side", "Top"])
+def test_camera_presets_frame_the_mechanism_beside_the_panel(preset) -> None:
+    """Every moving part (sliders, arm ends, platform) at home and at the edges of the
+    experiments' circle lands in the page left of the panel, centred there."""
+    params = MechanismParams()
+    page = _Page()
+    place_camera(page, preset)
+    free = page.camera.image_width - PANEL_PX
+    for dx in (0.0, 0.1, -0.1):
+        X = np.array([dx, 0.0, params.home[2], 0.0])
+        m = mechanism_points(params, X)
+        pts = np.concatenate([m.A, m.B, m.a, m.b, m.p[None]])
+        px = _pixels(page.camera, pts)
+        assert px[:, 0].min() > 0 and px[:, 0].max() < free, (preset, px[:, 0])
+        assert px[:, 1].min() > 0 and px[:, 1].max() < page.camera.image_height, preset
+    centre = _pixels(page.camera, CENTRE[None])[0]
+    assert abs(centre[0] - free / 2) < 5.0, centre

@@ -86,10 +86,17 @@ def test_camera_preset_moves_the_pages_camera(page, app) -> None:
     client.camera.on_update(lambda cam: seen.append(np.asarray(cam.position, float)))
     ui.open_tab(page, "View")
     for preset in ("Top", "Iso"):
-        want = CENTRE + np.asarray(CAMERAS[preset][0])
         seen.clear()
         page.get_by_role("button", name=preset, exact=True).click()
-        # the page reports its camera back: it went where the preset puts it
-        assert wait_for(lambda want=want: any(np.allclose(p, want, atol=0.01) for p in seen),
-                        timeout=60, period=0.1), (preset, seen[-3:])
+        # the page reports its camera back: it went where the preset puts it, slid right
+        # (along the view's horizontal) by a share of the distance for the panel
+        want = CENTRE + np.asarray(CAMERAS[preset][0])
+
+        def placed(p, want=want) -> bool:
+            off = np.asarray(p) - want
+            return bool(np.linalg.norm(off) < 0.6 and abs(off[2]) < 0.01
+                        and abs(np.dot(off[:2], want[:2] - CENTRE[:2])) < 0.01)
+
+        assert wait_for(lambda: any(placed(p) for p in seen), timeout=60, period=0.1), (
+            preset, seen[-3:])
     ui.open_tab(page, "Run")

@@ -327,6 +327,6 @@ def configure_scene(server: viser.ViserServer) -> None:
     cam = server.initial_camera
     # The View tab's "Iso" preset: from below the frame (1.7 m wide, it would hide the
     # mechanism from above), so the arms, bars and platform fill the view
-    cam.position = (0.62, -0.74, -0.02)
-    cam.look_at = (0.0, 0.0, -0.22)
+    cam.position = (1.45, -1.73, -0.05)
+    cam.look_at = (0.0, 0.0, -0.15)
     cam.fov = np.deg2rad(45.0)

@@ -31,15 +31,18 @@ from ._base import Component, PanelContext, swatch
 
 log = logging.getLogger("puu2r_viz.app")
 
-CENTRE = np.array([0.0, 0.0, -0.22])
-"""Where the presets look: the middle of the arms' travel (m)."""
+CENTRE = np.array([0.0, 0.0, -0.15])
+"""Where the presets look: the middle of the moving parts, from the rails (z = 0) to the
+platform at home (z = -0.3) (m)."""
 CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "Iso": ((0.62, -0.74, 0.2), (0.0, 0.0, 1.0)),  # below the frame, which hides nothing
-    "Top": ((0.02, -0.35, 1.3), (0.0, 0.0, 1.0)),  # tilted 15 deg: the orbit keeps +z up
-    "Front": ((0.0, -1.4, 0.05), (0.0, 0.0, 1.0)),
-    "Side": ((1.4, 0.0, 0.05), (0.0, 0.0, 1.0)),
+    "Iso": ((1.45, -1.73, 0.1), (0.0, 0.0, 1.0)),  # below the frame, which hides nothing
+    "Top": ((0.05, -0.82, 3.0), (0.0, 0.0, 1.0)),  # tilted 15 deg: the orbit keeps +z up
+    "Front": ((0.0, -2.6, 0.09), (0.0, 0.0, 1.0)),
+    "Side": ((2.6, 0.0, 0.09), (0.0, 0.0, 1.0)),
 }
-"""Preset: (camera position relative to CENTRE (m), up direction)."""
+"""Preset: (camera position relative to CENTRE (m), up direction). Far enough that every
+moving part (sliders at +-0.48 m) stays in the page left of the panel (1400 x 900 px page,
+45 deg fov; tests/test_app_newcomer.py checks it)."""
 WINDOWS = ("5", "10", "30")
 COLOUR_BY = ("cond(J)", "constraint margin")
 HOME_CONSTRAINT = 0.32
@@ -54,14 +57,31 @@ POINT_SIZE = 0.004
 """Workspace points' diameter (m): a fifth of their spacing, so the parts show between."""
 
 
+PANEL_PX = 400.0
+"""The width the control panel covers at the right of the page (viser's "large" control
+width, 24 rem, plus its margin), in CSS pixels."""
+
+
 def place_camera(client: Any, preset: str, centre: np.ndarray = CENTRE) -> None:
-    """Put a client's camera at a preset around ``centre`` (m)."""
+    """Put a client's camera at a preset around ``centre`` (m), the mechanism framed in the
+    part of the page the panel leaves free (the camera slides right by half the panel)."""
     offset, up = CAMERAS[preset]
     cam = client.camera
+    shift = np.zeros(3)
+    try:
+        width, aspect, fov = float(cam.image_width), float(cam.aspect), float(cam.fov)
+    except Exception:  # noqa: BLE001  no camera reported yet: centre it
+        width = aspect = fov = 0.0
+    if width > PANEL_PX and aspect > 0 and fov > 0:
+        forward = -np.asarray(offset, float) / np.linalg.norm(offset)
+        right = np.cross(forward, np.asarray(up, float))
+        right /= np.linalg.norm(right)
+        half_w = np.linalg.norm(offset) * np.tan(fov / 2) * aspect  # at the look-at point
+        shift = right * half_w * PANEL_PX / width
     with client.atomic():
         cam.up_direction = up
-        cam.position = tuple(float(v) for v in centre + np.asarray(offset))
-        cam.look_at = tuple(float(v) for v in centre)
+        cam.position = tuple(float(v) for v in centre + np.asarray(offset) + shift)
+        cam.look_at = tuple(float(v) for v in centre + shift)
 
 
 def margin_badness(params: Any, X: np.ndarray, by: str) -> tuple[np.ndarray, np.ndarray]:
@@ -153,6 +173,7 @@ class ViewTab(Component):
             self.colour_by.on_update(self.callback(self._on_workspace))
         with gui.add_folder("Legend"):
             self.legend = gui.add_markdown(legend_md())
+        self.ctx.server.on_client_connect(self._frame_new_page)
         self.cloud = self.ctx.server.scene.add_point_cloud(
             "/workspace", points=np.zeros((1, 3)), colors=(0, 0, 0), point_size=POINT_SIZE,
             point_shape="circle", visible=False)
@@ -166,6 +187,13 @@ class ViewTab(Component):
         targets = [client] if client is not None else self.ctx.server.get_clients().values()
         for c in targets:
             place_camera(c, preset)
+
+    def _frame_new_page(self, client: Any) -> None:
+        """A new page starts at the Iso preset, framed beside the panel (its size known)."""
+        try:
+            place_camera(client, "Iso")
+        except Exception:  # noqa: BLE001  a page that left at once
+            log.debug("could not place the camera of a new page", exc_info=True)
 
     def _on_follow(self, event: Any) -> None:
         self._follow_at = None
