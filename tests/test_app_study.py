@@ -210,3 +210,58 @@ def test_close_cancels_the_study_and_stops_the_worker(app_server) -> None:
     a.close()
     assert not proc.is_alive() and not t.background._reader.is_alive()
     assert not a.runner.thread_alive
+
+
+def _finish(tab, res, controller: str) -> None:
+    """The worker's 'done' event of a tuning (as the reader thread hands it over)."""
+    from puu2r_viz.studies import StudyEvent
+
+    tab._study = {"kind": "tune", "controller": controller, "budget": len(res.trials),
+                  "scale": SCALE, "t0": 0.0}
+    tab._on_event(StudyEvent(kind="done", job=0, study="tune", result=res))
+
+
+def _shown(md: str) -> str:
+    import html
+
+    return html.unescape(md.replace("\\", ""))
+
+
+def test_no_feasible_trial_says_why_and_saves_nothing(app, tab) -> None:
+    trials = [{"number": 0, "value": 1.9, "feasible": False,
+               "reason": "chattering 1.42 N/step > 1"},
+              {"number": 1, "value": 1.4, "feasible": False,
+               "reason": "chattering 1.18 N/step > 1"}]
+    res = SimpleNamespace(controller="aftsmco", trials=trials, best=None, seed=0,
+                          best_gains=None)
+    _finish(tab, res, "aftsmco")
+    text = _shown(tab.result_info.content)
+    assert "No feasible trial among 2" in text
+    assert "starting gains (trial 0): chattering 1.42 N/step > 1" in text
+    assert "trial 1: chattering 1.18 N/step > 1" in text
+    assert tab.apply_button.disabled and tab.save_button.disabled  # not the starting gains
+
+
+def test_tuned_against_current_on_the_run_on_screen(app, tab) -> None:
+    """After a tuning, the tab compares the tuned and the current gains on the reference,
+    plant and disturbance on screen, as separate runs of the simulator would."""
+    r = app.runner
+    current = r.gains("pid")
+    tuned = dataclasses.replace(current, kp=tuple(2.0 * k for k in current.kp))
+    best = {"number": 1, "value": 1e-3, "feasible": True, "cost_after_1s": 1e-3,
+            "chattering": 0.1, "reason": ""}
+    res = SimpleNamespace(controller="pid", trials=[dict(best, number=0), best], best=best,
+                          seed=0, best_gains=tuned)
+    tab.on_screen_info = ""
+    _finish(tab, res, "pid")
+    assert wait_for(lambda: tab.on_screen_info, 120)
+    traj = make_trajectory(r.trajectory_name, r.params)
+    T = min(traj.duration, 10.0)
+    want = []
+    for g in (current, tuned):
+        sim = Simulator(r.params, make_controller("pid", r.params, g), traj, r.plant,
+                        r.disturbance, r.sim_config)
+        want.append(result_metrics(sim.run(T)).cost_after_1s)
+    info = tab.on_screen_info
+    assert f"current gains {want[0] * 1e3:.4g}e-3, tuned {want[1] * 1e3:.4g}e-3" in info, info
+    assert r.trajectory_name in _shown(tab.result_info.content)

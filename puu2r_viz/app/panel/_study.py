@@ -19,10 +19,12 @@ import numpy as np
 import viser
 
 from ...colors import controller_color, hex_color
-from ...control import CONTROLLERS
+from ...control import CONTROLLERS, make_controller
+from ...metrics import result_metrics
+from ...sim import Simulator, named_trajectory
 from ...studies import BackgroundStudies, StudyEvent, search_space
 from .._state import Snapshot
-from ._base import Component, Field, PanelContext, md_text
+from ._base import Component, Field, PanelContext, md_text, message
 
 log = logging.getLogger("puu2r_viz.app")
 
@@ -48,6 +50,46 @@ INTRO = ("<small>Tuning uses the objective of `python -m puu2r_viz tune` (mean w
          "CMA-ES around the **current** gains of the controller selected in the Controller "
          "tab. It runs in a background process at low priority: the live run goes on. One "
          "study at a time; it keeps running when the browser tab closes.</small>")
+
+
+def best_scales(budget: int) -> dict[str, Any]:
+    """The best-objective plot's scales: evaluations 0 to ``budget``, a log objective."""
+    return {"x": {"time": False, "auto": False, "range": (0.0, float(max(budget, 1)))},
+            "y": {"distr": 3, "auto": True}}
+
+
+def infeasible_reason(trials: list[dict[str, Any]]) -> str:
+    """Why no trial is feasible, in the objective's words: the starting gains' reason and,
+    if another trial came closer, its reason."""
+    if not trials:
+        return "No evaluation finished."
+    start = trials[0]
+    text = f"The starting gains (trial {start['number']}): {start.get('reason') or '?'}."
+    near = min(trials, key=lambda t: t["value"])
+    if near is not start:
+        text += f" The closest, trial {near['number']}: {near.get('reason') or '?'}."
+    return text + (" A larger budget (more generations) may find feasible gains; the "
+                   "objective (its own runs, payloads and noise) is not the run on screen.")
+
+
+ON_SCREEN_SECONDS = 10.0
+"""The longest stretch of the reference on screen that tuned and current gains are
+compared on (s)."""
+
+
+def on_screen_costs(runner: Any, name: str, gains: list[Any]) -> tuple[str, list[float]]:
+    """(what was run, Jc after 1 s of each gain set) on the run on screen: its mechanism,
+    plant, disturbance, timing and named reference (up to ``ON_SCREEN_SECONDS``), the same
+    seeds for each. ValueError/KeyError for a reference that is not a named one."""
+    p = runner.params
+    traj = named_trajectory(runner.trajectory_name, p)
+    T = min(traj.duration, ON_SCREEN_SECONDS)
+    costs = []
+    for g in gains:
+        sim = Simulator(p, make_controller(name, p, g), traj, runner.plant, runner.disturbance,
+                        runner.sim_config)
+        costs.append(result_metrics(sim.run(T)).cost_after_1s)
+    return f"{runner.trajectory_name}, {T:g} s", costs
 
 
 def _label(name: str) -> str:
@@ -94,6 +136,8 @@ class StudyTab(Component):
         self.last_saved: str | None = None
         self._study: dict[str, Any] = {}
         self._result_note = ""
+        self.on_screen_info = ""
+        """Tuned against current gains on the run on screen (after a tuning)."""
         self._shown_controller = ""
 
     # ------------------------------------------------------------------ widgets
@@ -117,7 +161,7 @@ class StudyTab(Component):
             self.best_plot = gui.add_uplot(
                 (np.zeros(0), np.zeros(0)), self._series(name),
                 title="Best objective after each generation (1e-3 SI, log)", aspect=1.6,
-                scales={"x": {"time": False, "auto": True}, "y": {"distr": 3, "auto": True}},
+                scales=best_scales(DEFAULT_BUDGET),
                 legend={"show": False}, cursor={"show": False})
             self.apply_button = gui.add_button("Apply best gains", icon=viser.Icon.CHECK,
                                                disabled=True,
@@ -165,9 +209,9 @@ class StudyTab(Component):
         self.map_button.disabled = busy
 
     def _show_result_buttons(self) -> None:
-        ok = self.result is not None
-        self.apply_button.disabled = not (ok and self.result.best is not None)
-        self.save_button.disabled = not ok
+        ok = self.result is not None and self.result.best is not None
+        self.apply_button.disabled = not ok
+        self.save_button.disabled = not ok  # without a feasible trial: the starting gains
 
     # ------------------------------------------------------------------ commands
     def _on_tune(self, event: Any) -> None:
@@ -189,6 +233,9 @@ class StudyTab(Component):
                            "best": math.nan}
             self.best_trace = []
             self.best_plot.series = self._series(name)
+            # a fixed x range: the page's uPlot left an auto x scale blank after a start
+            # with no data (until a reload)
+            self.best_plot.scales = best_scales(int(budget))
             self.best_plot.data = (np.zeros(0), np.zeros(0))
             self._start_widgets(name, f"Tuning {md_text(_label(name))}", cold)
 
@@ -318,8 +365,11 @@ class StudyTab(Component):
                         f"{b['chattering']:.3g} "
                         "N/step.")
             else:
-                info = f"No feasible trial among {len(res.trials)}: nothing to apply."
+                info = f"No feasible trial among {len(res.trials)}: nothing to apply. " \
+                       + infeasible_reason(res.trials)
             self.result_info.content = f"<small>{md_text(info)}</small>"
+            if b is not None:
+                self._compare_on_screen(res)
             if ev.kind == "done":
                 self.progress.value = 100.0
         self._show_result_buttons()
@@ -328,6 +378,28 @@ class StudyTab(Component):
                                + (f": {len(res.trials)} evaluations, best {_cost(best)}"
                                   if res is not None else ": no finished evaluation"))
         self.ctx.notify(None, f"Tuning {how}", f"{name}: best {_cost(best)}")
+
+    def _compare_on_screen(self, res: Any) -> None:
+        """Show tuned against current gains on the run on screen (a thread: a few runs)."""
+        current = self.runner.gains(res.controller)
+
+        def work() -> None:
+            try:
+                what, (now, tuned) = on_screen_costs(self.runner, res.controller,
+                                                     [current, res.best_gains])
+            except Exception as exc:  # noqa: BLE001  e.g. a dragged target: no named run
+                text = f"Not compared on the run on screen: {message(exc)}."
+            else:
+                ratio = tuned / now if now > 0 else math.nan
+                verdict = (f"{ratio:.2g}x worse: the objective is another scenario"
+                           if ratio > 1.05 else f"{ratio:.2g}x of the current")
+                text = (f"On the run on screen ({what}): Jc after 1 s, current gains "
+                        f"{_cost(now)}, tuned {_cost(tuned)} ({verdict}).")
+            with self._lock:
+                self.on_screen_info = text
+                self.result_info.content += f"  \n<small>{md_text(text)}</small>"
+
+        threading.Thread(target=work, name="puu2r-study-compare", daemon=True).start()
 
     def _map_finished(self, st: dict[str, Any], ev: StudyEvent, name: str,
                       wall: float) -> None:
