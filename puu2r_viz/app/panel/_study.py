@@ -92,6 +92,45 @@ def on_screen_costs(runner: Any, name: str, gains: list[Any]) -> tuple[str, list
     return f"{runner.trajectory_name}, {T:g} s", costs
 
 
+def on_screen_text(runner: Any, res: Any, current: Any) -> str:
+    """Tuned (``res.best_gains``) against ``current`` gains on the run on screen, in words."""
+    try:
+        what, (now, tuned) = on_screen_costs(runner, res.controller, [current, res.best_gains])
+    except Exception as exc:  # noqa: BLE001  e.g. a dragged target: no named run
+        return f"Not compared on the run on screen: {message(exc)}."
+    ratio = tuned / now if now > 0 else math.nan
+    verdict = (f"{ratio:.2g}x worse: the objective is another scenario" if ratio > 1.05
+               else f"{ratio:.2g}x of the current")
+    return (f"On the run on screen ({what}): Jc after 1 s, current gains {_cost(now)}, "
+            f"tuned {_cost(tuned)} ({verdict}).")
+
+
+def tune_summary(res: Any) -> str:
+    """The result of a tuning in words: its best trial, or why none is feasible."""
+    b, t0 = res.best, res.trials[0] if res.trials else None
+    if b is None:
+        return (f"No feasible trial among {len(res.trials)}: nothing to apply. "
+                + infeasible_reason(res.trials))
+    start = _cost(t0["value"]) if t0 and t0["feasible"] else "infeasible"
+    return (f"Best of {len(res.trials)}: trial {b['number']}, objective {_cost(b['value'])} "
+            f"(the starting gains: {start}), Jc after 1 s {_cost(b['cost_after_1s'])}, "
+            f"chattering {b['chattering']:.3g} N/step.")
+
+
+def _tune_label(name: str) -> str:
+    return f"Tune {_label(name)}"
+
+
+def _map_label(name: str) -> str:
+    return f"Map {_label(name)}"
+
+
+def _series(name: str) -> tuple[dict[str, Any], ...]:
+    return ({"label": "evaluations"},
+            {"label": f"best ({_label(name)})", "stroke": hex_color(controller_color(name)),
+             "width": 2, "points": {"show": True, "size": 6}})
+
+
 def _label(name: str) -> str:
     return CONTROLLERS[name].label if name in CONTROLLERS else name
 
@@ -156,10 +195,10 @@ class StudyTab(Component):
             self.run_length = RUN_LENGTH.add(gui, DEFAULT_RUN_LENGTH,
                                              hint="1: the full objective of the tune "
                                                   "command; less: shorter runs, quicker.")
-            self.tune_button = gui.add_button(self._tune_label(name), icon=viser.Icon.FLASK)
+            self.tune_button = gui.add_button(_tune_label(name), icon=viser.Icon.FLASK)
             self.tune_button.on_click(self.callback(self._on_tune))
             self.best_plot = gui.add_uplot(
-                (np.zeros(0), np.zeros(0)), self._series(name),
+                (np.zeros(0), np.zeros(0)), _series(name),
                 title="Best objective after each generation (1e-3 SI, log)", aspect=1.6,
                 scales=best_scales(DEFAULT_BUDGET),
                 legend={"show": False}, cursor={"show": False})
@@ -183,25 +222,11 @@ class StudyTab(Component):
             gui.add_markdown("<small>Payload x disturbance amplitude on Experiment 1 with the "
                              "current gains (exact plant, no noise); hatched cells stopped."
                              "</small>")
-            self.map_button = gui.add_button(self._map_label(name), icon=viser.Icon.GRID_DOTS)
+            self.map_button = gui.add_button(_map_label(name), icon=viser.Icon.GRID_DOTS)
             self.map_button.on_click(self.callback(self._on_map))
             self.map_image = gui.add_image(np.full((2, 2, 3), 255, np.uint8), format="png",
                                            visible=False)
         self._shown_controller = name
-
-    @staticmethod
-    def _tune_label(name: str) -> str:
-        return f"Tune {_label(name)}"
-
-    @staticmethod
-    def _map_label(name: str) -> str:
-        return f"Map {_label(name)}"
-
-    @staticmethod
-    def _series(name: str) -> tuple[dict[str, Any], ...]:
-        return ({"label": "evaluations"},
-                {"label": f"best ({_label(name)})", "stroke": hex_color(controller_color(name)),
-                 "width": 2, "points": {"show": True, "size": 6}})
 
     def _set_busy(self, busy: bool) -> None:
         self.cancel_button.disabled = not busy
@@ -232,7 +257,7 @@ class StudyTab(Component):
                            "scale": float(scale), "t0": time.monotonic(), "done": 0.0,
                            "best": math.nan}
             self.best_trace = []
-            self.best_plot.series = self._series(name)
+            self.best_plot.series = _series(name)
             # a fixed x range: the page's uPlot left an auto x scale blank after a start
             # with no data (until a reload)
             self.best_plot.scales = best_scales(int(budget))
@@ -356,17 +381,7 @@ class StudyTab(Component):
                                  f"seed {res.seed}" + (", cancelled after "
                                                        f"{len(res.trials)} trials"
                                                        if ev.kind == "cancelled" else ""))
-            b, t0 = res.best, res.trials[0] if res.trials else None
-            if b is not None:
-                info = (f"Best of {len(res.trials)}: trial {b['number']}, objective "
-                        f"{_cost(b['value'])} (the starting gains: "
-                        f"{_cost(t0['value']) if t0 and t0['feasible'] else 'infeasible'}"
-                        f"), Jc after 1 s {_cost(b['cost_after_1s'])}, chattering "
-                        f"{b['chattering']:.3g} "
-                        "N/step.")
-            else:
-                info = f"No feasible trial among {len(res.trials)}: nothing to apply. " \
-                       + infeasible_reason(res.trials)
+            b, info = res.best, tune_summary(res)
             self.result_info.content = f"<small>{md_text(info)}</small>"
             if b is not None:
                 self._compare_on_screen(res)
@@ -384,17 +399,7 @@ class StudyTab(Component):
         current = self.runner.gains(res.controller)
 
         def work() -> None:
-            try:
-                what, (now, tuned) = on_screen_costs(self.runner, res.controller,
-                                                     [current, res.best_gains])
-            except Exception as exc:  # noqa: BLE001  e.g. a dragged target: no named run
-                text = f"Not compared on the run on screen: {message(exc)}."
-            else:
-                ratio = tuned / now if now > 0 else math.nan
-                verdict = (f"{ratio:.2g}x worse: the objective is another scenario"
-                           if ratio > 1.05 else f"{ratio:.2g}x of the current")
-                text = (f"On the run on screen ({what}): Jc after 1 s, current gains "
-                        f"{_cost(now)}, tuned {_cost(tuned)} ({verdict}).")
+            text = on_screen_text(self.runner, res, current)
             with self._lock:
                 self.on_screen_info = text
                 self.result_info.content += f"  \n<small>{md_text(text)}</small>"
@@ -424,8 +429,8 @@ class StudyTab(Component):
         name = snap.controller
         if name != self._shown_controller:
             self._shown_controller = name
-            self.tune_button.label = self._tune_label(name)
-            self.map_button.label = self._map_label(name)
+            self.tune_button.label = _tune_label(name)
+            self.map_button.label = _map_label(name)
 
     def close(self) -> None:
         """Cancel a running study and stop its worker process."""
