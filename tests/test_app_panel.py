@@ -307,6 +307,7 @@ def test_geometry_tab_restarts_on_a_new_mechanism_and_refuses_a_bad_one(app) -> 
     g.inputs["L"].value = 550.0  # mm
     assert r.params.L == pytest.approx(0.55) and r.params.W == before.W
     assert p.params is r.params and p.ctx.params is r.params  # the scene follows
+    r.play()  # the module's 10 s run may have finished: then it waits at t = 0 for Play
     assert wait_for(lambda: r.snapshot().t > 0.05)  # runs on it
     sim = r.call_locked(lambda: r._primary.sim)
     assert sim.nominal.L == pytest.approx(0.55)  # the plant's mechanism
