@@ -132,8 +132,8 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
 
 def with_overlay(page: str, results: Sequence[RunResult], names: Sequence[str]) -> str:
     """The replay page with a panel fixed below the 3-D view: the colour legend (controller
-    names) and the tracking-error plot of the recording (collapsible). The plot is a still
-    image: viser's serializer exposes no playback time to follow with a cursor."""
+    names) and the tracking-error plot of the recording (folded: a click opens it). The
+    plot is a still image: viser's serializer exposes no playback time to follow with a cursor."""
     import base64
     import html
 
@@ -148,8 +148,8 @@ def with_overlay(page: str, results: Sequence[RunResult], names: Sequence[str]) 
              'max-width:min(100%,760px);background:rgba(255,255,255,0.92);'
              'font:12px sans-serif;padding:4px 8px;max-height:45vh;overflow:auto;'
              'border:1px solid #ccc;border-left:0">'
-             '<details open><summary>Legend and tracking error</summary>'
              f'<div style="margin:4px 0">{swatches}</div>'
+             '<details><summary>Tracking error</summary>'  # closed: the view stays free
              f'<img alt="tracking error" style="max-width:100%;max-height:30vh" '
              f'src="data:image/png;base64,{img}"></details></div>')
     k = page.rfind("</body>")
