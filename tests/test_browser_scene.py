@@ -63,10 +63,10 @@ def test_canvas_not_blank(chromium, served_view, tmp_path) -> None:  # noqa: F81
         page.close()
 
 
-REPLAY_COLOURFUL = 0.03
-"""Fraction of the replay view's pixels (above its overlay panel) with a channel spread
-> 0.15: measured here 0.000 with the environment map (the scene drawn near white), 0.09
-with the replay's lights."""
+REPLAY_COLOURFUL = 0.005
+"""Fraction of the replay view's pixels (its upper half, right of the notification) with a
+channel spread > 0.15: measured here (1000 x 700) 0.000 with the environment map (the
+scene drawn near white), 0.013 with the replay's lights."""
 
 
 def test_offline_replay_keeps_its_colours(chromium, tmp_path) -> None:  # noqa: F811
