@@ -91,10 +91,11 @@ def test_camera_preset_moves_the_pages_camera(page, app) -> None:
         # the page reports its camera back: it went where the preset puts it, slid right
         # (along the view's horizontal) by a share of the distance for the panel
         want = CENTRE + np.asarray(CAMERAS[preset][0])
+        dist = float(np.linalg.norm(CAMERAS[preset][0]))
 
-        def placed(p, want=want) -> bool:
+        def placed(p, want=want, dist=dist) -> bool:
             off = np.asarray(p) - want
-            return bool(np.linalg.norm(off) < 0.6 and abs(off[2]) < 0.01
+            return bool(0.05 * dist < np.linalg.norm(off) < 0.5 * dist and abs(off[2]) < 0.01
                         and abs(np.dot(off[:2], want[:2] - CENTRE[:2])) < 0.01)
 
         assert wait_for(lambda: any(placed(p) for p in seen), timeout=60, period=0.1), (
