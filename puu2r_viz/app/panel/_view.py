@@ -189,11 +189,22 @@ class ViewTab(Component):
             place_camera(c, preset)
 
     def _frame_new_page(self, client: Any) -> None:
-        """A new page starts at the Iso preset, framed beside the panel (its size known)."""
-        try:
-            place_camera(client, "Iso")
-        except Exception:  # noqa: BLE001  a page that left at once
-            log.debug("could not place the camera of a new page", exc_info=True)
+        """A new page starts at the Iso preset, framed beside the panel: placed when it
+        connects and again when it reports the scene's initial camera (which it may apply
+        after the first placement), at most a few times."""
+        initial = CENTRE + np.asarray(CAMERAS["Iso"][0])  # configure_scene's camera
+        left = [3]
+
+        def place(*_: Any) -> None:
+            try:
+                if left[0] > 0 and np.allclose(client.camera.position, initial, atol=1e-3):
+                    left[0] -= 1
+                    place_camera(client, "Iso")
+            except Exception:  # noqa: BLE001  a page that left at once
+                log.debug("could not place the camera of a new page", exc_info=True)
+
+        client.camera.on_update(place)
+        place()
 
     def _on_follow(self, event: Any) -> None:
         self._follow_at = None
