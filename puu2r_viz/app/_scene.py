@@ -322,7 +322,7 @@ def configure_scene(server: viser.ViserServer) -> None:
     server.scene.configure_default_lights(enabled=True, cast_shadow=True)
     server.scene.configure_environment_map("warehouse", environment_intensity=0.6)
     server.scene.add_grid(
-        "/floor", width=6.0, height=6.0, cell_size=0.1, section_size=0.5,
+        "/floor", width=2.0, height=2.0, cell_size=0.1, section_size=0.5,
         position=(0.0, 0.0, -0.55), shadow_opacity=0.1)
     cam = server.initial_camera
     # The View tab's "Iso" preset: from below the frame (1.7 m wide, it would hide the
