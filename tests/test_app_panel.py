@@ -12,7 +12,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import WsClient, wait_for
 from browser_support import png_to_array
 
 from puu2r_viz.app import _app_options, _is_loopback, build_parser, main, start_app
@@ -248,6 +248,21 @@ def test_main_runs_for_a_while_and_stops_cleanly(capsys, tmp_path) -> None:
     assert "serving at http://127.0.0.1:" in out and "stopped" in out
 
 
+def test_the_run_waits_for_the_first_page(app_server) -> None:
+    """As ``main`` starts it: the run stays at t = 0 until a browser connects, then plays
+    from its start (a late visitor does not find it FINISHED)."""
+    a = app_server(play_on_connect=True)
+    time.sleep(1.0)  # the server idles: the time under test, not a wait for a condition
+    snap = a.runner.snapshot()
+    assert snap.t == 0.0 and snap.state == "paused"
+    c = WsClient(a.port)
+    try:
+        assert wait_for(lambda: a.runner.snapshot().t > 0.1)
+        assert a.runner.playing
+    finally:
+        c.close()
+
+
 def test_main_busy_port_moves_on(capsys, tmp_path) -> None:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -324,6 +339,7 @@ def test_geometry_tab_restarts_on_a_new_mechanism_and_refuses_a_bad_one(app) -> 
     g.inputs["L"].value = 550.0  # mm
     assert r.params.L == pytest.approx(0.55) and r.params.W == before.W
     assert p.params is r.params and p.ctx.params is r.params  # the scene follows
+    r.play()  # the module's 10 s run may have finished: then it waits at t = 0 for Play
     assert wait_for(lambda: r.snapshot().t > 0.05)  # runs on it
     sim = r.call_locked(lambda: r._primary.sim)
     assert sim.nominal.L == pytest.approx(0.55)  # the plant's mechanism

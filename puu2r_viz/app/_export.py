@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import plots
-from ..colors import DESIRED, TRACE, controller_color, hex_color
+from ..colors import DESIRED, controller_color, hex_color
 from ..model import MechanismParams, mechanism_points
 from ..plots import encode_png as encode_png  # the panel encodes the view with it
 from ..sim import RunResult
@@ -91,7 +91,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
     import rich
     import viser
 
-    from ._scene import MechanismView, configure_scene
+    from ._scene import MechanismView, configure_replay_lights, configure_scene
 
     console = rich.get_console()
     quiet = console.quiet
@@ -99,6 +99,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         configure_scene(server)
+        configure_replay_lights(server)
         main = MechanismView(server.scene, params, prefix="/mechanism")
         desired = MechanismView(server.scene, params, prefix="/desired", color=DESIRED,
                                 opacity=0.25, static_parts=False)
@@ -112,7 +113,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
         main.trace.visible = False
         server.scene.add_line_segments(
             "/actual_path", points=_segments(results[0]["X"][:, 0, :3][::10]),
-            colors=TRACE, thickness=0.003)
+            colors=controller_color(names[0]), thickness=0.003)
         dt = float(np.median(np.diff(t)))
         stride = max(1, int(round(1.0 / (fps * dt))))
         ser = server.get_scene_serializer()
@@ -131,8 +132,8 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
 
 def with_overlay(page: str, results: Sequence[RunResult], names: Sequence[str]) -> str:
     """The replay page with a panel fixed below the 3-D view: the colour legend (controller
-    names) and the tracking-error plot of the recording (collapsible). The plot is a still
-    image: viser's serializer exposes no playback time to follow with a cursor."""
+    names) and the tracking-error plot of the recording (folded: a click opens it). The
+    plot is a still image: viser's serializer exposes no playback time to follow with a cursor."""
     import base64
     import html
 
@@ -147,8 +148,8 @@ def with_overlay(page: str, results: Sequence[RunResult], names: Sequence[str]) 
              'max-width:min(100%,760px);background:rgba(255,255,255,0.92);'
              'font:12px sans-serif;padding:4px 8px;max-height:45vh;overflow:auto;'
              'border:1px solid #ccc;border-left:0">'
-             '<details open><summary>Legend and tracking error</summary>'
              f'<div style="margin:4px 0">{swatches}</div>'
+             '<details><summary>Tracking error</summary>'  # closed: the view stays free
              f'<img alt="tracking error" style="max-width:100%;max-height:30vh" '
              f'src="data:image/png;base64,{img}"></details></div>')
     k = page.rfind("</body>")

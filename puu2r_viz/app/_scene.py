@@ -17,7 +17,7 @@ import viser
 import viser.transforms as vtf
 from numpy.typing import NDArray
 
-from ..colors import DESIRED, PART_COLORS, RGB, SATURATED, TRACE, WARNING_TINT
+from ..colors import DESIRED, OTHER_CONTROLLER, PART_COLORS, RGB, SATURATED, WARNING_TINT
 from ..model import RAIL_DIRECTIONS, MechanismParams, MechanismPoints, mechanism_points
 
 _PACKAGE_MESHES = Path(__file__).resolve().parents[1] / "meshes"
@@ -206,7 +206,8 @@ class MechanismView:
             parts.name("path"), points=np.zeros((1, 2, 3)), colors=DESIRED, thickness=0.003,
             visible=False)
         self.trace = scene.add_line_segments(
-            parts.name("trace"), points=np.zeros((1, 2, 3)), colors=TRACE, thickness=0.003,
+            parts.name("trace"), points=np.zeros((1, 2, 3)),
+            colors=OTHER_CONTROLLER if color is None else color, thickness=0.003,
             visible=False)
         self._trace_buf = np.zeros((0, 3))
         self._trace_capacity = int(trace_capacity)
@@ -304,6 +305,17 @@ def _set_polyline(handle: viser.LineSegmentsHandle, points: NDArray[np.float64] 
     handle.visible = True
 
 
+def configure_replay_lights(server: viser.ViserServer) -> None:
+    """The offline replay's lighting: no environment map (played back from the file, the
+    embedded one draws the whole scene near white in a browser without a GPU: a pixel
+    spread of 0 in the view, checked in headless Chromium), ambient and hemisphere lights
+    instead, so the parts keep their colours."""
+    server.scene.configure_environment_map(None)
+    server.scene.add_light_ambient("/lights/ambient", intensity=0.9)
+    server.scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
+                                      ground_color=(140, 140, 150), intensity=1.2)
+
+
 def configure_scene(server: viser.ViserServer) -> None:
     """Scene-wide setup: Z up, lights, a floor grid below the mechanism, the default camera."""
     server.scene.set_up_direction("+z")
@@ -315,6 +327,6 @@ def configure_scene(server: viser.ViserServer) -> None:
     cam = server.initial_camera
     # The View tab's "Iso" preset: from below the frame (1.7 m wide, it would hide the
     # mechanism from above), so the arms, bars and platform fill the view
-    cam.position = (0.62, -0.74, -0.02)
-    cam.look_at = (0.0, 0.0, -0.22)
+    cam.position = (1.45, -1.73, -0.05)
+    cam.look_at = (0.0, 0.0, -0.15)
     cam.fov = np.deg2rad(45.0)
