@@ -229,10 +229,10 @@ def _shown(md: str) -> str:
 
 
 def test_no_feasible_trial_says_why_and_saves_nothing(app, tab) -> None:
-    trials = [{"number": 0, "value": 1.9, "feasible": False,
-               "reason": "chattering 1.42 N/step > 1"},
-              {"number": 1, "value": 1.4, "feasible": False,
-               "reason": "chattering 1.18 N/step > 1"}]
+    trials = [SimpleNamespace(number=0, value=1.9, feasible=False,  # studies.Trial's fields
+                              reason="chattering 1.42 N/step > 1"),
+              SimpleNamespace(number=1, value=1.4, feasible=False,
+                              reason="chattering 1.18 N/step > 1")]
     res = SimpleNamespace(controller="aftsmco", trials=trials, best=None, seed=0,
                           best_gains=None)
     _finish(tab, res, "aftsmco")
@@ -249,10 +249,10 @@ def test_tuned_against_current_on_the_run_on_screen(app, tab) -> None:
     r = app.runner
     current = r.gains("pid")
     tuned = dataclasses.replace(current, kp=tuple(2.0 * k for k in current.kp))
-    best = {"number": 1, "value": 1e-3, "feasible": True, "cost_after_1s": 1e-3,
-            "chattering": 0.1, "reason": ""}
-    res = SimpleNamespace(controller="pid", trials=[dict(best, number=0), best], best=best,
-                          seed=0, best_gains=tuned)
+    fields = dict(value=1e-3, feasible=True, cost_after_1s=1e-3, chattering=0.1, reason="")
+    best = SimpleNamespace(number=1, **fields)
+    res = SimpleNamespace(controller="pid", trials=[SimpleNamespace(number=0, **fields), best],
+                          best=best, seed=0, best_gains=tuned)
     tab.on_screen_info = ""
     _finish(tab, res, "pid")
     assert wait_for(lambda: tab.on_screen_info, 120)
