@@ -19,6 +19,7 @@ from puu2r_viz.app import _app_options, _is_loopback, build_parser, main, start_
 from puu2r_viz.app._state import TRAJECTORIES
 from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.app.panel._controller import controller_label
+from puu2r_viz.app.panel._plant import HARDWARE
 from puu2r_viz.config import load_config
 from puu2r_viz.control import CONTROLLERS, PRESETS, AFTSMCOGains, PIDGains, SMCGains, gain_meta
 from puu2r_viz.sim import TRAJECTORIES as SIM_TRAJECTORIES
@@ -145,6 +146,42 @@ def test_plant_disturbance_and_impulse_controls(app) -> None:
     p["run"].speed.value = p["run"].speed.min
     assert r.speed == pytest.approx(0.1)
     p["run"].speed.value = 1.0
+
+
+def test_plant_tab_hardware_preset_and_options_run_live(app) -> None:
+    """The preset sets the hardware plant (payload kept), each option lands in the running
+    plant, the sliders follow the plant, the run goes on, and the measured pose the View
+    tab can draw is what the controller read."""
+    p, r = app.panel, app.runner
+    tab = p["plant"]
+    tab.payload.value = 1.5
+    base = r.plant  # the module's app: other tests left their plant settings
+    tab.preset.value = "hardware"
+    assert r.plant == base.with_preset("hardware") and r.plant.payload == 1.5
+    r.play()
+    t0 = r.snapshot().t
+    assert wait_for(lambda: r.snapshot().t > t0 + 0.2)
+    snap = r.snapshot()
+    assert snap.state == "running" and snap.scenarios[0].alive
+    r.pause()
+    h = r.call_locked(lambda: r._primary.sim.history)
+    read, true = h.get("X_meas", 1)[0, 0], h.get("X", 1)[0, 0]  # one step: its start
+    np.testing.assert_array_equal(r.snapshot().scenarios[0].X_meas, read)
+    assert 0 < np.abs(read - true)[:3].max() < 1e-5  # 1 um counts through cond(J)
+    delay = dict(zip((f.name for f in HARDWARE), tab.hardware, strict=True))["delay_steps"]
+    delay.value = 3.0
+    assert r.plant.delay_steps == 3 and r.plant.encoder_resolution == (1e-6,) * 4
+    assert wait_for(lambda: tab.preset.value == "custom")  # sync: no longer the preset
+    tab.estimator.value = "alpha_beta"
+    assert r.plant.velocity_estimator == "alpha_beta" and r.plant.delay_steps == 3
+    res = dict(zip((f.name for f in HARDWARE), tab.hardware, strict=True))
+    res["encoder_resolution"].value = 10.0  # um/count
+    assert r.plant.encoder_resolution == pytest.approx((1e-5,) * 4)
+    tab.preset.value = "ideal"
+    assert r.plant == base.with_preset("ideal") and r.plant.encoders is False
+    assert wait_for(lambda: res["encoder_resolution"].value == 0.0)
+    p["view"].show_measured.value = True
+    assert p["view"].measured.visible
 
 
 def test_every_registered_reference_can_be_picked_and_is_followed(app) -> None:

@@ -45,10 +45,12 @@ class Scenario:
     def state(self, traj: Trajectory) -> ScenarioState:
         """A copy of the current instant (the reference sampled from ``traj``)."""
         sim = self.sim
+        h = sim.history
+        X_meas = h.get("X_meas", 1)[0, 0].copy() if len(h) else sim.X[0].copy()
         return ScenarioState(
             self.name, CONTROLLERS[self.name].label, sim.t, sim.X[0].copy(),
             traj.sample(sim.t)[0], sim.tau[0].copy(), sim.saturated[0].copy(),
-            bool(sim.alive[0]), sim.stops[0], self.metrics.figures())
+            bool(sim.alive[0]), sim.stops[0], self.metrics.figures(), X_meas)
 
 
 class Scenarios:

@@ -27,7 +27,8 @@ STOP_KINDS = {"diverged": "diverged", "nonfinite": "diverged", "workspace": "out
 
 @dataclass(frozen=True)
 class ScenarioState:
-    """One scenario at one instant (copies). X, ref (4,) (m, rad); tau (4,) (N)."""
+    """One scenario at one instant (copies). X, ref (4,) (m, rad); tau (4,) (N); X_meas
+    (4,) the pose its controller read last (m, rad: noise, encoders; X on an ideal plant)."""
 
     name: str
     label: str
@@ -39,6 +40,7 @@ class ScenarioState:
     alive: bool
     stop: StopReason | None
     figures: dict[str, Any]
+    X_meas: Array
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,6 @@
-"""The Plant tab: the true plant (payload, mass mismatch, noise), the sinusoidal
-disturbance and impulse kicks."""
+"""The Plant tab: the true plant (payload, mass mismatch, noise), the hardware options
+(a plant preset, encoders, velocity estimator, delay, current loop, reflected mass,
+friction), the sinusoidal disturbance and impulse kicks."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from typing import Any
 import numpy as np
 import viser
 
-from ...sim import DisturbanceConfig, paper_disturbance
+from ...sim import PLANT_PRESETS, DisturbanceConfig, paper_disturbance
 from .._state import Snapshot
 from ._base import AXES, Component, Field
 
@@ -23,14 +24,27 @@ AMPLITUDE = tuple(Field(f"amplitude {a}", f"Amplitude {a}", "N m" if a == "alpha
 FREQUENCY = tuple(Field(f"frequency {a}", f"Frequency {a}", "Hz", 0.0, 10.0, 0.1)
                   for a in AXES)
 IMPULSE = Field("impulse", "Impulse", "N s; alpha N m s /10", 0.0, 2.0, 0.05)
+RESOLUTION = Field("encoder_resolution", "Encoder resolution", "um/count, 0 ideal", 0.0, 50.0,
+                   0.1, scale=1e6)
+BANDWIDTH = Field("velocity_bandwidth", "Velocity filter", "Hz", 1.0, 499.0, 1.0)
+DELAY = Field("delay_steps", "Control delay", "periods", 0.0, 20.0, 1.0)
+CURRENT_LOOP = Field("actuator_bandwidth", "Current loop", "Hz, 0 ideal", 0.0, 5000.0, 10.0)
+REFLECTED = Field("reflected_mass", "Reflected mass", "kg", 0.0, 5.0, 0.05)
+VISCOUS = Field("viscous", "Viscous friction", "N s/m", 0.0, 50.0, 0.5)
+COULOMB = Field("coulomb", "Coulomb friction", "N", 0.0, 20.0, 0.1)
+HARDWARE = (RESOLUTION, BANDWIDTH, DELAY, CURRENT_LOOP, REFLECTED, VISCOUS, COULOMB)
+"""The hardware options' sliders, each a PlantConfig field of the same name (a
+per-actuator field takes one value on all four)."""
+ESTIMATORS = ("ideal", "difference", "alpha_beta")
 IMPULSE_DEFAULT = 0.5
 """The impulse slider's initial value (N s)."""
 PRESETS = ("Paper", "Off")
 
 
 class PlantTab(Component):
-    """Attributes: payload, mismatch, noise_pos, noise_vel (sliders), dist_buttons, amp and
-    freq (4 sliders each, x y z alpha), impulse_size, impulse_buttons."""
+    """Attributes: payload, mismatch, noise_pos, noise_vel (sliders), preset (dropdown),
+    estimator (dropdown), hardware (one slider per ``HARDWARE`` field), dist_buttons, amp
+    and freq (4 sliders each, x y z alpha), impulse_size, impulse_buttons."""
 
     name = "plant"
     title = "Plant"
@@ -46,6 +60,19 @@ class PlantTab(Component):
             self.noise_vel = NOISE_VEL.add(gui, p.noise_vel[0])
             for h in (self.payload, self.mismatch, self.noise_pos, self.noise_vel):
                 h.on_update(self.callback(self._on_plant))
+        with gui.add_folder("Hardware (encoders, delay, actuators)"):
+            self.preset = gui.add_dropdown("Plant preset", (*PLANT_PRESETS, "custom"),
+                                           initial_value=self._preset_of(p),
+                                           hint="ideal: the true pose, at once; hardware: "
+                                                "linear motors, 1 um encoders, 1 ms delay "
+                                                "(README: a plant like the hardware)")
+            self.preset.on_update(self.callback(self._on_preset))
+            self.estimator = gui.add_dropdown("Velocity estimator", ESTIMATORS,
+                                              initial_value=p.velocity_estimator)
+            self.estimator.on_update(self.callback(self._on_hardware))
+            self.hardware = [f.add(gui, self._si(p, f)) for f in HARDWARE]
+            for h in self.hardware:
+                h.on_update(self.callback(self._on_hardware))
         with gui.add_folder("Disturbance F_d (sinusoids)"):
             d = r.disturbance
             self.dist_buttons = gui.add_button_group("Preset", PRESETS)
@@ -69,6 +96,46 @@ class PlantTab(Component):
             mass_mismatch=self.read_if(event, self.mismatch, MISMATCH, p.mass_mismatch),
             noise_pos=(npos,) * 4, noise_vel=(nvel,) * 4)
         self.runner.set_plant(plant)
+
+    @staticmethod
+    def _si(plant: Any, field: Field) -> float:
+        v = getattr(plant, field.name)
+        return float(v[0] if isinstance(v, tuple) else v)
+
+    @staticmethod
+    def _preset_of(plant: Any) -> str:
+        """The preset whose hardware fields the plant has, else 'custom'."""
+        for name in PLANT_PRESETS:
+            if plant.with_preset(name) == plant:
+                return name
+        return "custom"
+
+    def _on_preset(self, event: Any) -> None:
+        name = self.preset.value
+        if name == "custom":
+            return
+        plant = self.runner.plant.with_preset(name)
+        self.runner.set_plant(plant)
+        self._show_hardware(plant, self.ctx.set_quiet)
+
+    def _on_hardware(self, event: Any) -> None:
+        p = self.runner.plant
+        values = {}
+        for h, f in zip(self.hardware, HARDWARE, strict=True):
+            v = self.read_if(event, h, f, self._si(p, f))
+            values[f.name] = (v,) * 4 if isinstance(getattr(p, f.name), tuple) else v
+        values["delay_steps"] = round(values["delay_steps"])  # the slider's step is 1
+        if getattr(event, "target", None) is self.estimator:
+            values["velocity_estimator"] = self.estimator.value
+        plant = dataclasses.replace(p, **values)
+        self.runner.set_plant(plant)
+        self.ctx.set_quiet(self.preset, self._preset_of(plant))
+
+    def _show_hardware(self, p: Any, put: Any) -> None:
+        put(self.preset, self._preset_of(p))
+        put(self.estimator, p.velocity_estimator)
+        for h, f in zip(self.hardware, HARDWARE, strict=True):
+            put(h, f.to_gui(self._si(p, f)))
 
     def _on_disturbance(self, event: Any) -> None:
         d = self.runner.disturbance
@@ -110,11 +177,12 @@ class PlantTab(Component):
         self.put(self.mismatch, MISMATCH.to_gui(p.mass_mismatch))
         self.put(self.noise_pos, NOISE_POS.to_gui(p.noise_pos[0]))
         self.put(self.noise_vel, NOISE_VEL.to_gui(p.noise_vel[0]))
+        self._show_hardware(p, self.put)
         self._show_disturbance(snap.disturbance, self.put)
         h = self.impulse_size
         if not np.isfinite(h.value) or not h.min <= h.value <= h.max:
             self.put(h, IMPULSE_DEFAULT)
 
 
-__all__ = ["AMPLITUDE", "FREQUENCY", "IMPULSE", "MISMATCH", "NOISE_POS", "NOISE_VEL",
-           "PAYLOAD", "PlantTab"]
+__all__ = ["AMPLITUDE", "FREQUENCY", "HARDWARE", "IMPULSE", "MISMATCH", "NOISE_POS",
+           "NOISE_VEL", "PAYLOAD", "PlantTab"]

@@ -130,7 +130,8 @@ def legend_md() -> str:
 
 class ViewTab(Component):
     """Attributes: camera (button group), follow_platform (checkbox), window (dropdown, s),
-    skip_start (checkbox), workspace (checkbox), colour_by (dropdown), legend (markdown),
+    skip_start (checkbox), workspace (checkbox), colour_by (dropdown), show_measured
+    (checkbox) and measured (its frame), legend (markdown),
     cloud (the workspace point cloud, hidden when off)."""
 
     name = "view"
@@ -171,9 +172,18 @@ class ViewTab(Component):
             self.workspace.on_update(self.callback(self._on_workspace))
             self.colour_by = gui.add_dropdown("Colour by", COLOUR_BY)
             self.colour_by.on_update(self.callback(self._on_workspace))
+        with gui.add_folder("Measurement"):
+            self.show_measured = gui.add_checkbox(
+                "Show the measured pose", False,
+                hint="A frame at the pose the controller read (its noise, the encoders' "
+                     "forward kinematics: see the Plant tab's hardware), beside the true "
+                     "platform.")
+            self.show_measured.on_update(self.callback(self._on_measured))
         with gui.add_folder("Legend"):
             self.legend = gui.add_markdown(legend_md())
         self.ctx.server.on_client_connect(self._frame_new_page)
+        self.measured = self.ctx.server.scene.add_frame(
+            "/measured_pose", axes_length=0.08, axes_radius=0.003, visible=False)
         self.cloud = self.ctx.server.scene.add_point_cloud(
             "/workspace", points=np.zeros((1, 3)), colors=(0, 0, 0), point_size=POINT_SIZE,
             point_shape="circle", visible=False)
@@ -219,9 +229,18 @@ class ViewTab(Component):
         self.ctx.plot_skip = 1.0 if self.skip_start.value else 0.0
         self.ctx.redraw()
 
+    def _on_measured(self, event: Any) -> None:
+        self.measured.visible = bool(self.show_measured.value)
+
     def refresh(self, snap: Snapshot) -> None:
         if self.follow_platform.value:
             self._follow(np.asarray(snap.scenarios[0].X[:3], float))
+        if self.show_measured.value:
+            Xm = np.asarray(snap.scenarios[0].X_meas, float)
+            if np.all(np.isfinite(Xm)):
+                with self.ctx.server.atomic():
+                    self.measured.position = tuple(Xm[:3])
+                    self.measured.wxyz = (np.cos(Xm[3] / 2), 0.0, 0.0, np.sin(Xm[3] / 2))
 
     def _follow(self, p: np.ndarray) -> None:
         last, self._follow_at = self._follow_at, p
