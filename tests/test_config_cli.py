@@ -135,7 +135,7 @@ def test_reproduce_smoke(tmp_path):
               "fig_experiment1_xy.png", "fig_experiment2_forces.png"):
         assert (out / f).stat().st_size > 100, f
     s = json.loads((out / "settings.json").read_text())
-    assert s["config"]["plant"]["payload"] == 1.0 and len(s["variants"]) == 8
+    assert s["config"]["plant"]["payload"] == 1.0 and len(s["variants"]) == 10
 
 
 def test_shipped_example_config_loads():
