@@ -20,7 +20,16 @@ from puu2r_viz.app._state import TRAJECTORIES
 from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.app.panel._controller import controller_label
 from puu2r_viz.config import load_config
-from puu2r_viz.control import CONTROLLERS, PRESETS, AFTSMCOGains, PIDGains, SMCGains, gain_meta
+from puu2r_viz.control import (
+    CONTROLLERS,
+    PRESETS,
+    ADRCGains,
+    AFTSMCOGains,
+    PIDGains,
+    SMCGains,
+    STAGains,
+    gain_meta,
+)
 
 
 @pytest.fixture(scope="module")
@@ -114,6 +123,24 @@ def test_controller_switch_keeps_running(app) -> None:
     assert wait_for(lambda: r.snapshot().t > t0 + 0.2)
     snap = r.snapshot()
     assert snap.controller == "smc" and snap.scenarios[0].alive and snap.state == "running"
+
+
+def test_menu_runs_the_new_families_with_sliders_from_their_gains(app) -> None:
+    """sta and adrc come from the registry into the menu; each runs, and its sliders span
+    the two decades either side of its defaults that its fields declare."""
+    p, r = app.panel, app.runner
+    r.play()
+    for name, gtype in (("sta", STAGains), ("adrc", ADRCGains)):
+        t0 = r.snapshot().t
+        _select_controller(p, name)
+        c = p["controller"]
+        assert {k[0] for k in c.gain_inputs} == set(gtype().to_dict())
+        for (field, axis), h in c.gain_inputs.items():
+            d = getattr(gtype(), field)[axis]
+            assert h.min <= np.log10(d) - 1.99 and h.max >= np.log10(d) + 1.99, field
+        assert wait_for(lambda t0=t0: r.snapshot().t > t0 + 0.2)
+        snap = r.snapshot()
+        assert snap.controller == name and snap.scenarios[0].alive
 
 
 def test_plant_disturbance_and_impulse_controls(app) -> None:
