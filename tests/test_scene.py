@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import viser
@@ -112,3 +114,20 @@ def test_colours_and_trace(server: viser.ViserServer) -> None:
     assert not view.trace.visible
     view.set_path(None)
     assert not view.path.visible
+
+
+@pytest.mark.parametrize("layout", ["pinwheel", "parallel", "roof"])
+def test_rails_and_sliders_follow_every_layout(layout: str) -> None:
+    """Each rail mesh (built along +X, Z up) is turned onto its layout's rail direction (the
+    stroke's side), its zero at c_i; an inclined rail keeps its mesh's Z in the vertical
+    plane of the rail."""
+    from puu2r_viz.app._scene import _slider_wxyz
+
+    P = dataclasses.replace(MechanismParams(), layout=layout)
+    R = vtf.SO3(_slider_wxyz(P)).as_matrix()
+    side = np.where(P.stroke_limits()[:, 1] < 0, -1.0, 1.0)
+    np.testing.assert_allclose(R[:, :, 0], P.chains.u * side[:, None], atol=1e-12)
+    assert np.all(R[:, 2, 2] > 0.5)  # the mesh stays upright
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", np.swapaxes(R, 1, 2),
+                                         np.tile([0.0, 0.0, 1.0], (4, 1)))[:, 1], 0.0,
+                               atol=1e-12)  # no roll about the rail

@@ -18,7 +18,7 @@ import viser.transforms as vtf
 from numpy.typing import NDArray
 
 from ..colors import DESIRED, OTHER_CONTROLLER, PART_COLORS, RGB, SATURATED, WARNING_TINT
-from ..model import RAIL_DIRECTIONS, MechanismParams, MechanismPoints, mechanism_points
+from ..model import MechanismParams, MechanismPoints
 
 _PACKAGE_MESHES = Path(__file__).resolve().parents[1] / "meshes"
 """Where a wheel (``pip install .``) puts the meshes (setup.py copies them there)."""
@@ -115,18 +115,20 @@ class _Parts:
 
 
 def _slider_wxyz(params: MechanismParams) -> NDArray[np.float64]:
-    """(4, 4) orientations of rails and sliders: the rail mesh (built along +X for q > 0)
-    turned onto u_i, and by pi more for the negative-stroke rails 1, 4."""
-    u = RAIL_DIRECTIONS
+    """(4, 4) orientations of rails and sliders of the layout (``params.chains``): the rail
+    mesh (built along +X for q > 0, Z up) turned onto u_i, or -u_i for a negative-stroke
+    rail, its Z as near the vertical as the rail allows (an inclined rail tilts it)."""
     negative = params.stroke_limits()[:, 1] < 0
-    return _wxyz_rz(np.arctan2(u[:, 1], u[:, 0]) + np.where(negative, np.pi, 0))
+    x = params.chains.u * np.where(negative, -1.0, 1.0)[:, None]
+    z = np.array([0.0, 0.0, 1.0]) - x[:, 2:3] * x
+    z /= np.linalg.norm(z, axis=1, keepdims=True)
+    return _wxyz_from_columns(x, np.cross(z, x), z)
 
 
 def _add_static_parts(parts: _Parts, params: MechanismParams,
                       slider_wxyz: NDArray[np.float64]) -> tuple:
     """The fixed frame and the four rails (at c_i, from the home pose)."""
-    home = mechanism_points(params, params.home_pose)
-    rail_zero = home.A - home.q[:, None] * RAIL_DIRECTIONS  # c_i
+    rail_zero = params.chains.c
     base = parts.scene.add_mesh_simple(parts.name("base_frame"),
                                        color=parts.colour("base_frame"),
                                        **parts.mesh("base_frame"))
