@@ -32,7 +32,7 @@ def random_state(B: int, rng=RNG):
 # ---------------------------------------------------------------- registry, exports, gains
 
 def test_registry_names_and_unknown():
-    # the built-ins (user controllers that other tests loaded are registered beside them)
+    # the built-ins (a user class joins only when the app registers it)
     builtin = {n: c for n, c in pc.CONTROLLERS.items() if c.__module__.startswith("puu2r_viz.")}
     assert set(builtin) == set(NAMES)
     for name, cls in builtin.items():
@@ -40,7 +40,7 @@ def test_registry_names_and_unknown():
         c = pc.make_controller(name.upper(), P, batch=2)
         assert isinstance(c, cls) and c.batch == 2
         assert isinstance(c.gains, cls.gains_type)
-    with pytest.raises(ValueError, match="unknown controller 'lqr'.*pid.*aftsmco"):
+    with pytest.raises(ValueError, match="unknown controller or preset 'lqr'.*pid.*aftsmco"):
         pc.make_controller("lqr", P)
 
 
