@@ -38,7 +38,7 @@ from puu2r_viz.control import make_controller
 from puu2r_viz.sim import Simulator
 traj = cfg.trajectory()
 sim = Simulator(cfg.mechanism, make_controller(cfg.controller, cfg.mechanism,
-                cfg.gains_for(cfg.controller)), traj, cfg.plant, cfg.disturbance, cfg.sim)
+                cfg.preset().gains), traj, cfg.plant, cfg.disturbance, cfg.sim)
 res = sim.run(traj.duration)
 t3 = time.perf_counter()
 res.save(sys.argv[1], config=cfg.to_dict())
