@@ -58,9 +58,9 @@ def test_path_is_c2_passes_the_points_and_ends_vertically(spec: CycleSpec) -> No
                                        atol=1e-12)
 
 
-def _within_limits(plan, dt: float = 1e-3) -> tuple[float, float]:
-    """Max |tau| / budget and max |qdot| / v_max along the reference sampled at dt, by
-    the model's inverse dynamics at the mass carried at each sample."""
+def _sampled_forces(plan, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """(tau, qdot) (n, 4) along the reference sampled at dt, by the model's inverse
+    dynamics at the mass carried at each sample (no friction)."""
     t = np.arange(0.0, plan.cycle_time, dt)
     X, Xd, Xdd = plan.sample(t)
     m = plan.carried(t)
@@ -68,7 +68,12 @@ def _within_limits(plan, dt: float = 1e-3) -> tuple[float, float]:
     for mass in np.unique(m):
         k = m == mass
         tau[k] = inverse_dynamics(dataclasses.replace(P, payload=float(mass)), X[k], Xd[k], Xdd[k])
-    qd = joint_velocity(P, X, Xd)
+    return tau, joint_velocity(P, X, Xd)
+
+
+def _within_limits(plan, dt: float = 1e-3) -> tuple[float, float]:
+    """Max |tau| / budget and max |qdot| / v_max along the reference sampled at dt."""
+    tau, qd = _sampled_forces(plan, dt)
     return (np.abs(tau).max() / (P.force_limit * plan.limits.margin),
             np.abs(qd).max() / plan.limits.max_slider_speed)
 
@@ -210,14 +215,7 @@ def test_friction_is_reserved_and_checked(smoothing: float) -> None:
     stay within the budget, and the cycle is slower than without."""
     lim = PlanLimits(viscous=5.0, coulomb=3.0, smoothing=smoothing)
     plan = plan_cycle(P, CycleSpec(), 1.0, lim)
-    t = np.arange(0.0, plan.cycle_time, 1e-3)
-    X, Xd, Xdd = plan.sample(t)
-    m = plan.carried(t)
-    tau = np.empty_like(X)
-    for mass in np.unique(m):
-        k = m == mass
-        tau[k] = inverse_dynamics(dataclasses.replace(P, payload=float(mass)), X[k], Xd[k], Xdd[k])
-    qd = joint_velocity(P, X, Xd)
+    tau, qd = _sampled_forces(plan)
     total = tau + 5.0 * qd + 3.0 * np.tanh(qd / 1e-3)
     assert np.abs(total).max() <= P.force_limit * lim.margin + 1e-9
     assert plan.cycle_time > _plan(1.0, smoothing).cycle_time
