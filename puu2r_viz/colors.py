@@ -61,9 +61,10 @@ EXPERIMENT_COLORS: dict[str, RGB] = {"exp1": (31, 119, 180), "exp2": (255, 127, 
 
 
 CYCLE_COLORS: dict[str, RGB] = {"limit": (214, 39, 40), "budget": (128, 128, 128),
-                                "dwell": (230, 230, 230), "band": (44, 160, 44)}
+                                "dwell": (230, 230, 230), "band": (44, 160, 44),
+                                "payload": (222, 150, 40)}
 """The pick-and-place figures: the force limit, the planned budget (limit x margin), the
-dwells' shading, the 0.1 mm settling band."""
+dwells' shading, the 0.1 mm settling band; the payload box on the app's platform."""
 
 WORKSPACE_SCALE: tuple[RGB, ...] = ((253, 231, 37), (94, 201, 98), (33, 145, 140),
                                     (59, 82, 139), (68, 1, 84))

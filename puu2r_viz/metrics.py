@@ -17,6 +17,10 @@ Figures (error e = X - X_d per step, (n, 4) in m, m, m, rad; forces tau (n, 4) i
   (N per step).
 
 A figure over no samples is NaN (chattering over fewer than two steps is 0).
+
+Pick and place (``arrival_figures``): at every arrival at an end of the cycle, the
+position-error norm on arrival and at the end of the dwell, and the time to settle inside
+``SETTLE_BAND`` (the study's ``cycle`` tables and the app's figures).
 """
 
 from __future__ import annotations
@@ -203,4 +207,57 @@ class RunningMetrics:
         }
 
 
-__all__ = ["SETTLE_TIME", "Metrics", "RunningMetrics", "metrics", "result_metrics"]
+SETTLE_BAND = 1e-4
+"""Settled: the position error stays inside this (m) until the end of the dwell."""
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """One arrival at an end of the pick-and-place cycle.
+
+    Attributes:
+        end: 'place' or 'pick'. t: arrival time (s). error_mm: position error on arrival;
+        after_dwell_mm: at the end of the dwell. settle_ms: time from arrival until the
+        error stays inside ``SETTLE_BAND`` (inf: not within the dwell).
+    """
+
+    end: str
+    t: float
+    error_mm: float
+    after_dwell_mm: float
+    settle_ms: float
+
+
+def arrival_figures(t: Array, error: Array, windows: Any,
+                    band: float = SETTLE_BAND) -> list[Arrival]:
+    """The figures of every arrival recorded in a run.
+
+    Args:
+        t: (n,) recorded times (s). error: (n, 3 or 4) tracking error (m; the first three
+            columns, the position, count). windows: (end, arrival time, end of its dwell)
+            (s), in time order (``PickPlaceCycle.arrivals``); those after the record stop
+            the list.
+    """
+    t = np.asarray(t, dtype=float)
+    e = np.linalg.norm(np.asarray(error, dtype=float)[:, :3], axis=1)
+    out = []
+    for end, ta, td in windows:
+        ka = int(np.searchsorted(t, ta - _T_EPS))
+        kd = min(int(np.searchsorted(t, td - _T_EPS)), len(t) - 1)
+        if ka >= len(t):
+            break
+        win = e[ka:kd + 1]
+        outside = np.flatnonzero(win >= band)
+        if outside.size == 0:
+            settle = 0.0
+        elif outside[-1] == len(win) - 1:
+            settle = math.inf
+        else:
+            settle = (t[ka + outside[-1] + 1] - ta) * 1e3
+        out.append(Arrival(end, float(ta), float(e[ka] * 1e3), float(e[kd] * 1e3),
+                           float(max(settle, 0.0))))
+    return out
+
+
+__all__ = ["SETTLE_BAND", "SETTLE_TIME", "Arrival", "Metrics", "RunningMetrics", "arrival_figures",
+           "metrics", "result_metrics"]

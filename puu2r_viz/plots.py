@@ -418,6 +418,38 @@ def cycle_forces_figure(plans: Mapping[float, Any]) -> Any:
     return fig
 
 
+def _arrival_axes(ax: Any, dwell: float, band: float, title: str) -> None:
+    """An arrival's panel: the dwell (s) shaded from the arrival, the settling band (m)."""
+    ax.axvspan(0.0, dwell * 1e3, color=hex_color(CYCLE_COLORS["dwell"]), lw=0)
+    ax.axhline(band * 1e3, color=hex_color(CYCLE_COLORS["band"]), ls="--", lw=0.8)
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("t from arrival (ms)")
+    ax.grid(alpha=0.3, which="both")
+
+
+def place_errors_figure(runs: Runs, arrivals: Sequence[Sequence[Any]],
+                        band: float = 1e-4) -> Any:
+    """|e_xyz| around each arrival of a pick-and-place run (the app's export): a panel per
+    arrival (end, arrival time, end of its dwell in s; ``PickPlaceCycle.arrivals``), a
+    line per run; the dwell shaded, the settling band (m) dashed."""
+    n = max(len(arrivals), 1)
+    fig = figure(2.8 * n + 1.0, 3.6)
+    axs = fig.subplots(1, n, squeeze=False, sharey=True)[0]
+    for ax, (end, ta, td) in zip(axs, arrivals, strict=False):
+        for name, r in runs.items():
+            e = np.linalg.norm(r["error"][:, 0, :3], axis=1) * 1e3
+            k = (r.t >= ta - 0.05) & (r.t <= td + 0.05)
+            if k.any():
+                ax.semilogy((r.t[k] - ta) * 1e3, np.maximum(e[k], 1e-6), color=_color(name),
+                            lw=0.9, label=name)
+        _arrival_axes(ax, td - ta, band, f"{end} at {ta:.3f} s")
+    axs[0].set_ylabel("|e_xyz| (mm)")
+    if any(ax.get_legend_handles_labels()[0] for ax in axs):
+        axs[0].legend(fontsize=8)
+    fig.suptitle("error around each end of the cycle (grey: the dwell; green: 0.1 mm)")
+    return fig
+
+
 def cycle_errors_figure(study: Any, band: float = 1e-4) -> Any:
     """Position error around the first place and pick arrivals, a column per payload, a
     line per controller (a ``experiments.CycleStudy``); the dwell and the 0.1 mm band."""
@@ -436,12 +468,7 @@ def cycle_errors_figure(study: Any, band: float = 1e-4) -> Any:
                 axs[row, c].semilogy((r.result.t[k] - a.t) * 1e3, np.maximum(e[k], 1e-6),
                                      color=_color(r.controller), lw=0.9, label=r.controller)
         for row, end in enumerate(("place", "pick")):
-            ax = axs[row, c]
-            ax.axvspan(0.0, d * 1e3, color=hex_color(CYCLE_COLORS["dwell"]), lw=0)
-            ax.axhline(band * 1e3, color=hex_color(CYCLE_COLORS["band"]), ls="--", lw=0.8)
-            ax.set_title(f"{end}, {m:g} kg", fontsize=9)
-            ax.set_xlabel("t from arrival (ms)")
-            ax.grid(alpha=0.3, which="both")
+            _arrival_axes(axs[row, c], d, band, f"{end}, {m:g} kg")
     for row in (0, 1):
         axs[row, 0].set_ylabel("|e_xyz| (mm)")
     axs[0, 0].legend(fontsize=8)
@@ -452,8 +479,8 @@ def cycle_errors_figure(study: Any, band: float = 1e-4) -> Any:
 __all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "cycle_errors_figure",
            "cycle_forces_figure", "cycle_timing_figure", "draw_errors",
            "draw_forces", "draw_path", "encode_png", "errors_figure", "figure", "forces_figure",
-           "legend_entries", "map_figure", "path_figure", "png", "save", "side_planes",
-           "sweep_figure", "with_legend"]
+           "legend_entries", "map_figure", "path_figure", "place_errors_figure", "png", "save",
+           "side_planes", "sweep_figure", "with_legend"]
 
 
 def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str) -> None:

@@ -170,9 +170,11 @@ def _draw(view: Any, params: MechanismParams, X: NDArray[np.float64]) -> None:
         pass
 
 
-def plot_files(results: Sequence[RunResult], names: Sequence[str]) -> dict[str, bytes]:
+def plot_files(results: Sequence[RunResult], names: Sequence[str],
+               cycle: dict[str, Any] | None = None) -> dict[str, bytes]:
     """The bundle's PNG plots by file name: errors, forces, the XY path (and the XZ/YZ path
-    when the reference moves in z)."""
+    when the reference moves in z); for a cycle (``settings()['cycle']``) the error
+    around each of its arrivals recorded."""
     runs = dict(zip(names, results, strict=True))
     out = {"errors.png": plots.png(plots.errors_figure(runs)),
            "forces.png": plots.png(plots.forces_figure(runs)),
@@ -180,6 +182,10 @@ def plot_files(results: Sequence[RunResult], names: Sequence[str]) -> dict[str, 
     side = plots.side_planes(runs)
     if side:
         out["xz_yz_path.png"] = plots.png(plots.path_figure(runs, side))
+    t_end = float(results[0].t[-1]) if len(results[0].t) else -1.0
+    seen = [w for w in (cycle or {}).get("arrivals", []) if w[1] <= t_end]
+    if seen:
+        out["place_errors.png"] = plots.png(plots.place_errors_figure(runs, seen))
     return out
 
 
@@ -219,7 +225,7 @@ def _write_files(tmp: Path, results: Sequence[RunResult], names: Sequence[str],
         res.save_csv(str(_inside(tmp, tmp / fname)))
         files.append(fname)
     blobs: dict[str, bytes | str] = {"settings.json": _settings_json(settings, results, names)}
-    blobs.update(plot_files(results, names))
+    blobs.update(plot_files(results, names, settings.get("cycle")))
     if view_png is not None:
         blobs["view.png"] = plots.with_legend(view_png, names)
     if replay is None and make_replay:

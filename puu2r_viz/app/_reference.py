@@ -20,6 +20,10 @@ TRAJECTORIES: dict[str, str] = {**{name: e.label for name, e in SIM_TRAJECTORIES
 and labels; those registered before the app is imported) and the app's own dragged target."""
 
 
+CYCLE = "pick_and_place_cycle"
+"""The id of the pick-and-place cycle (planned in the app by ``set_cycle``)."""
+
+
 def _hold(pose: Array) -> Trajectory:
     return Hold(tuple(float(v) for v in pose))  # type: ignore[arg-type]
 
@@ -42,6 +46,7 @@ class Reference:
         self.name = name
         self.target: Array | None = None
         self.id = 0
+        self.cycle: Trajectory | None = None
         if name == "target":
             self.traj = _hold(params.home_pose)
         else:
@@ -62,10 +67,16 @@ class Reference:
         check_name(name)
         if name in ("hold", "target"):
             traj, restart = _hold(self.pose(t)), False
+        elif name == CYCLE and (own := self._own_cycle()) is not None:
+            traj, restart = own, True
         else:
             traj, restart = named_trajectory(name, self.params), True
         check_trajectory(self.params, traj)
         return traj, restart
+
+    def _own_cycle(self) -> Trajectory | None:
+        plan = getattr(self.cycle, "plan", None)
+        return self.cycle if plan is not None and plan.params is self.params else None
 
     def move(self, target: Array, t: float) -> Trajectory:
         """The checked quintic move from the reference at ``t`` to ``target`` (4,), held."""
@@ -92,4 +103,4 @@ class Reference:
         return traj.sample_many(np.linspace(t0, t1, n if t1 > t0 else 1))[0][:, :3].copy()
 
 
-__all__ = ["TRAJECTORIES", "Reference"]
+__all__ = ["CYCLE", "TRAJECTORIES", "Reference"]

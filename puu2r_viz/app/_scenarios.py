@@ -11,9 +11,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import CONTROLLERS, Controller, Gains
-from ..metrics import RunningMetrics
+from ..metrics import Arrival, RunningMetrics, arrival_figures
 from ..model import MechanismParams
-from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator, Trajectory
+from ..sim import (
+    DisturbanceConfig,
+    PickPlaceCycle,
+    PlantConfig,
+    RunResult,
+    SimConfig,
+    Simulator,
+    Trajectory,
+)
 from ._snapshot import ScenarioState
 
 Array = NDArray[np.float64]
@@ -27,6 +35,8 @@ class Scenario:
     sim: Simulator
     metrics: RunningMetrics = field(default_factory=RunningMetrics)
     counted: int = 0
+    _arrivals: tuple[Any, tuple[Arrival, ...]] = (None, ())
+    """(key, figures) of the last ``arrivals`` call: they change only with a new arrival."""
 
     def update_metrics(self) -> None:
         """Add the steps since the last call (before the ring buffer wraps over them)."""
@@ -41,6 +51,27 @@ class Scenario:
         self.sim.reset()
         self.metrics = RunningMetrics()
         self.counted = 0
+        self._arrivals = (None, ())
+
+    def arrivals(self, traj: Trajectory) -> tuple[Arrival, ...]:
+        """The place-point figures (``metrics.arrival_figures``) of every arrival of a
+        cycle reference whose dwell has ended in this run (its last sample is the step
+        before the dwell's end); () for other references."""
+        if not isinstance(traj, PickPlaceCycle):
+            return ()
+        h = self.sim.history
+        done = [w for w in traj.arrivals() if w[2] <= self.sim.t + 1e-9]
+        key = (id(traj), len(done))
+        if key != self._arrivals[0]:
+            n = min(len(h), self.sim.step_count)  # this run's steps (history of one run)
+            figs = arrival_figures(h.times(n), h.get("error", n)[:, 0], done) if done else []
+            self._arrivals = (key, tuple(figs))
+        return self._arrivals[1]
+
+    def carried(self, traj: Trajectory) -> float:
+        """The payload (kg) the reference has the platform carry now (0: none)."""
+        m = traj.carried_mass(np.array([self.sim.t]))
+        return 0.0 if m is None else float(m[0])
 
     def state(self, traj: Trajectory) -> ScenarioState:
         """A copy of the current instant (the reference sampled from ``traj``)."""
@@ -50,7 +81,8 @@ class Scenario:
         return ScenarioState(
             self.name, CONTROLLERS[self.name].label, sim.t, sim.X[0].copy(),
             traj.sample(sim.t)[0], sim.tau[0].copy(), sim.saturated[0].copy(),
-            bool(sim.alive[0]), sim.stops[0], self.metrics.figures(), X_meas)
+            bool(sim.alive[0]), sim.stops[0], self.metrics.figures(), X_meas,
+            carried=self.carried(traj), arrivals=self.arrivals(traj))
 
 
 class Scenarios:

@@ -17,7 +17,15 @@ import viser
 import viser.transforms as vtf
 from numpy.typing import NDArray
 
-from ..colors import DESIRED, OTHER_CONTROLLER, PART_COLORS, RGB, SATURATED, WARNING_TINT
+from ..colors import (
+    CYCLE_COLORS,
+    DESIRED,
+    OTHER_CONTROLLER,
+    PART_COLORS,
+    RGB,
+    SATURATED,
+    WARNING_TINT,
+)
 from ..model import MechanismParams, MechanismPoints
 
 _PACKAGE_MESHES = Path(__file__).resolve().parents[1] / "meshes"
@@ -296,6 +304,47 @@ class MechanismView:
         for h in (self.sliders, self.ujoints, self.arms, self.bars, self.rjoints, self.platform):
             h.visible = visible
         self.tool_frame.visible = visible and self._ghost_color is None
+
+
+PAYLOAD_BELOW = 0.108
+"""Depth (m) of the platform mesh's underside below the task point p: the payload hangs
+there (its tool points down, -Z; the mesh spans z = -106 to -24 mm in its frame)."""
+
+
+def payload_side(mass: float) -> float:
+    """Edge (m) of the cube drawn for a payload of ``mass`` kg: 50 mm at 1 kg, growing
+    with the cube root of the mass (a constant density), within 25-90 mm."""
+    return float(np.clip(0.05 * np.cbrt(max(mass, 0.0)), 0.025, 0.09))
+
+
+class PayloadView:
+    """The picked payload: a cube under the moving platform, shown while the reference
+    has it carried (``update(p, alpha, carried)`` inside ``server.atomic()``)."""
+
+    def __init__(self, scene: viser.SceneApi, prefix: str = "/payload") -> None:
+        self.box = scene.add_box(prefix, color=CYCLE_COLORS["payload"],
+                                 dimensions=(1.0, 1.0, 1.0), scale=0.05, visible=False)
+        self._mass = 0.0
+        self.carried = 0.0
+        """The mass (kg) drawn now (0: hidden)."""
+
+    def update(self, p: NDArray[np.float64], alpha: float, carried: float) -> None:
+        """Place the cube under the platform at task point p (3,) (m), turned by alpha
+        (rad), sized for ``carried`` (kg); hidden when nothing is carried."""
+        on = bool(carried > 0.0)
+        if on:
+            if carried != self._mass:
+                self.box.scale = payload_side(carried)
+                self._mass = carried
+            side = payload_side(carried)
+            self.box.position = (float(p[0]), float(p[1]), float(p[2] - PAYLOAD_BELOW - side / 2))
+            self.box.wxyz = tuple(_wxyz_rz(float(alpha)))
+        if on != self.box.visible:
+            self.box.visible = on
+        self.carried = float(carried) if on else 0.0
+
+    def remove(self) -> None:
+        self.box.remove()
 
 
 def _set_polyline(handle: viser.LineSegmentsHandle, points: NDArray[np.float64] | None) -> None:

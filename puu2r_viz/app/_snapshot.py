@@ -10,6 +10,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import Gains
+from ..cycle import CyclePlan
+from ..metrics import Arrival
 from ..model import MechanismParams, workspace_margins
 from ..sim import DisturbanceConfig, PlantConfig, StopReason
 
@@ -28,7 +30,9 @@ STOP_KINDS = {"diverged": "diverged", "nonfinite": "diverged", "workspace": "out
 @dataclass(frozen=True)
 class ScenarioState:
     """One scenario at one instant (copies). X, ref (4,) (m, rad); tau (4,) (N); X_meas
-    (4,) the pose its controller read last (m, rad: noise, encoders; X on an ideal plant)."""
+    (4,) the pose its controller read last (m, rad: noise, encoders; X on an ideal plant);
+    carried: the payload the reference has picked, on the platform now (kg); arrivals: the
+    place-point figures of every arrival of a cycle whose dwell has ended."""
 
     name: str
     label: str
@@ -41,6 +45,8 @@ class ScenarioState:
     stop: StopReason | None
     figures: dict[str, Any]
     X_meas: Array
+    carried: float = 0.0
+    arrivals: tuple[Arrival, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -59,6 +65,7 @@ class Snapshot:
             preset of ``PRESETS`` while its gains are in use, else the family id).
         loop, plant, disturbance: the settings in use; gains: of the primary controller
             (the frozen objects the runner holds, not copies).
+        cycle: the plan of the pick-and-place cycle that runs (None: no cycle).
     """
 
     t: float
@@ -83,6 +90,7 @@ class Snapshot:
     plant: PlantConfig
     disturbance: DisturbanceConfig
     gains: Gains
+    cycle: CyclePlan | None = None
 
     @property
     def status(self) -> str:

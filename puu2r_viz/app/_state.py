@@ -31,6 +31,7 @@ from ..sim import (
     check_trajectory,
     paper_disturbance,
 )
+from ._cycle import CycleCommands, cycle_settings
 from ._gains import COMPARE_CONTROLLERS, ControllerCommands, GainBook, replace_gain
 from ._geometry import GeometryCommands
 from ._pacing import Pacer
@@ -64,7 +65,7 @@ def checked_impulse(impulse: Array, width: float) -> tuple[Array, float]:
     return imp, w
 
 
-class SimulationRunner(ControllerCommands, GeometryCommands):
+class SimulationRunner(ControllerCommands, GeometryCommands, CycleCommands):
     """Simulators plus the thread that runs them in (scaled) real time. The run state machine
     is a ``RunState``, the gains a ``GainBook``; the controller, gain and compare commands
     come from ``ControllerCommands``.
@@ -313,7 +314,7 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
                             trajectory=self._ref.name, compare=self._compare,
                             run_id=run.run_id, traj_id=self._ref.id, steps=self._sc.steps(),
                             loop=self.loop, plant=self._plant, disturbance=self._disturbance,
-                            gains=self._book[self._controller])
+                            gains=self._book[self._controller], cycle=self.cycle_plan)
         return make_snapshot(self.params, scs, flags, **settings)
 
     def plot_data(self, seconds: float = 5.0, points: int = 500) -> dict[str, Any]:
@@ -347,7 +348,7 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
                 "gains": self._book.to_dict(),
                 "scenarios": [sc.sim.settings() for sc in self._sc.items],
                 "figures": {sc.name: sc.metrics.figures() for sc in self._sc.items},
-            }
+                **cycle_settings(self._ref.traj, self._sc.items)}
 
     def history_span(self) -> tuple[float, float]:
         """(first, last) recorded time (s) of the primary scenario; (0, 0) if empty."""

@@ -13,7 +13,6 @@ over the run: the largest position (and alpha) error and the chattering index
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,32 +22,12 @@ import numpy as np
 
 from ..control import Gains, make_controller
 from ..cycle import CyclePlan, CycleSpec, PlanLimits, plan_cycle
-from ..metrics import metrics
+from ..metrics import Arrival, arrival_figures, metrics
 from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PickPlaceCycle, PlantConfig, RunResult, SimConfig, Simulator
 
-SETTLE_BAND = 1e-4
-"""Settled: the position error stays inside this (m) until the end of the dwell."""
-
 VARIANT_WINDOWS = (0.01, 0.02)
 """Smoothing windows (s) whose cycle times a study reports beside the time-optimal one."""
-
-@dataclass(frozen=True)
-class Arrival:
-    """One arrival at an end of the cycle.
-
-    Attributes:
-        end: 'place' or 'pick'. t: arrival time (s). error_mm: position error on arrival;
-        after_dwell_mm: at the end of the dwell. settle_ms: time from arrival until the
-        error stays inside ``SETTLE_BAND`` (inf: not within the dwell).
-    """
-
-    end: str
-    t: float
-    error_mm: float
-    after_dwell_mm: float
-    settle_ms: float
-
 
 @dataclass
 class CycleRun:
@@ -68,25 +47,7 @@ class CycleRun:
 
 def arrivals(result: RunResult, traj: PickPlaceCycle) -> list[Arrival]:
     """The figures of every arrival of ``traj`` in ``result`` (scenario 0)."""
-    t = result.t
-    e = np.linalg.norm(result["error"][:, 0, :3], axis=1)
-    out = []
-    for end, ta, td in traj.arrivals():
-        ka = int(np.searchsorted(t, ta - 1e-9))
-        kd = min(int(np.searchsorted(t, td - 1e-9)), len(t) - 1)
-        if ka >= len(t):
-            break
-        win = e[ka:kd + 1]
-        outside = np.flatnonzero(win >= SETTLE_BAND)
-        if outside.size == 0:
-            settle = 0.0
-        elif outside[-1] == len(win) - 1:
-            settle = math.inf
-        else:
-            settle = (t[ka + outside[-1] + 1] - ta) * 1e3
-        out.append(Arrival(end, float(ta), float(e[ka] * 1e3), float(e[kd] * 1e3),
-                           float(max(settle, 0.0))))
-    return out
+    return arrival_figures(result.t, result["error"][:, 0], traj.arrivals())
 
 
 def run_cycle(plan: CyclePlan, controller: str, gains: Gains | None = None, cycles: int = 1,

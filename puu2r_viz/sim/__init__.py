@@ -1,5 +1,6 @@
 """Simulation: trajectories, disturbances, the plant step and the simulator that owns time."""
 
+from ._cycle import DEFAULT_PAYLOAD as DEFAULT_PAYLOAD
 from ._cycle import PickPlaceCycle as PickPlaceCycle
 from ._cycle import pick_place_cycle as pick_place_cycle
 from ._disturbance import Disturbance as Disturbance

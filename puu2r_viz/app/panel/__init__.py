@@ -15,6 +15,7 @@ from ._base import Field as Field
 from ._base import PanelContext as PanelContext
 from ._base import checked_value as checked_value
 from ._controller import ControllerTab as ControllerTab
+from ._cycle import CycleTab as CycleTab
 from ._export import ExportTab as ExportTab
 from ._gainspec import SliderSpec as SliderSpec
 from ._gainspec import field_docs as field_docs
@@ -24,6 +25,6 @@ from ._plots import PlotsTab as PlotsTab
 from ._run import RunTab as RunTab
 from ._study import StudyTab as StudyTab
 
-__all__ = ["AXES", "AppPanel", "Component", "ControllerTab", "ExportTab", "Field",
+__all__ = ["AXES", "AppPanel", "Component", "ControllerTab", "CycleTab", "ExportTab", "Field",
            "PanelContext", "PlantTab", "PlotsTab", "RunTab", "SliderSpec", "StudyTab",
            "checked_value", "default_components", "field_docs", "slider_spec"]

@@ -22,10 +22,11 @@ import viser
 from ...colors import DESIRED, controller_color
 from ...control import CONTROLLERS
 from ...model import mechanism_points
-from .._scene import MechanismView, configure_scene
+from .._scene import MechanismView, PayloadView, configure_scene
 from .._state import SimulationRunner, Snapshot
 from ._base import Component, PanelContext, md_text, message
 from ._controller import ControllerTab
+from ._cycle import CycleTab
 from ._export import ExportTab
 from ._geometry import GeometryTab
 from ._plant import PlantTab
@@ -44,9 +45,9 @@ ComponentFactory = Callable[[PanelContext], Component]
 
 
 def default_components(export_dir: str | Path = "exports") -> tuple[ComponentFactory, ...]:
-    """The app's tabs, in order: Run, Controller, Plant, Plots, View, Geometry, Export,
-    Study."""
-    return (RunTab, ControllerTab, PlantTab, PlotsTab, ViewTab, GeometryTab,
+    """The app's tabs, in order: Run, Cycle, Controller, Plant, Plots, View, Geometry,
+    Export, Study."""
+    return (RunTab, CycleTab, ControllerTab, PlantTab, PlotsTab, ViewTab, GeometryTab,
             functools.partial(ExportTab, export_dir=export_dir), StudyTab)
 
 
@@ -63,7 +64,8 @@ class AppPanel:
 
     Attributes:
         ctx: the shared ``PanelContext``. components: name -> component (e.g. 'run').
-        status: the status markdown above the tabs. view, desired, ghosts: the 3-D views.
+        status: the status markdown above the tabs. view, desired, ghosts: the 3-D views;
+        payload: the picked payload on the platform (a cycle reference's).
     """
 
     def __init__(self, server: viser.ViserServer, runner: SimulationRunner, *,
@@ -105,7 +107,7 @@ class AppPanel:
         """Rebuild the 3-D views on the runner's mechanism (after a geometry change): the
         same node names, so the scene does not grow."""
         with self._scene_lock:
-            for v in (self.view, self.desired, *self.ghosts.values()):
+            for v in (self.view, self.desired, *self.ghosts.values(), self.payload):
                 v.remove()
             self.params = self.ctx.params = self.runner.params
             self._build_scene()
@@ -118,6 +120,7 @@ class AppPanel:
         self.desired = MechanismView(sc, self.params, prefix="/desired", color=DESIRED,
                                      opacity=0.22, static_parts=False)
         self.ghosts: dict[str, MechanismView] = {}
+        self.payload = PayloadView(sc, "/payload")
 
     def _ghost(self, name: str) -> MechanismView:
         """The compare ghost of a controller, made once per name (bounded)."""
@@ -152,6 +155,7 @@ class AppPanel:
             if pts is not None:
                 self.view.update(pts)
                 self.view.trace_append(p.X[:3])
+                self.payload.update(p.X[:3], float(p.X[3]), p.carried)
             self.view.set_saturation(p.saturated)
             self.view.set_warning(bool({"near singularity", "near stroke limit"}
                                        & set(snap.warnings)) or snap.state == "stopped")
@@ -181,6 +185,8 @@ class AppPanel:
             pts, ref_pts = self._points(X), self._points(ref)
             if pts is not None:
                 self.view.update(pts)
+                m = self.runner.trajectory.carried_mass(np.array([t]))
+                self.payload.update(X[:3], float(X[3]), 0.0 if m is None else float(m[0]))
             self.view.set_saturation(sat)
             if ref_pts is not None:
                 self.desired.update(ref_pts)

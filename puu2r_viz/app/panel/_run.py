@@ -13,6 +13,7 @@ from ...colors import controller_color, hex_color
 from ...control import CONTROLLERS
 from .._state import TRAJECTORIES, Snapshot
 from ._base import AXES, Component, Field, PanelContext, swatch
+from ._cycle import arrivals_md
 from ._plot import AXIS_STROKES, LivePlot, PlotData
 
 SPEED = Field("speed", "Speed", "x", 0.1, 4.0, 0.1,
@@ -233,7 +234,7 @@ class RunTab(Component):
         if traj is not self._info_of:  # e.g. the planned cycle time of the cycle
             self._info_of = traj
             self.traj_info.content = traj.info()
-        text = figures_md(snap)
+        text = figures_md(snap) + arrivals_md(snap)
         if text != self._last_figures:
             self.figures.content = text
             self._last_figures = text

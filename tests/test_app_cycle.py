@@ -1,0 +1,186 @@
+"""The pick-and-place cycle in the app without a browser: planning from the Cycle tab's
+parameters, refusals that change nothing, the payload in the snapshot and on the
+platform, the place-point errors (figures, settings, export), the forces against their
+limit."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from app_support import wait_for
+
+from puu2r_viz.app._export import plot_files
+from puu2r_viz.app._state import TRAJECTORIES, SimulationRunner
+from puu2r_viz.app.panel._plots import force_lines, peaks_md
+from puu2r_viz.cycle import CycleSpec, PlanLimits
+from puu2r_viz.model import WorkspaceError
+from puu2r_viz.sim import DisturbanceConfig, PlantConfig
+
+CYCLE = "pick_and_place_cycle"
+
+
+@pytest.fixture
+def paused():
+    """A paused runner on an undisturbed ideal plant, finite runs not looping."""
+    r = SimulationRunner(controller="pid", trajectory="experiment1", playing=False,
+                         disturbance=DisturbanceConfig(), history_seconds=5.0, loop=False)
+    yield r
+    r.close()
+
+
+def _run_to_end(r: SimulationRunner) -> None:
+    while r.step(500):
+        pass
+    assert r.snapshot().state == "finished"
+
+
+def test_set_cycle_runs_the_plan_and_the_menu_keeps_it(paused) -> None:
+    r = paused
+    r.step(50)
+    spec = CycleSpec(length=0.2, turn=math.pi / 2, dwell=0.05)
+    traj = r.set_cycle(spec, 0.5, PlanLimits(margin=0.9, smoothing=0.01))
+    snap = r.snapshot()
+    assert r.trajectory_name == CYCLE and r.trajectory is traj and snap.t == 0.0
+    plan = snap.cycle
+    assert plan is traj.plan and plan.spec == spec and plan.payload == 0.5
+    assert plan.limits.margin == 0.9 and plan.limits.smoothing == 0.01
+    np.testing.assert_allclose(snap.scenarios[0].ref, spec.pick, atol=1e-12)  # starts there
+    r.set_trajectory("experiment1")
+    assert r.snapshot().cycle is None
+    r.set_trajectory(CYCLE)  # the menu's cycle: the plan made in the app
+    assert r.trajectory is traj
+    # another mechanism: the plan was for the old one, the menu runs the registered cycle
+    r.set_params(dataclasses.replace(r.params, L=0.55))
+    r.set_trajectory(CYCLE)
+    assert r.trajectory.plan.params is r.params and r.trajectory.plan.spec == CycleSpec()
+
+
+def test_the_plan_reserves_the_plants_friction(paused) -> None:
+    r = paused
+    r.set_plant(PlantConfig(viscous=2.0, coulomb=3.0))
+    plan = r.set_cycle(CycleSpec(), 1.0, PlanLimits()).plan
+    assert (plan.limits.viscous, plan.limits.coulomb) == (2.0, 3.0)
+
+
+@pytest.mark.parametrize(("spec", "payload", "limits", "words"), [
+    (CycleSpec(), 2.0, PlanLimits(margin=0.1), ("margin", "2 kg", "tau_", "budget is 15.0 N")),
+    (CycleSpec(z_work=-0.5), 1.0, PlanLimits(), ("leaves the workspace", "z=-0.5000")),
+    (CycleSpec(dwell=0.0355), 1.0, PlanLimits(), ("dwell", "control periods")),
+])
+def test_a_refused_cycle_changes_nothing(paused, spec, payload, limits, words) -> None:
+    r = paused
+    r.set_cycle(CycleSpec(length=0.25), 0.5, PlanLimits())
+    r.step(120)
+    before = r.snapshot()
+    with pytest.raises(ValueError) as err:  # WorkspaceError is a ValueError
+        r.set_cycle(spec, payload, limits)
+    for w in words:
+        assert w in str(err.value), str(err.value)
+    after = r.snapshot()
+    assert after.cycle is before.cycle and after.t == before.t
+    assert after.run_id == before.run_id and after.traj_id == before.traj_id
+    assert isinstance(WorkspaceError("x", 0, "k", 0.0, np.zeros(4)), ValueError)
+
+
+def test_the_payload_appears_at_the_pick_and_leaves_at_the_place(paused) -> None:
+    """Against the geometry of the reference: the payload is on the platform from the
+    start until the reference reaches the place point, off until it is back at the pick."""
+    r = paused
+    spec, m = CycleSpec(length=0.2), 1.5
+    plan = r.set_cycle(spec, m, PlanLimits()).plan
+    carried, at_place, at_pick = [], [], []
+    while r.snapshot().t < plan.cycle_time + 0.02:
+        s = r.snapshot().scenarios[0]
+        carried.append(s.carried)
+        at_place.append(np.allclose(s.ref, spec.place, atol=1e-12))
+        at_pick.append(np.allclose(s.ref, spec.pick, atol=1e-12))
+        r.step(1)
+    carried, at_place, at_pick = map(np.array, (carried, at_place, at_pick))
+    k_place = int(np.argmax(at_place))  # first step at the place point
+    k_back = k_place + int(np.argmax(at_pick[k_place:]))  # then back at the pick
+    assert 0 < k_place < k_back < len(carried)
+    assert np.all(carried[:k_place] == m) and np.all(carried[k_place:k_back] == 0.0)
+    assert np.all(carried[k_back:] == m)
+
+
+def test_place_point_errors_match_the_recorded_history(paused) -> None:
+    """The figures of every arrival against the recorded errors read at the plan's own
+    phase times (nearest sample), and the same figures in settings() (the export)."""
+    r = paused
+    plan = r.set_cycle(CycleSpec(), 1.0, PlanLimits()).plan
+    _run_to_end(r)
+    snap = r.snapshot()
+    arrivals = snap.scenarios[0].arrivals
+    res = r.results()[0]
+    e = np.linalg.norm(res["error"][:, 0, :3], axis=1) * 1e3
+    T, st = plan.cycle_time, plan.phase_starts()
+    expected = [("place", st[2]), ("pick", T), ("place", T + st[2]), ("pick", 2 * T)]
+    assert [(a.end, round(a.t, 9)) for a in arrivals] == [(n, round(t, 9)) for n, t in expected]
+    for a in arrivals:
+        ka = int(np.argmin(abs(res.t - a.t)))
+        kd = int(np.argmin(abs(res.t - (a.t + plan.spec.dwell))))
+        assert a.error_mm == pytest.approx(e[ka], rel=1e-12)
+        assert a.after_dwell_mm == pytest.approx(e[kd], rel=1e-12)
+        inside = e[ka:kd + 1] < 0.1
+        assert (a.settle_ms == math.inf) == (not inside[-1])
+    settings = r.settings()
+    assert settings["arrivals"]["pid"] == [dataclasses.asdict(a) for a in arrivals]
+    assert settings["cycle"]["summary"]["cycle_time_s"] == plan.cycle_time
+    files = plot_files(r.results(), r.scenario_names(), settings["cycle"])
+    assert files["place_errors.png"].startswith(b"\x89PNG")
+    r.set_trajectory("experiment1")
+    assert "cycle" not in r.settings() and r.snapshot().scenarios[0].arrivals == ()
+
+
+def test_peaks_and_limit_lines() -> None:
+    tau = np.array([[10.0, -140.0, 60.0, 0.0], [-30.0, 20.0, 121.0, np.nan]])
+    text = peaks_md(tau, 150.0, 120.0, [25.0, 110.0, 119.0, 5.0], 5.0)
+    rows = [r for r in text.splitlines() if r.startswith("| tau_")]
+    # the NaN row (a stopped scenario's padding) is left out: peaks of the first row only
+    assert [r.split("|")[2].strip() for r in rows] == ["10", "140", "60", "0"]
+    assert [r.split("|")[3].strip() for r in rows] == ["7%", "93%", "40%", "0%"]
+    assert "#d62728" in rows[1] and "#d62728" not in rows[0]  # at or over the budget: red
+    assert rows[1].rstrip().endswith("110 |")
+    lines = force_lines(3, 150.0, None)
+    assert lines[0].tolist() == [150.0] * 3 and lines[1].tolist() == [-150.0] * 3
+    assert np.isnan(lines[2]).all() and force_lines(2, 150.0, 120.0)[3].tolist() == [-120.0] * 2
+
+
+@pytest.fixture(scope="module")
+def app(app_server):
+    return app_server(fps=30, trajectory="experiment1", disturbance=DisturbanceConfig())
+
+
+def test_cycle_tab_plans_refuses_and_shows_the_payload(app) -> None:
+    p, r = app.panel, app.runner
+    c = p["cycle"]
+    p["run"].trajectory.value = TRAJECTORIES[CYCLE]  # the registered cycle
+    assert wait_for(lambda: "Planned cycle" in c.plan_info.content)
+    assert c.inputs["payload"].value == pytest.approx(r.trajectory.plan.payload)
+    c.inputs["payload"].value = 2.0
+    plan = r.snapshot().cycle
+    assert plan.payload == 2.0 and r.trajectory_name == CYCLE
+    assert wait_for(lambda: f"{plan.cycle_time * 1e3:.0f} ms" in c.plan_info.content)
+    c.inputs["length"].value = 250.0
+    plan = r.snapshot().cycle
+    assert plan.spec.length == pytest.approx(0.25) and plan.payload == 2.0
+    c.inputs["margin"].value = 10.0  # too small for 2 kg: refused, put back
+    assert r.snapshot().cycle is plan and c.inputs["margin"].value == pytest.approx(80.0)
+    assert "Refused" in c.refusal.content and "margin" in c.refusal.content
+    c.inputs["heading"].value = 0.0  # along x: fine (cond(J) about 2.7 at the ends)
+    assert r.snapshot().cycle.spec.heading == 0.0 and c.refusal.content == ""
+    # the payload on the platform: shown while carried, hidden after the place
+    r.loop = True
+    r.play()
+    assert wait_for(lambda: p.payload.box.visible and p.payload.carried == 2.0)
+    assert wait_for(lambda: not p.payload.box.visible)
+    assert wait_for(lambda: p.payload.box.visible)
+    # the forces against their limit and the place-point errors, live
+    assert wait_for(lambda: "budget 120 N" in p["plots"].peaks.content)
+    assert wait_for(lambda: "place at" in p["run"].figures.content)
+    p["run"].trajectory.value = TRAJECTORIES["experiment1"]
+    assert wait_for(lambda: not p.payload.box.visible)
+    assert wait_for(lambda: "budget" not in p["plots"].peaks.content)
