@@ -151,11 +151,24 @@ def errors_figure(runs: Runs, axes: Sequence[int] = (0, 1, 2, 3),
     return fig
 
 
-def forces_figure(runs: Runs, title: str = "Actuator forces") -> Any:
+def forces_figure(runs: Runs, title: str = "Actuator forces",
+                  limit: float | None = None, budget: float | None = None) -> Any:
+    """``draw_forces``, with the force limit and a cycle's budget (N) drawn when given."""
     fig = figure(8, 8)
-    draw_forces(fig.subplots(4, 1, sharex=True), runs)
+    axs = fig.subplots(4, 1, sharex=True)
+    draw_forces(axs, runs)
+    for ax in axs:
+        _force_levels(ax, limit, budget)
     fig.suptitle(title)
     return fig
+
+
+def _force_levels(ax: Any, limit: float | None, budget: float | None) -> None:
+    """+-limit (solid) and +-budget (dashed) lines (N), those given."""
+    for v, key, ls in ((limit, "limit", "-"), (budget, "budget", "--")):
+        for sgn in (1, -1):
+            if v is not None:
+                ax.axhline(sgn * v, color=hex_color(CYCLE_COLORS[key]), ls=ls, lw=0.8)
 
 
 def path_figure(runs: Runs, planes: Sequence[str] = ("xy",),
@@ -407,9 +420,7 @@ def cycle_forces_figure(plans: Mapping[float, Any]) -> Any:
     any_plan = next(iter(plans.values()))
     lim, budget = any_plan.params.force_limit, any_plan.params.force_limit * any_plan.limits.margin
     for i, ax in enumerate(axs):
-        for v, key, ls in ((lim, "limit", "-"), (budget, "budget", "--")):
-            for sgn in (1, -1):
-                ax.axhline(sgn * v, color=hex_color(CYCLE_COLORS[key]), ls=ls, lw=0.8)
+        _force_levels(ax, lim, budget)
         ax.set_ylabel(f"tau_{i + 1} (N)")
         ax.grid(alpha=0.3)
     axs[-1].set_xlabel("t (ms)")

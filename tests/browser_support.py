@@ -90,8 +90,9 @@ def by_handle(page: Any, handle: Any) -> Any:
     return page.locator(f"[id='{handle._impl.uuid}']")
 
 
-def open_tab(page: Any, name: str) -> None:
-    page.get_by_role("tab", name=name).click()
+def open_tab(page: Any, name: str, timeout: float = 90.0) -> None:
+    """Click the tab called ``name`` (a page starved of CPU may take 20 s to take it)."""
+    page.get_by_role("tab", name=name).click(timeout=timeout * 1000)
 
 
 def select(page: Any, handle: Any, option: str, timeout: float = 90.0) -> None:

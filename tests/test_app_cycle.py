@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from app_support import wait_for
 
+from puu2r_viz import plots
 from puu2r_viz.app._export import plot_files
 from puu2r_viz.app._state import TRAJECTORIES, SimulationRunner
 from puu2r_viz.app.panel._plots import force_lines, peaks_md
@@ -131,6 +132,9 @@ def test_place_point_errors_match_the_recorded_history(paused) -> None:
     assert settings["cycle"]["summary"]["cycle_time_s"] == plan.cycle_time
     files = plot_files(r.results(), r.scenario_names(), settings["cycle"])
     assert files["place_errors.png"].startswith(b"\x89PNG")
+    fig = plots.forces_figure({"pid": res}, limit=150.0, budget=120.0)
+    levels = [ln.get_ydata()[0] for ln in fig.axes[0].lines[1:]]  # after the run's line
+    assert sorted(levels) == [-150.0, -120.0, 120.0, 150.0]
     r.set_trajectory("experiment1")
     assert "cycle" not in r.settings() and r.snapshot().scenarios[0].arrivals == ()
 

@@ -75,6 +75,7 @@ def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
     plan = traj.plan
     return {"cycle": {"spec": plan.spec.to_dict(), "limits": plan.limits.to_dict(),
                       "payload_kg": plan.payload, "summary": plan.summary(),
+                      "force_limit_N": plan.params.force_limit,
                       "arrivals": [list(w) for w in traj.arrivals()]},
             "arrivals": {sc.name: [dataclasses.asdict(a) for a in sc.arrivals(traj)]
                          for sc in scenarios}}

@@ -173,11 +173,14 @@ def _draw(view: Any, params: MechanismParams, X: NDArray[np.float64]) -> None:
 def plot_files(results: Sequence[RunResult], names: Sequence[str],
                cycle: dict[str, Any] | None = None) -> dict[str, bytes]:
     """The bundle's PNG plots by file name: errors, forces, the XY path (and the XZ/YZ path
-    when the reference moves in z); for a cycle (``settings()['cycle']``) the error
-    around each of its arrivals recorded."""
+    when the reference moves in z); for a cycle (``settings()['cycle']``) the forces with
+    its limit and budget, and the error around each of its arrivals recorded."""
     runs = dict(zip(names, results, strict=True))
+    cyc = (cycle or {}).get("summary", {})
+    forces = plots.forces_figure(runs, limit=(cycle or {}).get("force_limit_N"),
+                                 budget=cyc.get("force_budget_N"))
     out = {"errors.png": plots.png(plots.errors_figure(runs)),
-           "forces.png": plots.png(plots.forces_figure(runs)),
+           "forces.png": plots.png(forces),
            "xy_path.png": plots.png(plots.path_figure(runs, ("xy",)))}
     side = plots.side_planes(runs)
     if side:
