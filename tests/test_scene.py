@@ -131,3 +131,25 @@ def test_rails_and_sliders_follow_every_layout(layout: str) -> None:
     np.testing.assert_allclose(np.einsum("nij,nj->ni", np.swapaxes(R, 1, 2),
                                          np.tile([0.0, 0.0, 1.0], (4, 1)))[:, 1], 0.0,
                                atol=1e-12)  # no roll about the rail
+
+
+def test_payload_cube_hangs_under_the_tool_while_carried(server: viser.ViserServer) -> None:
+    from puu2r_viz.app._scene import PAYLOAD_BELOW, PayloadView, payload_side
+
+    view = PayloadView(server.scene, "/test_payload")
+    p = np.array([0.01, -0.15, -0.3])
+    view.update(p, 0.4, 0.0)
+    assert not view.box.visible and view.carried == 0.0
+    view.update(p, 0.4, 1.0)
+    side = payload_side(1.0)
+    assert view.box.visible and view.carried == 1.0 and view.box.scale == pytest.approx(side)
+    # its top face touches the tool's tip, PAYLOAD_BELOW under p; turned with the platform
+    top = np.asarray(view.box.position) + [0.0, 0.0, side / 2]
+    np.testing.assert_allclose(top, p - [0.0, 0.0, PAYLOAD_BELOW], atol=1e-12)
+    assert vtf.SO3(np.asarray(view.box.wxyz)).as_rpy_radians().yaw == pytest.approx(0.4)
+    # a constant density: the edge goes with the cube root of the mass (within 25-90 mm)
+    assert payload_side(0.5) / payload_side(1.0) == pytest.approx(0.5 ** (1 / 3))
+    assert payload_side(1e-6) == 0.025 and payload_side(100.0) == 0.09
+    view.update(p, 0.0, 0.0)
+    assert not view.box.visible
+    view.remove()
