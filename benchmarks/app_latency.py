@@ -24,6 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from app_support import primary_sim, running_gains  # noqa: E402
 from browser_support import launch_chromium  # noqa: E402
 
 from puu2r_viz.app import start_app  # noqa: E402
@@ -47,7 +48,7 @@ def main() -> int:
         set_gains(gains, name)
 
     r.set_gains = timed_set_gains  # type: ignore[method-assign]
-    ctrl = r.call_locked(lambda: r._primary.sim.controller)
+    ctrl = primary_sim(r).controller
     step = ctrl.step
 
     def timed_step(*args, **kw):
@@ -83,7 +84,7 @@ def main() -> int:
                 t_press = time.perf_counter()
                 box.press("Enter")
                 deadline = t_press + 10
-                while abs(r.running_gains("pid").kp[0] - 10**round(value, 2)) > 1e-6 * 10**value:
+                while abs(running_gains(r, "pid").kp[0] - 10**round(value, 2)) > 1e-6 * 10**value:
                     if time.perf_counter() > deadline:
                         raise RuntimeError("the gain never arrived")
                     time.sleep(0.0005)

@@ -24,6 +24,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from app_support import thread_alive  # noqa: E402
 
 from puu2r_viz.app import start_app  # noqa: E402
 
@@ -107,7 +110,7 @@ def main() -> int:
     app = start_app("127.0.0.1", 0, export_dir="/tmp/puu2r_soak_exports",
                     controller=a.controller, trajectory="pick_and_place", speed=4.0)
     r = app.runner
-    if a.compare:
+    if a.snapshot().compare:
         r.set_compare(True)
     client = WsClient(app.port)
     client.start()
@@ -138,11 +141,11 @@ def main() -> int:
             if time.monotonic() - t0 >= 60 * minute and time.monotonic() < end:
                 sample(f"{minute} min")
                 minute += 1
-            if not r.thread_alive:
+            if not thread_alive(r):
                 break
         sample("end")
     finally:
-        alive = r.thread_alive
+        alive = thread_alive(r)
         client_ok = client.is_alive() and client.error is None
         client.close()
         app.close()

@@ -74,3 +74,48 @@ class WsClient:
         self._halt.set()
         self.ws.socket.close()
         self._thread.join(5)
+
+
+# ---------------------------------------------------------------------- runner probes
+# What the app tests check on a ``SimulationRunner`` that it does not offer itself: read
+# through its public behaviour (settings, snapshot, the named pacing thread), except the
+# two simulator reads, which fault-injection tests need and no public API should offer.
+
+def thread_alive(runner) -> bool:
+    """Whether the runner's pacing thread runs (it is named ``puu2r-sim-<id in hex>``)."""
+    name = f"puu2r-sim-{id(runner):x}"
+    return any(t.name == name and t.is_alive() for t in threading.enumerate())
+
+
+def running_gains(runner, name: str | None = None):
+    """The gains the simulator of controller ``name`` (default: the primary one) runs, as
+    its settings report them; KeyError if no scenario runs it."""
+    from puu2r_viz.control import CONTROLLERS
+
+    name = name or runner.controller
+    for s in runner.settings()["scenarios"]:
+        if s["controller"] == name:
+            return CONTROLLERS[name].gains_type.from_dict(s["gains"])
+    raise KeyError(f"no scenario runs {name}")
+
+
+def scenario_names(runner) -> list[str]:
+    """The controller ids of the running scenarios, the primary one first."""
+    return [s.name for s in runner.snapshot().scenarios]
+
+
+def playing(runner) -> bool:
+    """Whether the run plays (its snapshot's state is 'running')."""
+    return runner.snapshot().state == "running"
+
+
+def simulators(runner) -> list:
+    """The runner's ``Simulator`` objects, primary first (white box: to inject faults),
+    read under its lock."""
+    with runner._lock:
+        return [sc.sim for sc in runner._sc.items]
+
+
+def primary_sim(runner):
+    """The primary scenario's ``Simulator`` (white box, see ``simulators``)."""
+    return simulators(runner)[0]

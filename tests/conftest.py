@@ -8,6 +8,7 @@ apps for one test module and closes them after it).
 from __future__ import annotations
 
 import pytest
+from app_support import thread_alive
 from browser_support import chromium  # noqa: F401  (a fixture, shared here)
 
 from puu2r_viz.app import start_app
@@ -33,4 +34,4 @@ def app_server(tmp_path_factory):
     yield start
     for a in apps:
         a.close()
-        assert not a.runner.thread_alive
+        assert not thread_alive(a.runner)

@@ -68,7 +68,7 @@ def play_fresh(app) -> None:
     r.set_controller("aftsmco")
     r.set_trajectory("experiment1")
     r.set_speed(1.0)
-    r.loop = True
+    r.set_loop(True)
     r.reset()
     r.play()
     assert wait_for(lambda: r.snapshot().state == "running" and r.snapshot().steps > 50)

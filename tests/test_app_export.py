@@ -7,6 +7,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from app_support import scenario_names
 from browser_support import png_to_array
 
 from puu2r_viz.app._export import write_bundle
@@ -23,7 +24,7 @@ def compare_run():
 
 def test_bundle_files_and_content(compare_run, tmp_path) -> None:
     r = compare_run
-    b = write_bundle(tmp_path, r.results(), r.scenario_names(), r.settings(), r.params,
+    b = write_bundle(tmp_path, r.results(), scenario_names(r), r.settings(), r.params,
                      view_png=b"\x89PNG fake", stamp="snap")
     assert b.folder == tmp_path / "snap" and b.zip_path == tmp_path / "snap.zip"
     assert set(b.files) == {"history_aftsmco.csv", "history_pid.csv", "history_smc.csv",
@@ -67,7 +68,7 @@ def test_bundle_files_and_content(compare_run, tmp_path) -> None:
 
 def test_second_bundle_does_not_overwrite(compare_run, tmp_path) -> None:
     r = compare_run
-    args = (r.results()[:1], r.scenario_names()[:1], r.settings(), r.params)
+    args = (r.results()[:1], scenario_names(r)[:1], r.settings(), r.params)
     b1 = write_bundle(tmp_path, *args, make_replay=False, stamp="same")
     b2 = write_bundle(tmp_path, *args, make_replay=False, stamp="same")
     assert b1.folder != b2.folder and b1.zip_path.exists() and b2.zip_path.exists()

@@ -12,6 +12,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from app_support import thread_alive
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from robustness_support import Click, Recorder, play_fresh, wait_for
@@ -105,7 +106,7 @@ def test_export_to_an_unwritable_folder_is_a_message_and_the_run_goes_on(app, tm
             _no_leftovers(ro, set())
         t0 = r.snapshot().t
         assert wait_for(lambda: r.snapshot().t > t0 + 0.05 or r.snapshot().run_id > 0)
-        assert r.thread_alive and not p["export"].export_button.disabled
+        assert thread_alive(r) and not p["export"].export_button.disabled
     finally:
         p["export"].export_dir = old
 
@@ -165,7 +166,7 @@ def test_full_disk_leaves_nothing_half_written(app, tmp_path, monkeypatch, where
         assert sorted(os.listdir(tmp_path)) == sorted([b.folder.name, b.zip_path.name])
     finally:
         p["export"].export_dir = old_dir
-    assert r.thread_alive
+    assert thread_alive(r)
 
 
 def test_one_export_at_a_time(app) -> None:

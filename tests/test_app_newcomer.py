@@ -10,7 +10,7 @@ import re
 
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import scenario_names, wait_for
 
 from puu2r_viz.app.panel._view import CENTRE, PANEL_PX, place_camera
 from puu2r_viz.colors import controller_color, hex_color
@@ -30,15 +30,15 @@ def test_compare_runs_the_picked_controllers(app) -> None:
     r, run = app.runner, app.panel["run"]
     run.compare_with["smc"].value = False  # viser runs the callback (a programmatic pick)
     run.compare_with["ctc"].value = True
-    assert r.compare_controllers == ("pid", "ctc", "aftsmco")
+    assert r.snapshot().compare_controllers == ("pid", "ctc", "aftsmco")
     run.compare.value = True
-    assert wait_for(lambda: r.scenario_names() == ["aftsmco", "pid", "ctc"])
+    assert wait_for(lambda: scenario_names(r) == ["aftsmco", "pid", "ctc"])
     assert wait_for(lambda: set(app.panel.ghosts) >= {"pid", "ctc"})
     with pytest.raises(ValueError, match="nosuch"):
         r.set_compare_controllers(["pid", "nosuch"])
-    assert r.compare_controllers == ("pid", "ctc", "aftsmco")  # nothing changed
+    assert r.snapshot().compare_controllers == ("pid", "ctc", "aftsmco")  # nothing changed
     run.compare.value = False
-    assert wait_for(lambda: r.scenario_names() == ["aftsmco"])
+    assert wait_for(lambda: scenario_names(r) == ["aftsmco"])
 
 
 def test_reset_and_compare_restart_clear_the_plots(app) -> None:
@@ -63,7 +63,7 @@ def test_one_colour_per_controller_everywhere(app) -> None:
     p["run"].compare.value = True
     try:
         assert wait_for(lambda: p["run"].cmp_plot is not None, timeout=60)
-        names = r.scenario_names()
+        names = scenario_names(r)
         want = {n: hex_color(controller_color(n)) for n in names}
         strokes = [s["stroke"] for s in p["run"].cmp_plot.handle.series[1:]]
         assert strokes == [want[n] for n in names]  # the primary too, not black

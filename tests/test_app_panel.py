@@ -12,11 +12,19 @@ import zipfile
 
 import numpy as np
 import pytest
-from app_support import WsClient, wait_for
+from app_support import (
+    WsClient,
+    playing,
+    primary_sim,
+    running_gains,
+    scenario_names,
+    thread_alive,
+    wait_for,
+)
 from browser_support import png_to_array
 
 from puu2r_viz.app import _app_options, _is_loopback, build_parser, main, start_app
-from puu2r_viz.app._state import TRAJECTORIES
+from puu2r_viz.app._following import trajectory_label, trajectory_menu
 from puu2r_viz.app.panel import SliderSpec, field_docs, slider_spec
 from puu2r_viz.app.panel._controller import controller_label
 from puu2r_viz.app.panel._plant import HARDWARE
@@ -75,7 +83,7 @@ def test_controls_exist(app) -> None:
 def _select_controller(p, name: str) -> None:
     """Pick a controller id or a preset in the menu, by its label."""
     h = p["controller"].controller
-    label = controller_label(name, p["controller"].runner.presets)
+    label = controller_label(name, p["controller"].runner.snapshot().presets)
     assert label in h.options, h.options
     h.value = label
 
@@ -94,12 +102,12 @@ def test_gain_sliders_at_extremes_never_break_the_run(app) -> None:
                 h.value = v
                 g = r.gains()
                 assert isinstance(g, CONTROLLERS[name].gains_type)
-                assert r.running_gains() is g  # whole, and what the controller runs
+                assert running_gains(r) == g  # whole, and what the controller runs
         r.reset_gains()
         p["controller"].show_gains(r.gains())
         assert r.gains() == CONTROLLERS[name].gains_type()
         r.reset()
-    assert r.thread_alive and r.snapshot().state in ("running", "paused")
+    assert thread_alive(r) and r.snapshot().state in ("running", "paused")
 
 
 def test_gain_slider_reaches_the_controller(app) -> None:
@@ -107,11 +115,11 @@ def test_gain_slider_reaches_the_controller(app) -> None:
     _select_controller(p, "pid")
     h = p["controller"].gain_inputs[("kp", 0)]
     h.value = 3.0  # the slider moves log10 of the gain
-    assert r.running_gains().kp[0] == pytest.approx(1000.0)
+    assert running_gains(r).kp[0] == pytest.approx(1000.0)
     n = p["controller"].gain_numbers[("kp", 0)]
     assert n.value == pytest.approx(1000.0)  # the number field, in N/m, follows
     n.value = 250.0  # typed in its units
-    assert r.running_gains().kp[0] == 250.0
+    assert running_gains(r).kp[0] == 250.0
     assert h.value == pytest.approx(np.log10(250.0), abs=0.006)  # the slider follows
     p["controller"].reset_gains.value = True  # a click
     assert r.gains() == PIDGains()
@@ -153,25 +161,25 @@ def test_plant_disturbance_and_impulse_controls(app) -> None:
         h.value = h.max
         h.value = h.min
     p["plant"].payload.value = 2.0
-    assert r.plant.payload == 2.0
+    assert r.snapshot().plant.payload == 2.0
     p["plant"].mismatch.value = 20.0
-    assert r.plant.mass_mismatch == pytest.approx(0.2)
+    assert r.snapshot().plant.mass_mismatch == pytest.approx(0.2)
     for h in (*p["plant"].amp, *p["plant"].freq):
         h.value = h.max
         h.value = h.min
     p["plant"].amp[0].value = 7.0
-    assert r.disturbance.amplitude[0] == 7.0
+    assert r.snapshot().disturbance.amplitude[0] == 7.0
     p["plant"].dist_buttons.value = "Off"
-    assert r.disturbance.amplitude == (0.0,) * 4
+    assert r.snapshot().disturbance.amplitude == (0.0,) * 4
     p["plant"].dist_buttons.value = "Paper"
-    assert r.disturbance.amplitude == (5.0, 5.0, 5.0, 0.2)
+    assert r.snapshot().disturbance.amplitude == (5.0, 5.0, 5.0, 0.2)
     p["plant"].impulse_buttons.value = "y"
-    sim = r.call_locked(lambda: r._primary.sim)
+    sim = primary_sim(r)
     assert sim.disturbance._impulses, "impulse queued"
     p["run"].speed.value = p["run"].speed.max
-    assert r.speed == 4.0
+    assert r.snapshot().speed == 4.0
     p["run"].speed.value = p["run"].speed.min
-    assert r.speed == pytest.approx(0.1)
+    assert r.snapshot().speed == pytest.approx(0.1)
     p["run"].speed.value = 1.0
 
 
@@ -182,30 +190,32 @@ def test_plant_tab_hardware_preset_and_options_run_live(app) -> None:
     p, r = app.panel, app.runner
     tab = p["plant"]
     tab.payload.value = 1.5
-    base = r.plant  # the module's app: other tests left their plant settings
+    base = r.snapshot().plant  # the module's app: other tests left their plant settings
     tab.preset.value = "hardware"
-    assert r.plant == base.with_preset("hardware") and r.plant.payload == 1.5
+    assert r.snapshot().plant == base.with_preset("hardware") and r.snapshot().plant.payload == 1.5
     r.play()
     t0 = r.snapshot().t
     assert wait_for(lambda: r.snapshot().t > t0 + 0.2)
     snap = r.snapshot()
     assert snap.state == "running" and snap.scenarios[0].alive
     r.pause()
-    h = r.call_locked(lambda: r._primary.sim.history)
+    h = primary_sim(r).history
     read, true = h.get("X_meas", 1)[0, 0], h.get("X", 1)[0, 0]  # one step: its start
     np.testing.assert_array_equal(r.snapshot().scenarios[0].X_meas, read)
     assert 0 < np.abs(read - true)[:3].max() < 1e-5  # 1 um counts through cond(J)
     delay = dict(zip((f.name for f in HARDWARE), tab.hardware, strict=True))["delay_steps"]
     delay.value = 3.0
-    assert r.plant.delay_steps == 3 and r.plant.encoder_resolution == (1e-6,) * 4
+    plant = r.snapshot().plant
+    assert plant.delay_steps == 3 and plant.encoder_resolution == (1e-6,) * 4
     assert wait_for(lambda: tab.preset.value == "custom")  # sync: no longer the preset
     tab.estimator.value = "alpha_beta"
-    assert r.plant.velocity_estimator == "alpha_beta" and r.plant.delay_steps == 3
+    plant = r.snapshot().plant
+    assert plant.velocity_estimator == "alpha_beta" and plant.delay_steps == 3
     res = dict(zip((f.name for f in HARDWARE), tab.hardware, strict=True))
     res["encoder_resolution"].value = 10.0  # um/count
-    assert r.plant.encoder_resolution == pytest.approx((1e-5,) * 4)
+    assert r.snapshot().plant.encoder_resolution == pytest.approx((1e-5,) * 4)
     tab.preset.value = "ideal"
-    assert r.plant == base.with_preset("ideal") and r.plant.encoders is False
+    assert r.snapshot().plant == base.with_preset("ideal") and r.snapshot().plant.encoders is False
     assert wait_for(lambda: res["encoder_resolution"].value == 0.0)
     p["view"].show_measured.value = True
     assert p["view"].measured.visible
@@ -216,7 +226,7 @@ def test_every_registered_reference_can_be_picked_and_is_followed(app) -> None:
     makes the runner follow that trajectory (its samples, not the menu's bookkeeping);
     'hold' holds where the previous reference was."""
     p, r = app.panel, app.runner
-    playing = r.playing
+    was_playing = playing(r)
     r.pause()  # 'hold' holds the pose at the time of the pick: keep it still
     for name, entry in SIM_TRAJECTORIES.items():
         before = r.trajectory.sample(r.snapshot().t)[0]
@@ -225,15 +235,15 @@ def test_every_registered_reference_can_be_picked_and_is_followed(app) -> None:
         for t in (0.0, 0.37, 1.9):
             np.testing.assert_allclose(r.trajectory.sample(t)[0], want.sample(t)[0], atol=1e-12)
     p["run"].trajectory.value = SIM_TRAJECTORIES["experiment1"].label
-    if playing:
+    if was_playing:
         r.play()
 
 
 def test_trajectory_dropdown_and_target(app) -> None:
     p, r = app.panel, app.runner
-    for name, label in TRAJECTORIES.items():
+    for label, name in trajectory_menu().items():
         p["run"].trajectory.value = label
-        assert r.trajectory_name == name
+        assert r.snapshot().trajectory == name
     assert p["run"].gizmo.visible
     before = r.trajectory
     p["run"].gizmo.position = (0.3, 0.0, -0.3)  # unreachable
@@ -242,19 +252,19 @@ def test_trajectory_dropdown_and_target(app) -> None:
     np.testing.assert_allclose(p["run"].gizmo.position, p["run"]._accepted_target[:3])
     p["run"].gizmo.position = (0.03, 0.02, -0.29)
     p["run"].callback(p["run"]._on_target)(None)
-    assert r.trajectory is not before and r.trajectory_name == "target"
-    p["run"].trajectory.value = TRAJECTORIES["experiment1"]
+    assert r.trajectory is not before and r.snapshot().trajectory == "target"
+    p["run"].trajectory.value = trajectory_label("experiment1")
     assert not p["run"].gizmo.visible
 
 
 def test_the_cycle_in_the_menu_shows_its_planned_cycle_time(app) -> None:
     p, r = app.panel, app.runner
-    p["run"].trajectory.value = TRAJECTORIES["pick_and_place_cycle"]
-    assert r.trajectory_name == "pick_and_place_cycle"
+    p["run"].trajectory.value = trajectory_label("pick_and_place_cycle")
+    assert r.snapshot().trajectory == "pick_and_place_cycle"
     ms = r.trajectory.plan.cycle_time * 1e3
     assert wait_for(lambda: f"Planned cycle {ms:.0f} ms" in p["run"].traj_info.content)
     assert wait_for(lambda: r.snapshot().t > 0.05)
-    p["run"].trajectory.value = TRAJECTORIES["experiment1"]
+    p["run"].trajectory.value = trajectory_label("experiment1")
     assert wait_for(lambda: p["run"].traj_info.content == "")
 
 
@@ -262,11 +272,11 @@ def test_compare_mode_draws_ghosts(app) -> None:
     p, r = app.panel, app.runner
     _select_controller(p, "aftsmco")
     p["run"].compare.value = True
-    assert r.scenario_names() == ["aftsmco", "pid", "smc"]
+    assert scenario_names(r) == ["aftsmco", "pid", "smc"]
     assert wait_for(lambda: set(p.ghosts) >= {"pid", "smc"} and p["run"].cmp_plot is not None)
     assert wait_for(lambda: "PID" in p["run"].figures.content and "SMC" in p["run"].figures.content)
     p["run"].compare.value = False
-    assert r.scenario_names() == ["aftsmco"]
+    assert scenario_names(r) == ["aftsmco"]
 
 
 def test_export_from_the_panel(app) -> None:
@@ -291,14 +301,14 @@ def test_replay_scrubber(app) -> None:
     p, r = app.panel, app.runner
     assert wait_for(lambda: r.history_span()[1] > 0.3)
     p["export"].replay.value = True
-    assert not r.playing and not p["export"].replay_time.disabled
+    assert not playing(r) and not p["export"].replay_time.disabled
     t0, t1 = r.history_span()
     assert p["export"].replay_time.min == t0 and p["export"].replay_time.max == t1
     p["export"].replay_time.value = (t0 + t1) / 2
     time.sleep(0.1)
     p["export"].replay.value = False
     p["run"].run_buttons.value = "Play"
-    assert r.playing
+    assert playing(r)
 
 
 def test_is_loopback() -> None:
@@ -322,7 +332,7 @@ def test_the_run_waits_for_the_first_page(app_server) -> None:
     c = WsClient(a.port)
     try:
         assert wait_for(lambda: a.runner.snapshot().t > 0.1)
-        assert a.runner.playing
+        assert playing(a.runner)
     finally:
         c.close()
 
@@ -355,9 +365,9 @@ def test_main_config_is_applied(tmp_path) -> None:
                    "[run]\ncontroller = 'pid'\nexperiment = 'experiment2'\n")
     a = start_app("127.0.0.1", 0, config=cfg, playing=False)
     try:
-        assert a.runner.plant.payload == 2.5 and a.runner.controller == "pid"
+        assert a.runner.snapshot().plant.payload == 2.5 and a.runner.controller == "pid"
         assert a.runner.gains("pid").kp == (1234.0,) * 4
-        assert a.runner.trajectory_name == "experiment2"
+        assert a.runner.snapshot().trajectory == "experiment2"
     finally:
         a.close()
 
@@ -405,7 +415,7 @@ def test_geometry_tab_restarts_on_a_new_mechanism_and_refuses_a_bad_one(app) -> 
     assert p.params is r.params and p.ctx.params is r.params  # the scene follows
     r.play()  # the module's 10 s run may have finished: then it waits at t = 0 for Play
     assert wait_for(lambda: r.snapshot().t > 0.05)  # runs on it
-    sim = r.call_locked(lambda: r._primary.sim)
+    sim = primary_sim(r)
     assert sim.nominal.L == pytest.approx(0.55)  # the plant's mechanism
     assert sim.controller.nominal.L == pytest.approx(0.55)  # the controller's model
     good = r.params
@@ -471,35 +481,35 @@ def test_menu_presets_switch_family_and_gains_live(app) -> None:
     _select_controller(p, "pid")
     robust = PRESETS["smc_robust"].gains  # control's definition, not the GUI's
     _select_controller(p, "smc_robust")
-    assert r.controller == "smc" and r.gains() == robust and r.running_gains() is r.gains()
+    assert r.controller == "smc" and r.gains() == robust and running_gains(r) == r.gains()
     assert r.snapshot().preset == "smc_robust"
     assert [c.gain_numbers[("k", i)].value for i in range(4)] == list(robust.k)
     assert c.gain_inputs[("k", 2)].value == pytest.approx(np.log10(robust.k[2]), abs=0.006)
     assert wait_for(lambda: "SMC (smc_robust)" in p.status.content), p.status.content
     # a preset of the running family: the same controller object takes the gains, and the
     # same sliders show them (no rebuild)
-    ctrl = r.call_locked(lambda: r._primary.sim.controller)
+    ctrl = primary_sim(r).controller
     number = c.gain_numbers[("boundary", 0)]
     _select_controller(p, "smc_bl")
-    assert r.running_gains().boundary == PRESETS["smc_bl"].gains.boundary != robust.boundary
-    assert r.call_locked(lambda: r._primary.sim.controller) is ctrl
+    assert running_gains(r).boundary == PRESETS["smc_bl"].gains.boundary != robust.boundary
+    assert primary_sim(r).controller is ctrl
     assert c.gain_numbers[("boundary", 0)] is number
     assert number.value == PRESETS["smc_bl"].gains.boundary[0]
     # a gain changed by hand: no longer the preset, the menu shows the family
     c.gain_numbers[("k", 0)].value = 30.0
-    assert r.running_gains().k[0] == 30.0 and r.preset == "smc"
+    assert running_gains(r).k[0] == 30.0 and r.snapshot().preset == "smc"
     assert c.controller.value == "SMC (smc)"
     _select_controller(p, "smc_robust")  # picked again: its gains again
-    assert r.running_gains() == robust and c.gain_numbers[("k", 0)].value == robust.k[0]
+    assert running_gains(r) == robust and c.gain_numbers[("k", 0)].value == robust.k[0]
     _select_controller(p, "smc")  # the family keeps the gains in use (and its state)
-    assert r.running_gains() == robust and r.preset == "smc"
-    assert r.call_locked(lambda: r._primary.sim.controller) is ctrl
+    assert running_gains(r) == robust and r.snapshot().preset == "smc"
+    assert primary_sim(r).controller is ctrl
     c.reset_gains.value = True
     assert r.gains() == SMCGains() and c.controller.value == "SMC (smc)"
     # a preset gain outside the default's slider range (ks = 0): fields that hold it
     _select_controller(p, "aftsmco")
     _select_controller(p, "aftsmco_no_ks")
-    assert r.running_gains().ks == (0.0,) * 4 == PRESETS["aftsmco_no_ks"].gains.ks
+    assert running_gains(r).ks == (0.0,) * 4 == PRESETS["aftsmco_no_ks"].gains.ks
     assert c.gain_numbers[("ks", 0)].value == 0.0 and c.gain_numbers[("ks", 0)].min == 0.0
     _select_controller(p, "aftsmco")
     assert r.snapshot().state in ("running", "paused", "finished")
@@ -540,7 +550,7 @@ def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_pat
     a = app_server(config=best, playing=False)
     menu = a.panel["controller"].controller
     assert menu.value == "best (aftsmco)" and a.runner.gains() == want
-    assert "best" not in PRESETS and "best" in a.runner.presets  # a value, not registered
+    assert "best" not in PRESETS and "best" in a.runner.snapshot().presets  # a value only
     # app.py --config best.toml --controller mine.py:Mine (what main() passes on)
     extra = _app_options(build_parser().parse_args(["--config", str(best), "--controller",
                                                      f"{user}:Mine"]))
@@ -550,7 +560,7 @@ def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_pat
     assert {"best (aftsmco)", "menu PD (menu_pd)", "smc_robust (smc)"} <= set(menu.options)
     assert menu.value == "menu PD (menu_pd)" and r.controller == "menu_pd"
     _select_controller(p, "best")
-    assert r.controller == "aftsmco" and r.running_gains() == want
+    assert r.controller == "aftsmco" and running_gains(r) == want
     assert p["controller"].gain_numbers[("k1", 0)].value == 250.0
     _select_controller(p, "aftsmco")  # the family: the gains in use (the file's) stay
     assert r.gains() == want

@@ -7,11 +7,12 @@ from __future__ import annotations
 import math
 
 import pytest
+from app_support import primary_sim, running_gains, thread_alive
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from robustness_support import Recorder, assert_history_finite, play_fresh, pose, value, wait_for
 
-from puu2r_viz.app._state import TRAJECTORIES
+from puu2r_viz.app._following import trajectory_label
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,8 @@ def _sliders(p) -> dict[str, object]:
 
 
 def _state_of(r) -> tuple:
-    return (r.speed, r.plant, r.disturbance, r.gains(), r.controller, r.trajectory_name)
+    s = r.snapshot()
+    return (s.speed, s.plant, s.disturbance, r.gains(), r.controller, s.trajectory)
 
 
 slider_value = st.one_of(value, st.floats(-200, 200))
@@ -124,12 +126,12 @@ def test_arbitrary_gui_input_is_applied_or_refused_whole(app, actions, data) -> 
         for h in p["controller"].gain_inputs.values():
             if not isinstance(h.value, bool):
                 assert math.isfinite(h.value) and h.min <= h.value <= h.max
-        assert r.thread_alive and p._thread.is_alive()
+        assert thread_alive(r) and p._thread.is_alive()
     # the panel and the runner agree, and the recorded data is clean
     assert p["controller"].controller.value.endswith(f"({r.controller})")
-    assert p["run"].trajectory.value == TRAJECTORIES[r.trajectory_name]
-    assert p["plant"].payload.value == pytest.approx(r.plant.payload)
-    assert r.speed == pytest.approx(p["run"].speed.value) or p["run"].speed.value > 4.0
+    assert p["run"].trajectory.value == trajectory_label(r.snapshot().trajectory)
+    assert p["plant"].payload.value == pytest.approx(r.snapshot().plant.payload)
+    assert r.snapshot().speed == pytest.approx(p["run"].speed.value) or p["run"].speed.value > 4.0
     assert r.snapshot().fault is None
     assert_history_finite(r)
     p["export"].replay.value = False
@@ -151,7 +153,7 @@ def test_a_stale_gain_slider_does_not_touch_the_new_controller(app) -> None:
     stale(None)
     notes = rec.take()
     assert notes and notes[0][0] == "Refused" and "no longer shown" in notes[0][1]
-    assert r.gains("ctc") is before and r.running_gains() is before
+    assert r.gains("ctc") is before and running_gains(r) == before
     p["controller"].show_gains(r.gains())
 
 
@@ -168,10 +170,10 @@ def test_gui_callback_exception_is_logged_and_shown(app, caplog) -> None:
     notes = rec.take()
     assert notes and notes[0][0] == "Error" and "injected GUI fault" in notes[0][1]
     assert any("GUI callback" in rec_.getMessage() and rec_.exc_info for rec_ in caplog.records)
-    assert p["run"].speed.value == pytest.approx(r.speed)  # put back to what runs
+    assert p["run"].speed.value == pytest.approx(r.snapshot().speed)  # put back to what runs
     assert wait_for(lambda: "injected GUI fault" in p.status.content)
     assert "<img" not in p.status.content  # shown as text to every client, never as HTML
-    assert r.thread_alive and p._thread.is_alive()
+    assert thread_alive(r) and p._thread.is_alive()
     p.ctx.gui_error = None
 
 
@@ -188,7 +190,7 @@ def test_render_loop_exception_is_shown_and_survived(app) -> None:
         p._draw = orig
     frames = p.frames
     assert wait_for(lambda: p.frames > frames + 3)  # it draws again
-    assert p._thread.is_alive() and r.thread_alive
+    assert p._thread.is_alive() and thread_alive(r)
     assert len([n for n in rec.take() if "render fault" in n[1]]) == 1  # notified once
     p.ctx.gui_error = None
 
@@ -196,7 +198,7 @@ def test_render_loop_exception_is_shown_and_survived(app) -> None:
 def test_simulation_fault_reaches_the_page_status(app) -> None:
     p, r = app.panel, app.runner
     play_fresh(app)
-    sim = r.call_locked(lambda: r._primary.sim)
+    sim = primary_sim(r)
     sim.step = lambda *a, **k: (_ for _ in ()).throw(RuntimeError("injected sim fault"))
     try:
         assert wait_for(lambda: "ERROR" in p.status.content

@@ -8,7 +8,7 @@ import math
 import threading
 
 import pytest
-from app_support import WsClient, wait_for
+from app_support import WsClient, running_gains, thread_alive, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +18,7 @@ def app(app_server):
 
 
 def _alive(app) -> bool:
-    return app.runner.thread_alive and app.panel._thread.is_alive()
+    return thread_alive(app.runner) and app.panel._thread.is_alive()
 
 
 def test_several_clients_connect_and_leave_mid_run(app) -> None:
@@ -51,7 +51,7 @@ def test_hostile_values_over_the_websocket_are_refused(app) -> None:
     a, b = WsClient(app.port), WsClient(app.port)
     try:
         assert wait_for(lambda: len(app.server.get_clients()) >= 2)
-        speed, payload = r.speed, r.plant.payload
+        speed, payload = r.snapshot().speed, r.snapshot().plant.payload
         for v in (math.nan, math.inf, -1e308, 1e308, 99.0):
             a.send_value(p["run"].speed, v)
             a.send_value(p["plant"].payload, v)
@@ -61,12 +61,12 @@ def test_hostile_values_over_the_websocket_are_refused(app) -> None:
         a.send_value(p["controller"].controller, "no such controller")
         a.send_value(p["run"].trajectory, "../../etc/passwd")
         # the callbacks run in viser's pool: wait until the controls are back to what runs
-        assert wait_for(lambda: p["run"].speed.value == r.speed
-                        and p["plant"].payload.value == r.plant.payload
+        assert wait_for(lambda: p["run"].speed.value == r.snapshot().speed
+                        and p["plant"].payload.value == r.snapshot().plant.payload
                         and p["controller"].controller.value.endswith(f"({r.controller})"))
-        assert r.speed == speed and r.plant.payload == payload
+        assert r.snapshot().speed == speed and r.snapshot().plant.payload == payload
         b.send_value(p["run"].speed, 2.0)  # a valid value from another client is applied
-        assert wait_for(lambda: r.speed == 2.0)
+        assert wait_for(lambda: r.snapshot().speed == 2.0)
         assert _alive(app) and b.error is None
         c = WsClient(app.port)  # the server still takes new clients
         assert wait_for(lambda: c.received > 5)
@@ -90,7 +90,7 @@ def test_gain_changes_from_two_clients_apply_whole(app) -> None:
         want = 10 ** 3.09
         assert wait_for(lambda: abs(r.gains().kp[0] - want) < 1e-6 * want
                         and abs(r.gains().kp[1] - want) < 1e-6 * want)
-        g = r.running_gains()
+        g = running_gains(r)
         assert g is r.gains()  # one gain set, both changes in it, what the controller runs
     finally:
         a.close()

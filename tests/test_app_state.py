@@ -9,7 +9,14 @@ import time
 
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import (
+    primary_sim,
+    running_gains,
+    scenario_names,
+    simulators,
+    thread_alive,
+    wait_for,
+)
 
 from puu2r_viz.app._state import SimulationRunner, replace_gain
 from puu2r_viz.control import PRESETS, PIDGains
@@ -24,7 +31,7 @@ def paused():
     r = SimulationRunner(controller="pid", playing=False, history_seconds=5.0).start()
     yield r
     r.close()
-    assert not r.thread_alive
+    assert not thread_alive(r)
 
 
 def test_paces_to_wall_time_and_pauses() -> None:
@@ -64,7 +71,7 @@ def test_single_steps_and_reset(paused) -> None:
 
 def test_gain_change_reaches_controller_at_next_step(paused) -> None:
     seen = []
-    ctrl = paused.call_locked(lambda: paused._primary.sim.controller)
+    ctrl = primary_sim(paused).controller
     orig = ctrl.step
 
     def spy(*a, **k):
@@ -75,7 +82,7 @@ def test_gain_change_reaches_controller_at_next_step(paused) -> None:
     paused.step(3)
     new = replace_gain(paused.gains(), "kp", 0, 123.0)
     paused.set_gains(new)
-    assert paused.gains() is new and paused.running_gains() is new
+    assert paused.gains() is new and running_gains(paused) == new
     paused.step(1)
     assert seen[-1] is new and seen[-2] is not new
     # and the state (integrator) was kept: no reset of the run
@@ -86,7 +93,7 @@ def test_gain_sets_are_never_torn_while_running() -> None:
     """A GUI thread replaces whole gain sets as fast as it can while the sim runs; every
     control step must see one consistent set (its arrays equal to one dataclass)."""
     with SimulationRunner(controller="pid", speed=4.0) as r:
-        ctrl = r.call_locked(lambda: r._primary.sim.controller)
+        ctrl = primary_sim(r).controller
         orig, torn, steps = ctrl.step, [], [0]
 
         def spy(*a, **k):
@@ -133,7 +140,7 @@ def test_switch_controller_mid_run_keeps_running() -> None:
         r.set_controller("smc")
         t_mid = r.snapshot().t
         assert wait_for(lambda: r.snapshot().t > t_mid + 0.2)
-        assert r.snapshot().scenarios[0].alive and r.thread_alive
+        assert r.snapshot().scenarios[0].alive and thread_alive(r)
     with pytest.raises(ValueError, match="unknown controller"):
         SimulationRunner(controller="nope")
 
@@ -143,7 +150,7 @@ def test_unreachable_target_refused_and_reference_kept(paused) -> None:
     old = paused.trajectory
     with pytest.raises(WorkspaceError):
         paused.set_target([0.30, 0.0, -0.30, 0.0])
-    assert paused.trajectory is old and paused.trajectory_name == "target"
+    assert paused.trajectory is old and paused.snapshot().trajectory == "target"
     with pytest.raises(ValueError):
         paused.set_target([np.nan, 0, 0, 0])
     target = np.array([0.04, -0.03, -0.28, 0.2])
@@ -164,9 +171,9 @@ def test_trajectory_selection(paused) -> None:
     assert paused.snapshot().t == 0.0
     assert paused.reference_path().shape == (400, 3)
     paused.step(200)
-    ref = paused.current_reference()
+    ref = paused.snapshot().scenarios[0].ref
     paused.set_trajectory("hold")  # holds where the reference is, no restart
-    np.testing.assert_allclose(paused.current_reference(), ref)
+    np.testing.assert_allclose(paused.snapshot().scenarios[0].ref, ref)
     assert paused.snapshot().t == pytest.approx(0.2)
     with pytest.raises(ValueError):
         paused.set_trajectory("zigzag")
@@ -174,7 +181,7 @@ def test_trajectory_selection(paused) -> None:
 
 def test_step_exception_is_caught_and_reset_recovers(caplog) -> None:
     with SimulationRunner(controller="pid") as r:
-        sim = r.call_locked(lambda: r._primary.sim)
+        sim = primary_sim(r)
         orig, boom = sim.step, [True]
 
         def failing():
@@ -185,7 +192,7 @@ def test_step_exception_is_caught_and_reset_recovers(caplog) -> None:
         sim.step = failing
         assert wait_for(lambda: r.snapshot().state == "error")
         snap = r.snapshot()
-        assert "injected failure" in snap.status and r.thread_alive
+        assert "injected failure" in snap.status and thread_alive(r)
         assert any("injected failure" in text for _, text in r.pop_events())
         boom[0] = False
         r.reset()
@@ -211,7 +218,7 @@ def test_divergence_stops_with_reason_and_reset_works() -> None:
 
 
 def test_finite_run_finishes_or_loops(paused) -> None:
-    paused.loop = False
+    paused.set_loop(False)
     paused.set_trajectory("experiment2")
     paused.set_speed(4)
     # run to the end quickly with single steps
@@ -222,7 +229,7 @@ def test_finite_run_finishes_or_loops(paused) -> None:
     paused.play()  # restarts
     assert paused.snapshot().t < 0.5
     paused.pause()
-    paused.loop = True
+    paused.set_loop(True)
     paused.reset()
     run_id = paused.snapshot().run_id
     while paused.snapshot().run_id == run_id:
@@ -234,7 +241,7 @@ def test_history_is_bounded() -> None:
     r = SimulationRunner(controller="pid", trajectory="pick_and_place", playing=False,
                          history_seconds=0.5)
     r.step(2000)
-    h = r.call_locked(lambda: r._primary.sim.history)
+    h = primary_sim(r).history
     assert len(h) <= 502 and h.count == 2000
     res = r.results()[0]
     assert len(res.t) == len(h)
@@ -243,7 +250,7 @@ def test_history_is_bounded() -> None:
 
 def test_compare_mode_lockstep_same_disturbance(paused) -> None:
     paused.set_compare(True)
-    assert paused.scenario_names() == ["pid", "smc", "aftsmco"]
+    assert scenario_names(paused) == ["pid", "smc", "aftsmco"]
     paused.impulse([1.0, 0, 0, 0], width=0.01)
     paused.step(300)
     snap = paused.snapshot()
@@ -255,13 +262,13 @@ def test_compare_mode_lockstep_same_disturbance(paused) -> None:
     assert np.abs(fd[0][:, 0]).max() > 90  # the impulse: 1 N s over 10 ms = 100 N on top
     # the selected controller inside the set becomes primary without a restart
     paused.set_controller("smc")
-    assert paused.scenario_names()[0] == "smc" and paused.snapshot().t == pytest.approx(0.3)
+    assert scenario_names(paused)[0] == "smc" and paused.snapshot().t == pytest.approx(0.3)
     # one outside the set joins, restarting the comparison
     paused.set_controller("ctc")
-    assert paused.scenario_names() == ["ctc", "pid", "smc", "aftsmco"]
+    assert scenario_names(paused) == ["ctc", "pid", "smc", "aftsmco"]
     assert paused.snapshot().t == 0.0
     paused.set_compare(False)
-    assert paused.scenario_names() == ["ctc"]
+    assert scenario_names(paused) == ["ctc"]
 
 
 def test_plant_and_disturbance_reach_every_scenario(paused) -> None:
@@ -270,7 +277,7 @@ def test_plant_and_disturbance_reach_every_scenario(paused) -> None:
     dist = DisturbanceConfig(amplitude=(1.0, 2.0, 3.0, 0.1), frequency=(0.5, 1, 2, 4))
     paused.set_plant(plant)
     paused.set_disturbance(dist)
-    sims = paused.call_locked(lambda: [sc.sim for sc in paused._sc.items])
+    sims = simulators(paused)
     assert all(s.plants == [plant] and s.disturbance.config == dist for s in sims)
     paused.step(50)
     assert paused.snapshot().scenarios[0].alive
@@ -303,8 +310,12 @@ def test_snapshot_warnings_and_status(paused) -> None:
     snap = paused.snapshot()
     assert snap.state == "paused" and snap.warnings == ()
     assert snap.headline == "paused" and snap.status == "paused"
-    assert snap.plant is paused.plant and snap.disturbance is paused.disturbance
-    assert snap.gains is paused.gains() and snap.loop == paused.loop
+    plant = dataclasses.replace(snap.plant, payload=0.5)
+    paused.set_plant(plant)  # the frozen objects the runner holds, not copies
+    again = paused.snapshot()
+    assert again.plant is plant and again.disturbance is snap.disturbance
+    assert snap.gains is paused.gains() and snap.loop is True  # the fixture's default
+
     assert 1.0 < snap.condition < 3.0 and snap.constraint > 0.2
     # saturate: huge gains on a target move
     paused.set_gains(PIDGains(kp=(1e6,) * 4, ki=(0.0,) * 4, kd=(1e3,) * 4))
@@ -358,25 +369,26 @@ def test_presets_by_name_in_and_out_of_compare_mode(paused) -> None:
     r = paused
     with pytest.raises(ValueError, match="unknown controller or preset"):
         r.set_controller("smc_nope")
-    assert r.controller == "pid" and r.preset == "pid"  # nothing changed
-    assert {"smc_robust", "smc_bl", "pid", "aftsmco"} <= set(r.preset_names())
+    assert r.controller == "pid" and r.snapshot().preset == "pid"  # nothing changed
+    assert {"smc_robust", "smc_bl", "pid", "aftsmco"} <= set(r.snapshot().menu)
     r.set_controller("smc_robust")
-    assert (r.controller, r.preset) == ("smc", "smc_robust")
-    assert r.running_gains() == PRESETS["smc_robust"].gains
+    assert (r.controller, r.snapshot().preset) == ("smc", "smc_robust")
+    assert running_gains(r) == PRESETS["smc_robust"].gains
     r.set_compare(True)
-    assert r.scenario_names() == ["smc", "pid", "aftsmco"]
-    assert r.running_gains("smc") == PRESETS["smc_robust"].gains  # the compared SMC too
+    assert scenario_names(r) == ["smc", "pid", "aftsmco"]
+    assert running_gains(r, "smc") == PRESETS["smc_robust"].gains  # the compared SMC too
     r.step(10)
     r.set_controller("tsm_sized")  # outside the set: joins it with the preset's gains
-    assert r.scenario_names() == ["tsm", "pid", "smc", "aftsmco"] and r.snapshot().t == 0.0
-    assert r.running_gains("tsm") == PRESETS["tsm_sized"].gains and r.preset == "tsm_sized"
+    assert scenario_names(r) == ["tsm", "pid", "smc", "aftsmco"] and r.snapshot().t == 0.0
+    assert running_gains(r, "tsm") == PRESETS["tsm_sized"].gains
+    assert r.snapshot().preset == "tsm_sized"
     r.step(10)
     r.set_controller("smc_bl")  # inside the set: primary, its gains live, no restart
-    assert r.scenario_names()[0] == "smc" and r.snapshot().t == pytest.approx(0.01)
-    assert r.running_gains("smc") == PRESETS["smc_bl"].gains
+    assert scenario_names(r)[0] == "smc" and r.snapshot().t == pytest.approx(0.01)
+    assert running_gains(r, "smc") == PRESETS["smc_bl"].gains
     r.set_gains(replace_gain(r.gains(), "k", 0, 30.0))
-    assert r.preset == "smc" and r.settings()["app"]["preset"] == "smc"
+    assert r.snapshot().preset == "smc" and r.settings()["app"]["preset"] == "smc"
     r.set_compare(False)
-    assert r.scenario_names() == ["smc"]
+    assert scenario_names(r) == ["smc"]
     with SimulationRunner(controller="smc_bl", playing=False) as s:
         assert s.snapshot().preset == "smc_bl" and s.gains() == PRESETS["smc_bl"].gains

@@ -13,11 +13,13 @@ import time
 
 import numpy as np
 import pytest
+from app_support import primary_sim, running_gains, scenario_names, thread_alive
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from robustness_support import FAST, NAMES, assert_history_finite, pose, value, wait_for
 
-from puu2r_viz.app._state import TRAJECTORIES, SimulationRunner, replace_gain
+from puu2r_viz.app._following import trajectory_menu
+from puu2r_viz.app._state import SimulationRunner, replace_gain
 from puu2r_viz.control import CONTROLLERS
 from puu2r_viz.sim import DisturbanceConfig, PlantConfig
 
@@ -27,7 +29,7 @@ def runner():
     r = SimulationRunner(playing=False, history_seconds=2.0, trajectory="pick_and_place").start()
     yield r
     r.close()
-    assert not r.thread_alive
+    assert not thread_alive(r)
 
 
 def _gain_cmd(draw) -> tuple:
@@ -43,7 +45,7 @@ command = st.one_of(
     st.builds(lambda k: ("step", k), st.integers(-5, 300)),
     st.composite(lambda draw: _gain_cmd(draw))(),
     st.builds(lambda n: ("controller", n), st.sampled_from(NAMES) | st.text(max_size=8)),
-    st.builds(lambda n: ("trajectory", n), st.sampled_from(list(TRAJECTORIES))
+    st.builds(lambda n: ("trajectory", n), st.sampled_from(list(trajectory_menu().values()))
               | st.text(max_size=8)),
     st.builds(lambda p: ("target", p), pose),
     st.builds(lambda f, v: ("plant", f, v),
@@ -75,8 +77,8 @@ def _apply(r: SimulationRunner, cmd: tuple) -> None:
             new = replace_gain(old, fname, axis, v)
             r.set_gains(new, name)
             assert r.gains(name) is new
-            if name in r.scenario_names():
-                assert r.running_gains(name) is new  # whole, and what the controller runs
+            if name in scenario_names(r):
+                assert running_gains(r, name) == new  # whole, and what the controller runs
         elif kind == "controller":
             r.set_controller(cmd[1])
         elif kind == "trajectory":
@@ -85,14 +87,15 @@ def _apply(r: SimulationRunner, cmd: tuple) -> None:
             r.set_target(np.array(cmd[1], dtype=float))
         elif kind == "plant":
             _, f, v = cmd
-            old = getattr(r.plant, f)
-            r.set_plant(dataclasses.replace(r.plant, **{f: (v,) * 4 if isinstance(old, tuple)
-                                                        else v}))
+            plant = r.snapshot().plant
+            old = getattr(plant, f)
+            r.set_plant(dataclasses.replace(plant, **{f: (v,) * 4 if isinstance(old, tuple)
+                                                      else v}))
         elif kind == "dist":
             _, f, v = cmd
-            old = getattr(r.disturbance, f)
+            old = getattr(r.snapshot().disturbance, f)
             r.set_disturbance(dataclasses.replace(
-                r.disturbance, **{f: (v,) * 4 if isinstance(old, tuple) else v}))
+                r.snapshot().disturbance, **{f: (v,) * 4 if isinstance(old, tuple) else v}))
         elif kind == "impulse":
             r.impulse(np.array(cmd[1], dtype=float), cmd[2])
         elif kind == "compare":
@@ -140,7 +143,7 @@ def test_arbitrary_commands_never_break_the_runner(runner, cmds) -> None:
     _fresh(r)  # every example from the same start: failures reproduce and shrink
     for cmd in cmds:
         _apply(r, cmd)
-        assert r.thread_alive
+        assert thread_alive(r)
     r.pause()
     r.step(50)
     snap = r.snapshot()
@@ -162,7 +165,7 @@ def test_arbitrary_commands_never_break_the_runner(runner, cmds) -> None:
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(NAMES), st.sampled_from(list(TRAJECTORIES)),
+@given(st.lists(st.tuples(st.sampled_from(NAMES), st.sampled_from(list(trajectory_menu().values())),
                           st.booleans()), min_size=2, max_size=12))
 def test_rapid_switching_while_the_thread_runs(cmds) -> None:
     with SimulationRunner(controller="pid", speed=4.0, history_seconds=1.0) as r:
@@ -173,8 +176,8 @@ def test_rapid_switching_while_the_thread_runs(cmds) -> None:
             except ValueError:  # 'hold'/'target' of a stopped pose may be unreachable
                 pass
             if compare:
-                r.set_compare(not r.compare)
-            assert r.thread_alive
+                r.set_compare(not r.snapshot().compare)
+            assert thread_alive(r)
         r.pause()
         time.sleep(0.02)
         assert r.snapshot().fault is None
@@ -186,7 +189,7 @@ def test_rapid_switching_while_the_thread_runs(cmds) -> None:
 def test_exception_in_the_simulation_step_is_shown_and_survived(caplog) -> None:
     with SimulationRunner(controller="pid") as r:
         assert wait_for(lambda: r.snapshot().t > 0.05)
-        sim = r.call_locked(lambda: r._primary.sim)
+        sim = primary_sim(r)
         orig = sim.step
 
         def broken(*a, **k):
@@ -196,7 +199,7 @@ def test_exception_in_the_simulation_step_is_shown_and_survived(caplog) -> None:
         assert wait_for(lambda: r.snapshot().state == "error")
         snap = r.snapshot()
         assert "injected step fault" in snap.status and "injected step fault" in snap.fault
-        assert r.thread_alive
+        assert thread_alive(r)
         assert any("simulation step failed" in rec.getMessage() for rec in caplog.records)
         assert any("injected" in text for _, text in r.pop_events())
         sim.step = orig
@@ -211,12 +214,12 @@ def test_exception_in_the_simulation_step_is_shown_and_survived(caplog) -> None:
 def test_controller_exception_stops_the_run_with_a_reason() -> None:
     with SimulationRunner(controller="smc") as r:
         assert wait_for(lambda: r.snapshot().t > 0.05)
-        ctrl = r.call_locked(lambda: r._primary.sim.controller)
+        ctrl = primary_sim(r).controller
         orig = ctrl.step
         ctrl.step = lambda *a, **k: (_ for _ in ()).throw(ZeroDivisionError("injected"))
         assert wait_for(lambda: r.snapshot().state in ("stopped", "error"))
         snap = r.snapshot()
-        assert r.thread_alive and snap.status, snap
+        assert thread_alive(r) and snap.status, snap
         ctrl.step = orig
         r.reset()
         r.play()

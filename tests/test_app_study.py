@@ -15,7 +15,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import running_gains, thread_alive, wait_for
 
 from puu2r_viz.app import runner_kwargs_from_config
 from puu2r_viz.cli import main
@@ -85,7 +85,7 @@ def test_tune_progress_plot_apply_and_save(app, tab, tmp_path) -> None:
             times.append(t - last)
         last = t
         wait_for(lambda: not tab.background.busy, 0.2)
-    assert sum(times) > 0.2 and r.thread_alive, times
+    assert sum(times) > 0.2 and thread_alive(r), times
     res = tab.result
     assert res is not None and res.controller == "pid" and len(res.trials) == budget
     # progress reached the budget; the plot's last point is the last finished evaluation
@@ -104,8 +104,8 @@ def test_tune_progress_plot_apply_and_save(app, tab, tmp_path) -> None:
     # Apply: handed to the running controller whole, the Controller tab follows
     assert not tab.apply_button.disabled
     tab.apply_button.value = True
-    assert r.running_gains("pid") == res.best_gains
-    assert r.running_gains("pid") is r.gains("pid")
+    assert running_gains(r, "pid") == res.best_gains
+    assert running_gains(r, "pid") == r.gains("pid")
     ctl = app.panel["controller"]
     spec = ctl._gain_specs[("kp", 0)]
     assert ctl.gain_inputs[("kp", 0)].value == spec.to_slider(res.best_gains.kp[0])
@@ -119,7 +119,7 @@ def test_tune_progress_plot_apply_and_save(app, tab, tmp_path) -> None:
     path.write_bytes(content)
     cfg = load_config(path)
     assert cfg.controller == "pid" and cfg.preset("pid").gains == res.best_gains
-    assert cfg.plant == r.plant and cfg.disturbance == r.disturbance
+    assert cfg.plant == r.snapshot().plant and cfg.disturbance == r.snapshot().disturbance
     assert runner_kwargs_from_config(path)["gains"]["pid"] == res.best_gains
     assert main(["run", "--config", str(path), "--duration", "0.05", "--no-figures",
                  "--quiet", "--out", str(tmp_path / "run")]) == 0
@@ -188,7 +188,7 @@ def test_errors_are_messages_and_the_next_study_runs(app, tab) -> None:
     os.kill(pid, signal.SIGKILL)
     assert wait_for(lambda: not tab.background.busy, 30.0)
     assert "stopped unexpectedly" in tab.status.content
-    assert r.thread_alive and app.panel._thread.is_alive()
+    assert thread_alive(r) and app.panel._thread.is_alive()
     # refused input is a message, nothing starts
     tab.budget.value = 2.5
     with pytest.raises(ValueError, match="whole number"):
@@ -210,7 +210,7 @@ def test_close_cancels_the_study_and_stops_the_worker(app_server) -> None:
     proc = t.background._proc
     a.close()
     assert not proc.is_alive() and not t.background._reader.is_alive()
-    assert not a.runner.thread_alive
+    assert not thread_alive(a.runner)
 
 
 def _finish(tab, res, controller: str) -> None:
@@ -256,13 +256,13 @@ def test_tuned_against_current_on_the_run_on_screen(app, tab) -> None:
     tab.on_screen_info = ""
     _finish(tab, res, "pid")
     assert wait_for(lambda: tab.on_screen_info, 120)
-    traj = make_trajectory(r.trajectory_name, r.params)
+    traj = make_trajectory(r.snapshot().trajectory, r.params)
     T = min(traj.duration, 10.0)
     want = []
     for g in (current, tuned):
-        sim = Simulator(r.params, make_controller("pid", r.params, g), traj, r.plant,
-                        r.disturbance, r.sim_config)
+        sim = Simulator(r.params, make_controller("pid", r.params, g), traj, r.snapshot().plant,
+                        r.snapshot().disturbance, r.sim_config)
         want.append(result_metrics(sim.run(T)).cost_after_1s)
     info = tab.on_screen_info
     assert f"current gains {want[0] * 1e3:.4g}e-3, tuned {want[1] * 1e3:.4g}e-3" in info, info
-    assert r.trajectory_name in _shown(tab.result_info.content)
+    assert r.snapshot().trajectory in _shown(tab.result_info.content)

@@ -51,7 +51,7 @@ def test_speed_typed_at_any_pace_lands_whole(app, notes, monkeypatch, keys, gaps
     try:
         assert wait_for(lambda: len(app.server.get_clients()) >= 1)
         _type(c, speed, keys, gaps)
-        assert wait_for(lambda: r.speed == keys[-1])
+        assert wait_for(lambda: r.snapshot().speed == keys[-1])
         assert calls == [keys[-1]] and not notes, (calls, notes)
         assert speed.value == keys[-1]  # the box shows what runs
     finally:
@@ -68,12 +68,12 @@ def test_a_fast_number_is_taken_soon_after_its_last_key(app) -> None:
         assert wait_for(lambda: len(app.server.get_clients()) >= 1)
         _type(c, speed, (1.0, 1.0, 1.2, 1.25), (0.1, 0.1, 0.1))
         t0 = time.monotonic()
-        assert wait_for(lambda: r.speed == 1.25)
+        assert wait_for(lambda: r.snapshot().speed == 1.25)
         assert time.monotonic() - t0 < SETTLE_SECONDS + 1.5
         assert wait_for(lambda: not app.panel.ctx.pending(speed))
         c.send_value(speed, 3.0)
         t0 = time.monotonic()
-        assert wait_for(lambda: r.speed == 3.0)
+        assert wait_for(lambda: r.snapshot().speed == 3.0)
         assert time.monotonic() - t0 > FIRST_PAUSE - 0.5
     finally:
         c.close()

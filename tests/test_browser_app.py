@@ -10,7 +10,7 @@ import time
 import zipfile
 
 import pytest
-from app_support import wait_for
+from app_support import running_gains, wait_for
 from browser_support import (  # noqa: F401  (app, page: the module's fixtures)
     app_page,
     by_handle,
@@ -74,12 +74,12 @@ def test_typed_speed_lands_whole(page, app, monkeypatch) -> None:
     open_tab(page, "Run")
     calls = record_calls(monkeypatch, app.runner, "set_speed")
     type_slowly(page, slider_box(page, app.panel["run"].speed), "0.5")
-    assert wait_for(lambda: app.runner.speed == pytest.approx(0.5))
+    assert wait_for(lambda: app.runner.snapshot().speed == pytest.approx(0.5))
     page.get_by_text("speed 0.5x").first.wait_for(timeout=30_000)
     assert [c[0] for c in calls] == [pytest.approx(0.5)], calls  # never 0 or 0.
     assert "Refused" not in page.inner_text("body")
     type_slowly(page, slider_box(page, app.panel["run"].speed), "1")
-    assert wait_for(lambda: app.runner.speed == 1.0)
+    assert wait_for(lambda: app.runner.snapshot().speed == 1.0)
 
 
 @pytest.mark.parametrize("delay", [0.1, 3.0])
@@ -92,13 +92,13 @@ def test_typed_speed_at_a_fast_and_a_slow_pace(page, app, monkeypatch, delay) ->
     assert wait_for(lambda: not app.panel.ctx.pending())
     calls = record_calls(monkeypatch, app.runner, "set_speed")
     type_slowly(page, box, "2.5", delay=delay)
-    assert wait_for(lambda: app.runner.speed == pytest.approx(2.5), timeout=60)
+    assert wait_for(lambda: app.runner.snapshot().speed == pytest.approx(2.5), timeout=60)
     page.get_by_text("speed 2.5x").first.wait_for(timeout=30_000)
     assert [c[0] for c in calls] == [pytest.approx(2.5)], calls  # never 2
     assert wait_for(lambda: box.input_value() == "2.5", timeout=30, period=0.25)
     assert "Refused" not in page.inner_text("body")
     type_slowly(page, box, "1", delay=delay)
-    assert wait_for(lambda: app.runner.speed == 1.0, timeout=60)
+    assert wait_for(lambda: app.runner.snapshot().speed == 1.0, timeout=60)
     assert wait_for(lambda: box.input_value() == "1", timeout=30, period=0.25)
 
 
@@ -111,15 +111,15 @@ def test_typed_gain_lands_whole_in_its_units(page, app, monkeypatch) -> None:
     number = app.panel["controller"].gain_numbers[("kp", 0)]
     # kp_x = 12000 N/m typed as such: 1, 12, 120 are below the range, 1200 is inside it
     type_slowly(page, by_handle(page, number), "12000")
-    assert wait_for(lambda: app.runner.running_gains("pid").kp[0] == 12000.0)
+    assert wait_for(lambda: running_gains(app.runner, "pid").kp[0] == 12000.0)
     assert [c[0].kp[0] for c in calls] == [12000.0], calls  # no prefix ever applied
-    assert app.runner.running_gains("pid").kp[1:] == app.runner.default_gains("pid").kp[1:]
+    assert running_gains(app.runner, "pid").kp[1:] == app.runner.default_gains("pid").kp[1:]
     slider = app.panel["controller"].gain_inputs[("kp", 0)]
     assert wait_for(lambda: slider.value == pytest.approx(4.08, abs=0.006))  # it follows
     assert by_handle(page, number).input_value() == "12000"
     assert "Refused" not in page.inner_text("body")
     page.get_by_role("button", name="Reset gains to defaults").click()
-    assert wait_for(lambda: app.runner.running_gains("pid") == app.runner.default_gains("pid"))
+    assert wait_for(lambda: running_gains(app.runner, "pid") == app.runner.default_gains("pid"))
     assert app.runner.snapshot().state == "running"
 
 
@@ -208,11 +208,11 @@ def test_compare_off_from_a_second_tab_leaves_the_first_tabs_console_clean(
         second.get_by_text("RUNNING").first.wait_for(timeout=30_000)
         box = by_handle(second, app.panel["run"].compare)
         box.click(timeout=90_000)  # a second software-WebGL page: slow on a loaded machine
-        assert wait_for(lambda: app.runner.compare)
+        assert wait_for(lambda: app.runner.snapshot().compare)
         assert wait_for(lambda: app.panel["run"].cmp_plot is not None, timeout=60)
         page.get_by_text("Position error |e|").first.wait_for(timeout=30_000)
         box.click(timeout=90_000)
-        assert wait_for(lambda: not app.runner.compare)
+        assert wait_for(lambda: not app.runner.snapshot().compare)
         assert wait_for(lambda: app.panel["run"].cmp_plot is None)
         page.get_by_text("Position error |e|").first.wait_for(state="hidden", timeout=30_000)
         _sim_time(page)  # the first tab still draws

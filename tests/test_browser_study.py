@@ -5,7 +5,7 @@ best gains to the running controller; the tab shows its progress and plot."""
 from __future__ import annotations
 
 import pytest
-from app_support import wait_for
+from app_support import running_gains, wait_for
 from browser_support import png_to_array
 
 pytestmark = pytest.mark.browser
@@ -41,7 +41,7 @@ def test_tune_from_the_page_then_apply(chromium, app_server, tmp_path) -> None: 
         assert tab.result is not None and len(tab.result.trials) == 5
         best = tab.result.best_gains
         page.get_by_role("button", name="Apply best gains").click()
-        assert wait_for(lambda: r.running_gains("pid") == best, 30.0)
+        assert wait_for(lambda: running_gains(r, "pid") == best, 30.0)
         assert r.snapshot().state == "running"
         png = page.screenshot(path=str(tmp_path / "study.png"), full_page=True)
         assert png_to_array(png)[..., :3].std() > 0.05

@@ -9,7 +9,7 @@ from __future__ import annotations
 import browser_support as ui
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import primary_sim, running_gains, wait_for
 from browser_support import app_page, typing_app  # noqa: F401  (the app, page fixtures)
 
 from puu2r_viz.app.panel._view import CAMERAS, CENTRE
@@ -37,8 +37,8 @@ def test_preset_picked_in_the_menu_shows_its_gains(page, app) -> None:
     c = app.panel["controller"]
     ui.open_tab(page, "Controller")
     ui.select(page, c.controller, "smc_robust (smc)")
-    assert wait_for(lambda: app.runner.preset == "smc_robust", timeout=90)
-    assert app.runner.controller == "smc" and app.runner.running_gains() == robust
+    assert wait_for(lambda: app.runner.snapshot().preset == "smc_robust", timeout=90)
+    assert app.runner.controller == "smc" and running_gains(app.runner) == robust
     assert wait_for(lambda: ("k", 2) in c.gain_numbers)
     assert _shows(ui.by_handle(page, c.gain_numbers[("k", 2)]), robust.k[2])  # 20 N on z
     assert ui.by_handle(page, c.controller).input_value() == "smc_robust (smc)"
@@ -64,7 +64,7 @@ def test_geometry_typed_at_a_persons_pace_and_a_bad_one_refused(page, app, monke
     # the sliders drawn on rails 300 mm off centre (float32 in the scene)
     assert wait_for(lambda: np.allclose(
         _cross_rail(np.asarray(app.panel.view.sliders.batched_positions)), 0.3, atol=1e-6))
-    sim = r.call_locked(lambda: r._primary.sim)
+    sim = primary_sim(r)
     assert sim.nominal.W == pytest.approx(0.3) and sim.controller.nominal.W == pytest.approx(0.3)
     page.get_by_text("Running on W = 300").first.wait_for(timeout=30_000)
     assert _shows(w_box, 300.0)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from app_support import thread_alive
 
 from puu2r_viz.config import ConfigError, load_config
 from puu2r_viz.control import (
@@ -154,12 +155,12 @@ def test_user_controller_in_the_app_runner(tmp_path: Path) -> None:
     name = register_controller(load_controller(f"{f}:A")).name
     r = SimulationRunner(controller=name, playing=False).start()
     try:
-        assert name in r.preset_names() and r.gains().kp[0] == 9000.0
+        assert name in r.snapshot().menu and r.gains().kp[0] == 9000.0
         r.set_gains(dataclasses.replace(r.gains(), kp=(8000.0,) * 4))
         r.step(60)
         assert poll(lambda: r.snapshot().state == "stopped", 10.0, 0.02)
         snap = r.snapshot()
-        assert "oops" in snap.status and r.thread_alive
+        assert "oops" in snap.status and thread_alive(r)
         r.set_controller("pid")
         r.reset()
         assert r.step(5) == 5

@@ -19,14 +19,16 @@ class Pacer:
         dt: control period (s). runnable: whether steps are wanted now (playing, no fault,
             not finished). advance: take up to k steps now, return how many were taken (0:
             stop paying). speed: the asked factor. fail: record an unexpected error.
+        name: the thread's name.
     """
 
     TICK, BUDGET, MAX_OWED = 1 / 240, 0.012, 0.1
     """Loop period (s), wall time per tick spent stepping (s), most simulated time owed."""
 
     def __init__(self, dt: float, runnable: Callable[[], bool], advance: Callable[[int], int],
-                 speed: Callable[[], float], fail: Callable[[Exception], None]):
-        self.dt = dt
+                 speed: Callable[[], float], fail: Callable[[Exception], None],
+                 name: str = "puu2r-sim"):
+        self.dt, self.name = dt, name
         self._runnable, self._advance, self._speed, self._fail = runnable, advance, speed, fail
         self.achieved = 0.0
         """Simulated seconds per wall second over the last ~0.5 s (0 when idle)."""
@@ -38,7 +40,7 @@ class Pacer:
         """Start the thread (idempotent)."""
         if self._thread is None or not self._thread.is_alive():
             self._stop.clear()
-            self._thread = threading.Thread(target=self._run, name="puu2r-sim", daemon=True)
+            self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
             self._thread.start()
 
     def close(self, timeout: float = 5.0) -> None:

@@ -7,14 +7,13 @@ from __future__ import annotations
 import collections
 import logging
 
-from ._reference import Reference
 from ._scenarios import Scenarios
 
 log = logging.getLogger("puu2r_viz.app")
 
 
 class RunState:
-    """Flags of the run and the stepping rule over ``Scenarios`` on one ``Reference``.
+    """Flags of the run and the stepping rule over ``Scenarios``.
 
     Attributes:
         playing: the pacing thread may step. finished: a finite run reached its end (not
@@ -23,9 +22,8 @@ class RunState:
         events: (level, text) messages for the GUI (stops, failures), newest last.
     """
 
-    def __init__(self, scenarios: Scenarios, reference: Reference, metrics_every: int,
-                 loop: bool, playing: bool):
-        self.sc, self.ref, self.metrics_every = scenarios, reference, metrics_every
+    def __init__(self, scenarios: Scenarios, metrics_every: int, loop: bool, playing: bool):
+        self.sc, self.metrics_every = scenarios, metrics_every
         self.loop, self.playing = loop, playing
         self.finished = False
         self.fault: str | None = None
@@ -48,6 +46,11 @@ class RunState:
         self.fault = None
         self.run_id += 1
 
+    def attach(self, scenarios: Scenarios) -> None:
+        """Step these scenarios from now on (another mechanism's); a reset."""
+        self.sc = scenarios
+        self.reset()
+
     def runnable(self) -> bool:
         return self.playing and self.fault is None and not self.finished
 
@@ -63,7 +66,7 @@ class RunState:
             return 0
         done = 0
         try:
-            T = self.ref.traj.duration
+            T = self.sc.following.traj.duration
             for _ in range(n):
                 self.sc.step()
                 done += 1

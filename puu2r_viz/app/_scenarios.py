@@ -1,9 +1,11 @@
-"""The scenarios the runner steps in lockstep: one simulator each, its running metrics, and
-the reads of their recorded histories (plots, replay, export). Not thread-safe: the
-runner calls everything here under its lock."""
+"""The scenarios the runner steps in lockstep: one simulator each, its running metrics, on
+one trajectory, plant and disturbance; the commands that change those for all, and the
+reads of their recorded histories (plots, replay, export). Not thread-safe: the runner
+calls everything here under its lock."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -13,7 +15,17 @@ from numpy.typing import NDArray
 from ..control import CONTROLLERS, Controller, Gains
 from ..metrics import RunningMetrics
 from ..model import MechanismParams
-from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator, Trajectory
+from ..sim import (
+    DisturbanceConfig,
+    Hold,
+    PlantConfig,
+    RunResult,
+    SimConfig,
+    Simulator,
+    Trajectory,
+    check_trajectory,
+)
+from ._following import TARGET, ActiveTrajectory
 from ._snapshot import ScenarioState
 
 Array = NDArray[np.float64]
@@ -54,22 +66,42 @@ class Scenario:
 
 
 class Scenarios:
-    """The scenarios of a run, primary first, on one reference, plant and disturbance.
+    """The scenarios of a run, primary first, on one trajectory, plant and disturbance.
 
     Args:
         params: the nominal mechanism. config: timing and stopping rules.
         capacity: ring-buffer length (steps) of every simulator.
+        following: the trajectory. plant, disturbance: those of every scenario.
+        controllers: (controller id, mechanism) -> a new controller with the gains in use.
     """
 
-    def __init__(self, params: MechanismParams, config: SimConfig, capacity: int):
+    def __init__(self, params: MechanismParams, config: SimConfig, capacity: int,
+                 following: ActiveTrajectory, plant: PlantConfig,
+                 disturbance: DisturbanceConfig,
+                 controllers: Callable[[str, MechanismParams], Controller]):
         self.params, self.config, self.capacity = params, config, capacity
+        self.following, self.plant, self.disturbance = following, plant, disturbance
+        self._controllers = controllers
         self.items: list[Scenario] = []
 
-    def make(self, name: str, controller: Controller, traj: Trajectory, plant: PlantConfig,
-             disturbance: DisturbanceConfig) -> Scenario:
-        sim = Simulator(self.params, controller, traj, plant=plant, disturbance=disturbance,
-                        config=self.config, capacity=self.capacity)
+    def make(self, name: str) -> Scenario:
+        """A new scenario of controller ``name`` at t = 0 (not added)."""
+        sim = Simulator(self.params, self._controllers(name, self.params), self.following.traj,
+                        plant=self.plant, disturbance=self.disturbance, config=self.config,
+                        capacity=self.capacity)
         return Scenario(name, sim)
+
+    def build(self, names: Sequence[str]) -> None:
+        """The scenarios of controllers ``names`` (primary first), all at t = 0."""
+        self.items = [self.make(n) for n in names]
+
+    def on(self, params: MechanismParams) -> Scenarios:
+        """The same scenarios (controllers, trajectory, settings) on another mechanism, as
+        new objects at t = 0; these are left as they are (WorkspaceError: unreachable)."""
+        other = Scenarios(params, self.config, self.capacity, self.following.on(params),
+                          self.plant, self.disturbance, self._controllers)
+        other.build(self.names())
+        return other
 
     @property
     def primary(self) -> Scenario:
@@ -106,7 +138,35 @@ class Scenarios:
             sc.update_metrics()
 
     # ------------------------------------------------------------------ settings for all
-    def set_trajectory(self, traj: Trajectory, restart_time: bool | None = None) -> None:
+    def follow(self, name: str) -> bool:
+        """Follow trajectory ``name`` (see ``SimulationRunner.set_trajectory``); returns
+        whether the run restarts (WorkspaceError, ValueError: nothing changed)."""
+        traj, restart = self.following.select(name, self.primary.sim.t)
+        self._set_trajectory(traj, restart)
+        self.following.set(traj, name)
+        return restart
+
+    def move_to(self, target: Array) -> Trajectory:
+        """Move to ``target`` (4,) (m, rad) and hold it (see ``SimulationRunner.set_target``)."""
+        target = np.asarray(target, dtype=float).reshape(4)
+        if not np.all(np.isfinite(target)):
+            raise ValueError(f"target: expected 4 finite numbers, got {target!r}")
+        # the target itself first: cheap, and a far one would make a very long move
+        check_trajectory(self.params, Hold(tuple(target.tolist())))  # type: ignore[arg-type]
+        traj = self.following.move(target, self.primary.sim.t)
+        self._set_trajectory(traj, None)
+        self.following.set(traj, TARGET)
+        self.following.target = target.copy()
+        return traj
+
+    def settle(self) -> None:
+        """Before a reset: a held move that started late restarts as holding its end."""
+        held = self.following.settled()
+        if held is not None:
+            self._set_trajectory(held, True)
+            self.following.set(held, self.following.name)
+
+    def _set_trajectory(self, traj: Trajectory, restart_time: bool | None) -> None:
         for sc in self.items:
             if restart_time is None:
                 sc.sim.set_trajectory(traj)
@@ -114,12 +174,18 @@ class Scenarios:
                 sc.sim.set_trajectory(traj, restart_time=restart_time)
 
     def set_plant(self, plant: PlantConfig) -> None:
+        if not isinstance(plant, PlantConfig):
+            raise TypeError(f"expected PlantConfig, got {type(plant).__name__}")
         for sc in self.items:
             sc.sim.set_plant(plant)
+        self.plant = plant
 
     def set_disturbance(self, config: DisturbanceConfig) -> None:
+        if not isinstance(config, DisturbanceConfig):
+            raise TypeError(f"expected DisturbanceConfig, got {type(config).__name__}")
         for sc in self.items:
             sc.sim.set_disturbance(config)
+        self.disturbance = config
 
     def impulse(self, impulse: Array, width: float) -> None:
         for sc in self.items:
@@ -131,14 +197,20 @@ class Scenarios:
                 sc.sim.controller.set_gains(gains)
 
     # ------------------------------------------------------------------ reads
-    def states(self, traj: Trajectory) -> list[ScenarioState]:
-        return [sc.state(traj) for sc in self.items]
+    def states(self) -> list[ScenarioState]:
+        return [sc.state(self.following.traj) for sc in self.items]
 
     def results(self) -> list[RunResult]:
         return [sc.sim.result() for sc in self.items]
 
     def plot_data(self, seconds: float, points: int) -> dict[str, Any]:
-        """See ``SimulationRunner.plot_data``."""
+        """The last ``seconds`` of history, decimated to about ``points`` samples.
+
+        Returns:
+            dict with 't' (n,) and per scenario name a dict of (n, 4) arrays
+            'error', 'tau', 'F_d', 'dhat', 'switching' (SI units), plus 'order' (names,
+            primary first).
+        """
         h0 = self.primary.sim.history
         n = min(int(seconds / self.config.dt), len(h0))
         stride = max(1, n // max(points, 1))

@@ -3,13 +3,14 @@ runner's flags and the primary pose's margins become them."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control import Gains
+from ..control import Gains, Preset
 from ..model import MechanismParams, workspace_margins
 from ..sim import DisturbanceConfig, PlantConfig, StopReason
 
@@ -56,9 +57,14 @@ class Snapshot:
         run_id: changes on every reset (clear traces). traj_id: changes with the reference.
         steps: control steps so far (changes while running). margins: of the primary pose.
         controller: the primary family id; preset: its name in the controller menu (a
-            preset of ``PRESETS`` while its gains are in use, else the family id).
-        loop, plant, disturbance: the settings in use; gains: of the primary controller
-            (the frozen objects the runner holds, not copies).
+            preset of ``presets`` while its gains are in use, else the family id).
+        presets: every preset the menu offers, by name. menu: every name the controller
+            menu offers, each family id followed by its presets.
+        trajectory: the trajectory's id; trajectory_info: its line for people (``info()``,
+            e.g. a cycle's planned time; ''). compare: compare mode is on; compare_controllers:
+            the ids it runs beside the primary one.
+        params: the mechanism. loop, plant, disturbance: the settings in use; gains: of
+            the primary controller (the frozen objects the runner holds, not copies).
     """
 
     t: float
@@ -68,8 +74,12 @@ class Snapshot:
     scenarios: tuple[ScenarioState, ...]
     controller: str
     preset: str
+    presets: Mapping[str, Preset]
+    menu: tuple[str, ...]
     trajectory: str
+    trajectory_info: str
     compare: bool
+    compare_controllers: tuple[str, ...]
     speed: float
     achieved: float
     run_id: int
@@ -79,6 +89,7 @@ class Snapshot:
     constraint: float
     min_stroke: float
     fault: str | None
+    params: MechanismParams
     loop: bool
     plant: PlantConfig
     disturbance: DisturbanceConfig
@@ -127,10 +138,15 @@ def _headline(scs: list[ScenarioState], flags: RunFlags) -> tuple[str, str]:
     return state, head
 
 
-def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunFlags,
-                  **settings: Any) -> Snapshot:
+def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunFlags, *,
+                  controller: str, preset: str, presets: Mapping[str, Preset],
+                  menu: tuple[str, ...], trajectory: str, trajectory_info: str, compare: bool,
+                  compare_controllers: tuple[str, ...], run_id: int, traj_id: int, steps: int,
+                  loop: bool, plant: PlantConfig, disturbance: DisturbanceConfig,
+                  gains: Gains) -> Snapshot:
     """The snapshot of copied scenario states: margins and warnings of the primary pose,
-    the state and its headline. ``settings``: the remaining ``Snapshot`` fields."""
+    the state and its headline; the other arguments are the ``Snapshot`` fields of their
+    names."""
     p = scs[0]
     m = workspace_margins(params, p.X)
     cond, cons = float(m.condition), float(m.constraint)
@@ -146,7 +162,12 @@ def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunF
     return Snapshot(t=max(s.t for s in scs), state=state, headline=head,
                     warnings=tuple(warnings), scenarios=tuple(scs), condition=cond,
                     constraint=cons, min_stroke=min_stroke, fault=flags.fault,
-                    speed=flags.speed, achieved=flags.achieved, **settings)
+                    speed=flags.speed, achieved=flags.achieved, controller=controller,
+                    preset=preset, presets=presets, menu=menu, trajectory=trajectory,
+                    trajectory_info=trajectory_info, compare=compare,
+                    compare_controllers=compare_controllers, run_id=run_id,
+                    traj_id=traj_id, steps=steps, params=params, loop=loop, plant=plant,
+                    disturbance=disturbance, gains=gains)
 
 
 __all__ = ["COND_WARN", "CONSTRAINT_WARN", "STOP_KINDS", "STROKE_WARN", "RunFlags",

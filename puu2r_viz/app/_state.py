@@ -13,30 +13,33 @@ from __future__ import annotations
 import logging
 import math
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control import Gains, Preset
+from ..control import CONTROLLERS, Gains, Preset
 from ..model import MechanismParams, WorkspaceError
 from ..sim import (
     DisturbanceConfig,
-    Hold,
     PlantConfig,
     RunResult,
     SimConfig,
     Trajectory,
-    check_trajectory,
     paper_disturbance,
 )
-from ._gains import COMPARE_CONTROLLERS, ControllerCommands, GainBook, replace_gain
-from ._geometry import GeometryCommands
+from ._following import ActiveTrajectory
+from ._gains import (
+    COMPARE_CONTROLLERS,
+    ControllerChoice,
+    GainBook,
+    check_controller,
+    replace_gain,
+)
 from ._pacing import Pacer
-from ._reference import TRAJECTORIES, Reference
 from ._runstate import RunState
-from ._scenarios import Scenario, Scenarios
+from ._scenarios import Scenarios
 from ._snapshot import RunFlags, ScenarioState, Snapshot, make_snapshot
 
 Array = NDArray[np.float64]
@@ -64,15 +67,18 @@ def checked_impulse(impulse: Array, width: float) -> tuple[Array, float]:
     return imp, w
 
 
-class SimulationRunner(ControllerCommands, GeometryCommands):
-    """Simulators plus the thread that runs them in (scaled) real time. The run state machine
-    is a ``RunState``, the gains a ``GainBook``; the controller, gain and compare commands
-    come from ``ControllerCommands``.
+class SimulationRunner:
+    """Simulators plus the thread that runs them in (scaled) real time. It owns its parts
+    and calls them under its lock: the run state machine (``RunState``), which controllers
+    run with which gains (``ControllerChoice``), the trajectory (``ActiveTrajectory``), the
+    scenarios (``Scenarios``) and the pacing thread (``Pacer``, named ``puu2r-sim-<id in
+    hex>``).
 
     Args:
         params: the nominal mechanism (the controllers' model; the plant adds ``plant``).
         controller: id in ``CONTROLLERS`` or a preset of ``PRESETS`` or ``presets`` (its
-            family, with the preset's gains over ``gains``). trajectory: id in ``TRAJECTORIES``.
+            family, with the preset's gains over ``gains``). trajectory: an id of
+            ``sim.TRAJECTORIES`` or ``TARGET``.
         plant, disturbance: the true plant and the external disturbance.
         gains: per controller id, gains replacing the defaults. presets: named presets the
             menu offers beyond ``control.PRESETS`` (a config's ``best``).
@@ -91,20 +97,18 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         self.params = params or MechanismParams()
         self.sim_config = sim_config or SimConfig()
         self._lock = threading.RLock()
-        self._book = GainBook(self.params, gains, presets)
-        self._plant = plant or PlantConfig()
-        self._disturbance = disturbance if disturbance is not None else paper_disturbance()
-        self._capacity = int(round(history_seconds / self.sim_config.dt)) + 2
+        self._choice = ControllerChoice(GainBook(gains, presets), controller)
+        capacity = int(round(history_seconds / self.sim_config.dt)) + 2
         self._speed = clamp_speed(speed)
-        self._pacer = Pacer(self.sim_config.dt, self._runnable, self._advance_chunk,
-                            lambda: self._speed, self._thread_failed)
-        self._compare, self._compare_set = False, COMPARE_CONTROLLERS
-        self._preset, self._controller = self._book.choose(controller)
-        self._ref = Reference(self.params, trajectory)
-        self._sc = Scenarios(self.params, self.sim_config, self._capacity)
-        self._run = RunState(self._sc, self._ref, max(1, min(500, self._capacity // 2)), loop,
-                             playing)
-        self._sc.items = [self._new_scenario(self._controller)]
+        self._sc = Scenarios(self.params, self.sim_config, capacity,
+                             ActiveTrajectory(self.params, trajectory), plant or PlantConfig(),
+                             paper_disturbance() if disturbance is None else disturbance,
+                             self._choice.book.controller)
+        self._sc.build(self._choice.names())
+        self._run = RunState(self._sc, max(1, min(500, capacity // 2)), loop, playing)
+        self._pacer = Pacer(self.sim_config.dt, self._run.runnable, self._advance_chunk,
+                            lambda: self._speed, self._thread_failed,
+                            name=f"puu2r-sim-{id(self):x}")
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> SimulationRunner:
@@ -116,27 +120,17 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         """Stop the thread and join it."""
         self._pacer.close(timeout)
 
-    @property
-    def thread_alive(self) -> bool:
-        return self._pacer.alive
-
     def __enter__(self) -> SimulationRunner:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # ------------------------------------------------------------------ helpers
-    def _new_scenario(self, name: str) -> Scenario:
-        return self._sc.make(name, self._book.controller(name), self._ref.traj, self._plant,
-                             self._disturbance)
-
-    @property
-    def _primary(self) -> Scenario:
-        return self._sc.primary
-
-    def _time(self) -> float:
-        return self._sc.time()
+    def _rebuild(self, names: list[str] | None) -> None:
+        """The scenarios of ``names`` (a command's answer) from t = 0; None: no change."""
+        if names is not None:
+            self._sc.build(names)
+            self._run.reset()
 
     # ------------------------------------------------------------------ run commands
     def play(self) -> None:
@@ -151,10 +145,6 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         with self._lock:
             self._run.playing = False
 
-    @property
-    def playing(self) -> bool:
-        return self._run.playing
-
     def step(self, n: int = 1) -> int:
         """Advance ``n`` control steps now (paused or not); returns the steps done."""
         with self._lock:
@@ -163,10 +153,7 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
     def reset(self) -> None:
         """Back to t = 0 with the current reference, settings and gains (also after a stop)."""
         with self._lock:
-            held = self._ref.settled()  # a move that started late: hold its target
-            if held is not None:
-                self._sc.set_trajectory(held, restart_time=True)
-                self._ref.set(held, self._ref.name)
+            self._sc.settle()
             self._run.reset()
 
     def set_speed(self, speed: float) -> float:
@@ -175,16 +162,87 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
             self._speed = clamp_speed(speed)
             return self._speed
 
-    @property
-    def speed(self) -> float:
-        return self._speed
-
-    # ------------------------------------------------------------------ trajectories
-    def current_reference(self) -> Array:
-        """The primary scenario's reference pose X_d (4,) at the current time."""
+    def set_loop(self, on: bool) -> None:
+        """Restart a finished finite trajectory (on) instead of pausing at its end."""
         with self._lock:
-            return self._ref.pose(self._primary.sim.t).copy()
+            self._run.loop = bool(on)
 
+    # ------------------------------------------------------------------ controllers
+    @property
+    def controller(self) -> str:
+        """The primary controller's family id."""
+        return self._choice.controller
+
+    def set_controller(self, name: str) -> None:
+        """Switch the primary controller mid-run; the run goes on from the current state.
+
+        ``name`` is a controller id (its gains in use are kept) or a preset of ``presets``
+        (its family, with the preset's gains). The running family is kept as it is (its
+        state too): its id changes nothing, its presets only the gains, like a slider. In
+        compare mode a controller of the compared set becomes the primary one; another one
+        joins the comparison, which restarts at t = 0.
+
+        Raises:
+            ValueError: an unknown name (nothing changed).
+        """
+        with self._lock:
+            self._rebuild(self._choice.set_controller(name, self._sc))
+
+    def gains(self, name: str | None = None) -> Gains:
+        """The gains in use for a controller (default: the primary one)."""
+        with self._lock:
+            return self._choice.book[name or self._choice.controller]
+
+    def default_gains(self, name: str | None = None) -> Gains:
+        return CONTROLLERS[check_controller(name or self._choice.controller)].gains_type()
+
+    def set_gains(self, gains: Gains, name: str | None = None) -> None:
+        """Replace a controller's gains whole; every scenario running it takes them at its
+        next control step (its internal state is kept)."""
+        with self._lock:
+            self._choice.set_gains(gains, name or self._choice.controller, self._sc)
+
+    def reset_gains(self, name: str | None = None) -> Gains:
+        """Back to the controller's default gains; returns them."""
+        g = self.default_gains(name)
+        self.set_gains(g, name)
+        return g
+
+    def set_compare(self, on: bool) -> None:
+        """Compare mode: the picked controllers (``compare_controllers``, plus the primary
+        one) side by side on the same reference and disturbance, restarted together at
+        t = 0. Off: the primary scenario goes on alone."""
+        with self._lock:
+            self._rebuild(self._choice.set_compare(on, self._sc))
+
+    def set_compare_controllers(self, names: Sequence[str]) -> None:
+        """Pick the controllers compare mode runs (the primary one always runs too); in
+        compare mode the comparison restarts at t = 0 with them.
+
+        Raises:
+            ValueError: an unknown controller id (nothing changed).
+        """
+        with self._lock:
+            self._rebuild(self._choice.set_compare_set(names))
+
+    # ------------------------------------------------------------------ mechanism
+    def set_params(self, params: MechanismParams) -> None:
+        """Run on another mechanism (W, L, e, r, s, strokes): the plant and every
+        controller's nominal model take it, the run restarts at t = 0 with the same
+        reference name, controllers, gains and settings.
+
+        Raises:
+            WorkspaceError: the reference is not reachable on it (nothing changed).
+            TypeError: not a MechanismParams.
+        """
+        if not isinstance(params, MechanismParams):
+            raise TypeError(f"expected MechanismParams, got {type(params).__name__}")
+        with self._lock:  # built whole first: a refusal changes nothing
+            sc = self._sc.on(params)
+            self.params, self._sc = params, sc
+            self._run.attach(sc)
+
+    # ------------------------------------------------------------------ trajectory, plant
     def set_trajectory(self, name: str) -> None:
         """Select a trajectory by id. The experiments and pick-and-place restart the run at
         t = 0; 'hold' holds the current reference pose and 'target' starts holding it too
@@ -195,10 +253,7 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
             ValueError: unknown id.
         """
         with self._lock:
-            traj, restart = self._ref.select(name, self._primary.sim.t)
-            self._sc.set_trajectory(traj, restart_time=restart)
-            self._ref.set(traj, name)
-            if restart:
+            if self._sc.follow(name):
                 self._run.reset()
             else:
                 self._run.finished = False
@@ -209,18 +264,10 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
 
         Raises:
             WorkspaceError: the target or the straight move to it is unreachable; the old
-                reference is kept.
+                reference is kept. ValueError: not 4 finite numbers.
         """
-        target = np.asarray(target, dtype=float).reshape(4)
-        if not np.all(np.isfinite(target)):
-            raise ValueError(f"target: expected 4 finite numbers, got {target!r}")
-        # the target itself first: cheap, and a far one would make a very long move
-        check_trajectory(self.params, Hold(tuple(target.tolist())))  # type: ignore[arg-type]
         with self._lock:
-            traj = self._ref.move(target, self._primary.sim.t)
-            self._sc.set_trajectory(traj)
-            self._ref.set(traj, "target")
-            self._ref.target = target.copy()
+            traj = self._sc.move_to(target)
             self._run.finished = False
             return traj
 
@@ -228,56 +275,31 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         """(N, 3) points of the desired tool path to draw: the whole finite reference, one
         loop of a looping one, the move of a held one (a single point for a hold)."""
         with self._lock:
-            return self._ref.path(self._primary.sim.t, n)
-
-    @property
-    def trajectory_name(self) -> str:
-        return self._ref.name
+            return self._sc.following.path(self._sc.primary.sim.t, n)
 
     @property
     def trajectory(self) -> Trajectory:
-        return self._ref.traj
-
-    # ------------------------------------------------------------------ plant, disturbance
-    @property
-    def plant(self) -> PlantConfig:
-        return self._plant
+        return self._sc.following.traj
 
     def set_plant(self, plant: PlantConfig) -> None:
         """Replace the true plant (payload, mass mismatch, noise) of every scenario."""
-        if not isinstance(plant, PlantConfig):
-            raise TypeError(f"expected PlantConfig, got {type(plant).__name__}")
         with self._lock:
             self._sc.set_plant(plant)
-            self._plant = plant
-
-    @property
-    def disturbance(self) -> DisturbanceConfig:
-        return self._disturbance
 
     def set_disturbance(self, config: DisturbanceConfig) -> None:
         """Replace the disturbance of every scenario (the same for all)."""
-        if not isinstance(config, DisturbanceConfig):
-            raise TypeError(f"expected DisturbanceConfig, got {type(config).__name__}")
         with self._lock:
             self._sc.set_disturbance(config)
-            self._disturbance = config
 
     def impulse(self, impulse: Array, width: float = 0.02) -> None:
         """A rectangular force pulse carrying ``impulse`` (4,) (N s, N m s) now, on every
-        scenario (all or none).
-
-        Raises:
-            ValueError: not 4 finite numbers, or ``width`` outside 1 ms to 1 s.
-        """
+        scenario (all or none). ValueError: not 4 finite numbers, or ``width`` outside
+        1 ms to 1 s."""
         imp, w = checked_impulse(impulse, width)
         with self._lock:
             self._sc.impulse(imp, w)
 
     # ------------------------------------------------------------------ stepping
-    def _runnable(self) -> bool:
-        return self._run.runnable()
-
     def _advance_chunk(self, n: int) -> int:
         """The pacing thread's steps: under the lock, none once paused."""
         with self._lock:
@@ -286,15 +308,6 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
     def _thread_failed(self, exc: Exception) -> None:
         with self._lock:
             self._run.failed(f"simulation thread error: {exc!r}")
-
-    @property
-    def loop(self) -> bool:
-        """Restart a finished finite trajectory instead of pausing at its end."""
-        return self._run.loop
-
-    @loop.setter
-    def loop(self, on: bool) -> None:
-        self._run.loop = bool(on)
 
     # ------------------------------------------------------------------ reads
     def pop_events(self) -> list[tuple[str, str]]:
@@ -305,25 +318,20 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
     def snapshot(self) -> Snapshot:
         """A consistent copy of what the GUI shows (cheap: call it per frame)."""
         with self._lock:
-            scs = self._sc.states(self._ref.traj)
-            run = self._run
+            run, choice, sc = self._run, self._choice, self._sc
             flags = RunFlags(run.playing, run.finished, run.fault, self._speed,
                              self._pacer.achieved)
-            settings = dict(controller=self._controller, preset=self.preset,
-                            trajectory=self._ref.name, compare=self._compare,
-                            run_id=run.run_id, traj_id=self._ref.id, steps=self._sc.steps(),
-                            loop=self.loop, plant=self._plant, disturbance=self._disturbance,
-                            gains=self._book[self._controller])
-        return make_snapshot(self.params, scs, flags, **settings)
+            return make_snapshot(
+                self.params, sc.states(), flags, controller=choice.controller,
+                preset=choice.preset, presets=dict(choice.book.presets), menu=choice.menu(),
+                trajectory=sc.following.name, trajectory_info=sc.following.info,
+                compare=choice.compare,
+                compare_controllers=choice.compare_set, run_id=run.run_id,
+                traj_id=sc.following.id, steps=sc.steps(), loop=run.loop, plant=sc.plant,
+                disturbance=sc.disturbance, gains=choice.book[choice.controller])
 
     def plot_data(self, seconds: float = 5.0, points: int = 500) -> dict[str, Any]:
-        """The last ``seconds`` of history, decimated to about ``points`` samples.
-
-        Returns:
-            dict with 't' (n,) and per scenario name a dict of (n, 4) arrays
-            'error', 'tau', 'F_d', 'dhat', 'switching' (SI units), plus 'order' (names,
-            primary first).
-        """
+        """See ``Scenarios.plot_data``: the last ``seconds``, about ``points`` samples."""
         with self._lock:
             return self._sc.plot_data(seconds, points)
 
@@ -332,19 +340,17 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         with self._lock:
             return self._sc.results()
 
-    def scenario_names(self) -> list[str]:
-        with self._lock:
-            return self._sc.names()
-
     def settings(self) -> dict[str, Any]:
         """Everything needed to reproduce what is running, JSON-ready."""
         with self._lock:
+            target = self._sc.following.target
             return {
-                "app": {"speed": self._speed, "loop": self.loop, "compare": self._compare,
-                        "trajectory": self._ref.name, "controller": self._controller,
-                        "preset": self.preset, "time": self._time(),
-                        "target": None if self._ref.target is None else self._ref.target.tolist()},
-                "gains": self._book.to_dict(),
+                "app": {"speed": self._speed, "loop": self._run.loop,
+                        "compare": self._choice.compare,
+                        "trajectory": self._sc.following.name, "controller": self.controller,
+                        "preset": self._choice.preset, "time": self._sc.time(),
+                        "target": None if target is None else target.tolist()},
+                "gains": self._choice.book.to_dict(),
                 "scenarios": [sc.sim.settings() for sc in self._sc.items],
                 "figures": {sc.name: sc.metrics.figures() for sc in self._sc.items},
             }
@@ -360,11 +366,6 @@ class SimulationRunner(ControllerCommands, GeometryCommands):
         with self._lock:
             return self._sc.recorded_poses(t)
 
-    def call_locked(self, fn: Callable[[], Any]) -> Any:
-        """Run ``fn`` under the runner's lock (between two control steps); for tests."""
-        with self._lock:
-            return fn()
 
-
-__all__ = ["COMPARE_CONTROLLERS", "TRAJECTORIES", "ScenarioState", "SimulationRunner",
-           "Snapshot", "WorkspaceError", "replace_gain"]
+__all__ = ["COMPARE_CONTROLLERS", "ScenarioState", "SimulationRunner", "Snapshot",
+           "WorkspaceError", "replace_gain"]

@@ -107,7 +107,7 @@ class AppPanel:
         with self._scene_lock:
             for v in (self.view, self.desired, *self.ghosts.values()):
                 v.remove()
-            self.params = self.ctx.params = self.runner.params
+            self.params = self.ctx.params = self.runner.snapshot().params
             self._build_scene()
             self._trace_of = ""
         self.ctx.redraw()

@@ -56,10 +56,10 @@ class ControllerTab(Component):
         self._gain_specs: dict[GainKey, SliderSpec] = {}
 
     def build(self) -> None:
-        gui = self.ctx.server.gui
+        gui, snap = self.ctx.server.gui, self.runner.snapshot()
         self.controller = gui.add_dropdown(
-            "Controller", self._options(),
-            initial_value=controller_label(self.runner.preset, self.runner.presets),
+            "Controller", self._options(snap),
+            initial_value=controller_label(snap.preset, snap.presets),
             hint="A controller (its gains in use) or a named gain preset: its family with "
                  "the preset's gains (the names of run --controller).")
         self.controller.on_update(self.callback(self._on_controller))
@@ -69,19 +69,18 @@ class ControllerTab(Component):
             "<small>Gains apply at the next control step, the run goes on. Type a gain in "
             "its units (taken when you pause typing) or drag its slider ('log10' sliders move "
             "the exponent; ticks show the gain).</small>")
-        self._build_gains(enter=False)
+        self._build_gains(snap, enter=False)
 
-    def _options(self) -> tuple[str, ...]:
+    def _options(self, snap: Snapshot) -> tuple[str, ...]:
         """The menu: each controller followed by its presets (a label per name)."""
-        presets = self.runner.presets
-        self._ctrl_by_label = {controller_label(n, presets): n for n in self.runner.preset_names()}
+        self._ctrl_by_label = {controller_label(n, snap.presets): n for n in snap.menu}
         return tuple(self._ctrl_by_label)
 
-    def _show_choice(self, name: str) -> None:
-        """The menu shows ``name`` (quietly; a preset registered since is added)."""
-        label = controller_label(name, self.runner.presets)
+    def _show_choice(self, snap: Snapshot) -> None:
+        """The menu shows what runs (quietly; a preset registered since is added)."""
+        label = controller_label(snap.preset, snap.presets)
         if label not in self._ctrl_by_label:
-            self.controller.options = self._options()
+            self.controller.options = self._options(snap)
         if self.controller.value != label:
             self.ctx.set_quiet(self.controller, label)
 
@@ -91,29 +90,31 @@ class ControllerTab(Component):
             raise ValueError(f"unknown controller {self.controller.value!r}")
         with self._gain_lock:  # no gain change lands between the switch and the new sliders
             self.runner.set_controller(name)
-            if self.runner.controller != self._gain_name:
-                self._build_gains()
+            snap = self.runner.snapshot()
+            if snap.controller != self._gain_name:
+                self._build_gains(snap)
             else:  # a preset of the shown family: its sliders follow
-                self.show_gains(self.runner.gains())
+                self.show_gains(snap.gains)
             # the menu shows what runs now: the render thread's follow may have put the
             # old choice back while this callback waited for the lock
-            self._show_choice(self.runner.preset)
+            self._show_choice(snap)
         self.ctx.redraw()
 
     def _on_reset_gains(self, event: Any) -> None:
         with self._gain_lock:
             self.show_gains(self.runner.reset_gains())
-            self._show_choice(self.runner.preset)
+            self._show_choice(self.runner.snapshot())
 
     def _on_gain(self, name: str, fname: str, axis: int | None, event: Any) -> None:
         with self._gain_lock:  # read-modify-write of one whole gain set
-            if name != self._gain_name or name != self.runner.controller:
+            snap = self.runner.snapshot()
+            if name != self._gain_name or name != snap.controller:
                 # another client switched the controller meanwhile: these sliders are gone
                 raise ValueError(f"the {name} gain sliders are no longer shown (the "
-                                 f"controller is now {self.runner.controller}); nothing changed")
+                                 f"controller is now {snap.controller}); nothing changed")
             h = self.gain_inputs[(fname, axis)]
             spec = self._gain_specs[(fname, axis)]
-            old = self.runner.gains(name)
+            old = snap.gains
             label = f"{fname}{'' if axis is None else '_' + AXES[axis]}"
             # a refusal changes nothing here: the callback wrapper puts the control back
             if spec.kind == "bool":
@@ -125,25 +126,26 @@ class ControllerTab(Component):
             new = replace_gain(old, fname, axis, value)
             self.runner.set_gains(new, name)
             self.show_gains(new)  # the other widget of this gain follows
-            self._show_choice(self.runner.preset)  # a preset's gains changed: its family
+            self._show_choice(self.runner.snapshot())  # a preset's gains changed: its family
 
     # ------------------------------------------------------------------ gain sliders
-    def _build_gains(self, enter: bool = True) -> None:
-        """(Re)build the gain folder for the runner's controller (inside the tab)."""
+    def _build_gains(self, snap: Snapshot | None = None, enter: bool = True) -> None:
+        """(Re)build the gain folder for the primary controller (inside the tab) of
+        ``snap`` (default: a fresh snapshot)."""
         with self.ctx.gui_lock, self._gain_lock:
+            snap = snap or self.runner.snapshot()
             if self._gain_folder is not None:
                 self._gain_folder.remove()
             if enter:
                 with self.tab:
-                    self._add_gain_folder()
+                    self._add_gain_folder(snap)
             else:
-                self._add_gain_folder()
+                self._add_gain_folder(snap)
 
-    def _add_gain_folder(self) -> None:
+    def _add_gain_folder(self, snap: Snapshot) -> None:
         gui = self.ctx.server.gui
-        name = self.runner.controller
+        name, gains = snap.controller, snap.gains
         cls = CONTROLLERS[name].gains_type
-        gains = self.runner.gains(name)
         docs = field_docs(cls)
         defaults = cls()
         self.gain_inputs, self.gain_numbers, self._gain_specs = {}, {}, {}
@@ -218,7 +220,7 @@ class ControllerTab(Component):
 
     # ------------------------------------------------------------------ state
     def sync(self, snap: Snapshot) -> None:
-        self.put(self.controller, controller_label(snap.preset, self.runner.presets))
+        self.put(self.controller, controller_label(snap.preset, snap.presets))
         with self._gain_lock:
             if (self.gain_inputs and self._gain_name == snap.controller
                     and self.restoring([*self.gain_inputs.values(),
@@ -227,15 +229,15 @@ class ControllerTab(Component):
 
     def follow(self, snap: Snapshot) -> None:
         """Another component or thread switched the controller (compare mode) or set its
-        gains (a study applying its best): show them. Read fresh under the gain lock, so
-        a stale snapshot never puts back older gains."""
+        gains (a study applying its best): show them. From a fresh snapshot taken under
+        the gain lock, so a stale one never puts back older gains."""
         with self._gain_lock:
-            name = self.runner.controller
-            self._show_choice(self.runner.preset)
-            if name != self._gain_name:
-                self._build_gains()
-            elif self.runner.gains(name) is not self._shown_gains:
-                self.show_gains(self.runner.gains(name))
+            snap = self.runner.snapshot()
+            self._show_choice(snap)
+            if snap.controller != self._gain_name:
+                self._build_gains(snap)
+            elif snap.gains is not self._shown_gains:
+                self.show_gains(snap.gains)
 
 
 __all__ = ["ControllerTab", "SliderSpec", "controller_label", "field_docs", "slider_spec"]

@@ -171,7 +171,8 @@ class ExportTab(Component):
         try:
             self.export_button.disabled = True
             r = self.runner
-            results, names, settings = r.results(), r.scenario_names(), r.settings()
+            results, settings = r.results(), r.settings()
+            names = [res.settings["controller"] for res in results]
             view_png, self.missing = self._view_png(client)
             stamp = time.strftime("run-%Y%m%d-%H%M%S")
             label = safe_name(label, "") if label else ""

@@ -36,7 +36,7 @@ class GeometryTab(Component):
     icon = viser.Icon.RULER_MEASURE
 
     def build(self) -> None:
-        gui, p = self.ctx.server.gui, self.runner.params
+        gui, p = self.ctx.server.gui, self.runner.snapshot().params
         gui.add_markdown("<small>The plant and the controllers' model both take the new "
                          "mechanism; the run restarts at t = 0. A geometry whose home pose "
                          "is outside its workspace is refused.</small>")
@@ -52,7 +52,7 @@ class GeometryTab(Component):
         self.info = gui.add_markdown("")
 
     def _on_field(self, event: Any) -> None:
-        p = self.runner.params
+        p = self.runner.snapshot().params
         values = {n: self.read_if(event, h, FIELDS[n], getattr(p, n))
                   for n, h in self.inputs.items()}
         self._apply(dataclasses.replace(p, **values))
@@ -60,12 +60,12 @@ class GeometryTab(Component):
     def _on_reset(self, event: Any) -> None:
         spec = MechanismParams()
         values = {n: getattr(spec, n) for n in FIELDS}
-        self._apply(dataclasses.replace(self.runner.params, **values))
+        self._apply(dataclasses.replace(self.runner.snapshot().params, **values))
         self.restore()
 
     def _apply(self, params: MechanismParams) -> None:
         """Run on ``params`` (already checked by MechanismParams); ValueError otherwise."""
-        if params == self.runner.params:
+        if params == self.runner.snapshot().params:
             return
         self.runner.set_params(params)
         self.ctx.rebuild_scene()
@@ -74,7 +74,7 @@ class GeometryTab(Component):
                 *(getattr(params, n) * 1e3 for n in FIELDS))
 
     def sync(self, snap: Snapshot) -> None:
-        p = self.runner.params
+        p = snap.params
         for n, h in self.inputs.items():
             self.put(h, FIELDS[n].to_gui(getattr(p, n)))
 

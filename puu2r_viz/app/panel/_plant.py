@@ -51,9 +51,9 @@ class PlantTab(Component):
     icon = viser.Icon.WEIGHT
 
     def build(self) -> None:
-        gui, r = self.ctx.server.gui, self.runner
+        gui, snap = self.ctx.server.gui, self.runner.snapshot()
         with gui.add_folder("Plant (true, unknown to the controllers)"):
-            p = r.plant
+            p = snap.plant
             self.payload = PAYLOAD.add(gui, p.payload)
             self.mismatch = MISMATCH.add(gui, p.mass_mismatch)
             self.noise_pos = NOISE_POS.add(gui, p.noise_pos[0])
@@ -74,7 +74,7 @@ class PlantTab(Component):
             for h in self.hardware:
                 h.on_update(self.callback(self._on_hardware))
         with gui.add_folder("Disturbance F_d (sinusoids)"):
-            d = r.disturbance
+            d = snap.disturbance
             self.dist_buttons = gui.add_button_group("Preset", PRESETS)
             self.dist_buttons.on_click(self.callback(self._on_dist_preset))
             self.amp = [f.add(gui, d.amplitude[k]) for k, f in enumerate(AMPLITUDE)]
@@ -88,7 +88,7 @@ class PlantTab(Component):
             self.impulse_size.on_update(self.callback(self._on_impulse_size))
 
     def _on_plant(self, event: Any) -> None:
-        p = self.runner.plant
+        p = self.runner.snapshot().plant
         npos = self.read_if(event, self.noise_pos, NOISE_POS, p.noise_pos[0])
         nvel = self.read_if(event, self.noise_vel, NOISE_VEL, p.noise_vel[0])
         plant = dataclasses.replace(
@@ -114,12 +114,12 @@ class PlantTab(Component):
         name = self.preset.value
         if name == "custom":
             return
-        plant = self.runner.plant.with_preset(name)
+        plant = self.runner.snapshot().plant.with_preset(name)
         self.runner.set_plant(plant)
         self._show_hardware(plant, self.ctx.set_quiet)
 
     def _on_hardware(self, event: Any) -> None:
-        p = self.runner.plant
+        p = self.runner.snapshot().plant
         values = {}
         for h, f in zip(self.hardware, HARDWARE, strict=True):
             v = self.read_if(event, h, f, self._si(p, f))
@@ -138,7 +138,7 @@ class PlantTab(Component):
             put(h, f.to_gui(self._si(p, f)))
 
     def _on_disturbance(self, event: Any) -> None:
-        d = self.runner.disturbance
+        d = self.runner.snapshot().disturbance
         d = dataclasses.replace(
             d, amplitude=tuple(self.read_if(event, h, f, v) for h, f, v in
                                zip(self.amp, AMPLITUDE, d.amplitude, strict=True)),

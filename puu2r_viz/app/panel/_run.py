@@ -11,7 +11,8 @@ import viser.transforms as vtf
 
 from ...colors import controller_color, hex_color
 from ...control import CONTROLLERS
-from .._state import TRAJECTORIES, Snapshot
+from .._following import TARGET, trajectory_label, trajectory_menu
+from .._state import Snapshot
 from ._base import AXES, Component, Field, PanelContext, swatch
 from ._plot import AXIS_STROKES, LivePlot, PlotData
 
@@ -61,38 +62,37 @@ class RunTab(Component):
         self._last_figures = ""
 
     def build(self) -> None:
-        gui, r = self.ctx.server.gui, self.runner
+        gui, snap = self.ctx.server.gui, self.runner.snapshot()
         with gui.add_folder("Run"):
             self.run_buttons = gui.add_button_group("Run", RUN_COMMANDS)
             self.run_buttons.on_click(self.callback(self._on_run_button))
-            self.speed = SPEED.add(gui, r.speed)
+            self.speed = SPEED.add(gui, snap.speed)
             self.speed.on_update(self.callback(self._on_speed))
             self.loop = gui.add_checkbox(
-                "Loop finite runs", r.loop,
+                "Loop finite runs", snap.loop,
                 hint="Off: a finite run stops at its end and says so (FINISHED); press "
                      "Play to run it again. On: it restarts at t = 0.")
             self.loop.on_update(self.callback(self._on_loop))
             self.compare = gui.add_checkbox(
-                "Compare mode", r.compare,
+                "Compare mode", snap.compare,
                 hint="The controllers ticked below side by side with the selected one, on "
                      "the same reference and disturbance (restarts the run); the others "
                      "are drawn as ghosts, each in its colour.")
             self.compare.on_update(self.callback(self._on_compare))
         with gui.add_folder("Compare with", expand_by_default=False):
-            self.compare_with = {n: gui.add_checkbox(c.label, n in r.compare_controllers)
+            self.compare_with = {n: gui.add_checkbox(c.label, n in snap.compare_controllers)
                                  for n, c in CONTROLLERS.items()}
             for h in self.compare_with.values():
                 h.on_update(self.callback(self._on_compare_with))
         with gui.add_folder("Trajectory"):
-            self.trajectory = gui.add_dropdown("Reference", tuple(TRAJECTORIES.values()),
-                                               initial_value=TRAJECTORIES[r.trajectory_name])
+            self.trajectory = gui.add_dropdown("Reference", tuple(trajectory_menu()),
+                                               initial_value=trajectory_label(snap.trajectory))
             self.trajectory.on_update(self.callback(self._on_trajectory))
             self.target_hint = gui.add_markdown(
                 "Drag the gizmo (arrows: move, ring: turn about Z); on release the "
                 "platform moves there on a smooth path. Unreachable targets are refused.",
-                visible=r.trajectory_name == "target")
+                visible=snap.trajectory == TARGET)
             self.traj_info = gui.add_markdown("")
-            self._info_of: object = None
         with gui.add_folder("Figures"):
             self.figures = gui.add_markdown("")
         self.err_plot = LivePlot(gui, "Tracking error (mm, alpha mrad)",
@@ -123,7 +123,7 @@ class RunTab(Component):
         self.runner.set_speed(self.read(self.speed, SPEED))
 
     def _on_loop(self, event: Any) -> None:
-        self.runner.loop = bool(self.loop.value)
+        self.runner.set_loop(bool(self.loop.value))
 
     def _on_compare(self, event: Any) -> None:
         self.runner.set_compare(self.compare.value)
@@ -136,24 +136,24 @@ class RunTab(Component):
 
     # ------------------------------------------------------------------ trajectory, target
     def _on_trajectory(self, event: Any) -> None:
-        name = next((k for k, v in TRAJECTORIES.items() if v == self.trajectory.value), None)
+        name = trajectory_menu().get(self.trajectory.value)
         if name is None:
             raise ValueError(f"unknown trajectory {self.trajectory.value!r}")
         try:
             self.runner.set_trajectory(name)
         except Exception:
-            self.ctx.set_quiet(self.trajectory, TRAJECTORIES[self.runner.trajectory_name])
+            self.ctx.set_quiet(self.trajectory, trajectory_label(self.runner.snapshot().trajectory))
             raise
-        is_target = name == "target"
+        is_target = name == TARGET
         self.target_hint.visible = is_target
         if is_target:
-            self._accepted_target = self.runner.current_reference()
+            self._accepted_target = self.runner.snapshot().scenarios[0].ref.copy()
             self._place_gizmo(self._accepted_target)
         self.gizmo.visible = is_target
         self.ctx.redraw()
 
     def _build_gizmo(self) -> None:
-        pose = self.runner.current_reference()
+        pose = self.runner.snapshot().scenarios[0].ref.copy()
         self.gizmo = self.ctx.server.scene.add_transform_controls(
             "/target", scale=0.3, position=tuple(pose[:3]), wxyz=tuple(vtf.SO3.from_z_radians(
                 pose[3]).wxyz), depth_test=False, visible=False, line_width=4.0,
@@ -176,9 +176,9 @@ class RunTab(Component):
             raise
         self._accepted_target = target
         self._place_gizmo(target)  # drop any tilt: the platform only turns about Z
-        if self.trajectory.value != TRAJECTORIES["target"]:
-            self.ctx.set_quiet(self.trajectory, TRAJECTORIES["target"])
-        if not self.runner.playing:
+        if self.trajectory.value != trajectory_label(TARGET):
+            self.ctx.set_quiet(self.trajectory, trajectory_label(TARGET))
+        if self.runner.snapshot().state != "running":
             self.runner.play()
 
     def _place_gizmo(self, pose: np.ndarray) -> None:
@@ -191,10 +191,9 @@ class RunTab(Component):
         self.put(self.speed, SPEED.to_gui(snap.speed))
         self.put(self.loop, snap.loop)
         self.put(self.compare, snap.compare)
-        picked = self.runner.compare_controllers
         for n, h in self.compare_with.items():
-            self.put(h, n in picked)
-        self.put(self.trajectory, TRAJECTORIES[snap.trajectory])
+            self.put(h, n in snap.compare_controllers)
+        self.put(self.trajectory, trajectory_label(snap.trajectory))
 
     def plot(self, snap: Snapshot, data: PlotData) -> None:
         t, order = data["t"], tuple(data["order"])
@@ -229,10 +228,8 @@ class RunTab(Component):
         self.cmp_plot, self._cmp_names = plot, order
 
     def refresh(self, snap: Snapshot) -> None:
-        traj = self.runner.trajectory
-        if traj is not self._info_of:  # e.g. the planned cycle time of the cycle
-            self._info_of = traj
-            self.traj_info.content = traj.info()
+        if self.traj_info.content != snap.trajectory_info:  # e.g. the cycle's planned time
+            self.traj_info.content = snap.trajectory_info
         text = figures_md(snap)
         if text != self._last_figures:
             self.figures.content = text

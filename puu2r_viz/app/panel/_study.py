@@ -91,15 +91,16 @@ def on_screen_costs(runner: Any, name: str, gains: list[Any]) -> tuple[str, list
     """(what was run, Jc after 1 s of each gain set) on the run on screen: its mechanism,
     plant, disturbance, timing and named reference (up to ``ON_SCREEN_SECONDS``), the same
     seeds for each. ValueError/KeyError for a reference that is not a named one."""
-    p = runner.params
-    traj = named_trajectory(runner.trajectory_name, p)
+    snap = runner.snapshot()
+    p = snap.params
+    traj = named_trajectory(snap.trajectory, p)
     T = min(traj.duration, ON_SCREEN_SECONDS)
     costs = []
     for g in gains:
-        sim = Simulator(p, make_controller(name, p, g), traj, runner.plant, runner.disturbance,
+        sim = Simulator(p, make_controller(name, p, g), traj, snap.plant, snap.disturbance,
                         runner.sim_config)
         costs.append(result_metrics(sim.run(T)).cost_after_1s)
-    return f"{runner.trajectory_name}, {T:g} s", costs
+    return f"{snap.trajectory}, {T:g} s", costs
 
 
 def on_screen_text(runner: Any, res: Any, current: Any) -> str:
@@ -191,7 +192,7 @@ class StudyTab(Component):
 
     # ------------------------------------------------------------------ widgets
     def build(self) -> None:
-        gui, name = self.ctx.server.gui, self.runner.controller
+        gui, name = self.ctx.server.gui, self.runner.snapshot().controller
         gui.add_markdown(INTRO)
         self.status = gui.add_markdown("No study yet.")
         self.progress = gui.add_progress_bar(0.0, color=controller_color(name))
@@ -254,14 +255,14 @@ class StudyTab(Component):
         if budget != int(budget):
             raise ValueError(f"budget: a whole number of evaluations, got {budget:g}")
         scale = self.read(self.run_length, RUN_LENGTH)
-        name = self.runner.controller
-        centre = self.runner.gains(name)
+        snap = self.runner.snapshot()
+        name, centre = snap.controller, snap.gains
         search_space(name, centre)  # refused here (a message) if it cannot be tuned
         with self._lock:
             cold = self.background.worker_pid is None
             self.background.submit(
                 TuneStudy.name, preset=name, budget=int(budget), centre=centre, seed=self.seed,
-                mechanism=self.runner.params, sim=self.runner.sim_config,
+                mechanism=snap.params, sim=self.runner.sim_config,
                 duration_scale=float(scale), popsize=self.popsize)
             self._study = {"kind": TuneStudy.name, "controller": name, "budget": int(budget),
                            "scale": float(scale), "t0": time.monotonic(), "done": 0.0,
@@ -281,8 +282,8 @@ class StudyTab(Component):
         pmax = self.read(self.map_payload, MAP_PAYLOAD)
         amax = self.read(self.map_amplitude, MAP_AMPLITUDE)
         duration = self.read(self.map_duration, MAP_DURATION)
-        name = self.runner.controller
-        gains = self.runner.gains(name)
+        snap = self.runner.snapshot()
+        name, gains = snap.controller, snap.gains
         payloads, amps = np.linspace(0.0, pmax, int(n)), np.linspace(0.0, amax, int(n))
         with self._lock:
             cold = self.background.worker_pid is None
@@ -290,7 +291,7 @@ class StudyTab(Component):
                 MapStudy.name, controllers=[(name, gains)],
                 x=MapAxis("disturbance_scale", tuple(amps)), y=MapAxis("payload", tuple(payloads)),
                 experiment=MAP_EXPERIMENT.trajectory, duration=float(duration),
-                mechanism=self.runner.params, sim=self.runner.sim_config)
+                mechanism=snap.params, sim=self.runner.sim_config)
             self._study = {"kind": MapStudy.name, "controller": name, "t0": time.monotonic(),
                            "grid": f"{int(n)} x {int(n)}", "duration": float(duration)}
             self._start_widgets(name, f"Map of {md_text(_label(name))}", cold)
@@ -316,7 +317,7 @@ class StudyTab(Component):
         if res.best is None:
             raise ValueError("no feasible trial: nothing better than the starting gains")
         self.runner.set_gains(res.best_gains, res.controller)
-        where = ("" if res.controller == self.runner.controller else
+        where = ("" if res.controller == self.runner.snapshot().controller else
                  f" (used when {_label(res.controller)} is selected)")
         self.ctx.notify(event, "Gains applied",
                         f"{_label(res.controller)}: trial {res.best.number}, objective "
@@ -331,9 +332,9 @@ class StudyTab(Component):
             res, scale = self.result, self._result_note
         if res is None:
             raise ValueError("no tuning result yet")
-        r = self.runner
-        base = Config(mechanism=r.params, plant=r.plant, disturbance=r.disturbance,
-                      sim=r.sim_config)
+        snap = self.runner.snapshot()
+        base = Config(mechanism=snap.params, plant=snap.plant, disturbance=snap.disturbance,
+                      sim=self.runner.sim_config)
         return res.best_toml(base, how=f"the app's Study tab, {scale}")
 
     def _on_save(self, event: Any) -> None:

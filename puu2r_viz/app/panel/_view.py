@@ -285,7 +285,8 @@ class ViewTab(Component):
                 self._stop.wait(2.0)
 
     def _update_cloud(self, seen: Any) -> Any:
-        params, X = self.runner.params, np.asarray(self.runner.snapshot().scenarios[0].X)
+        snap = self.runner.snapshot()
+        params, X = snap.params, np.asarray(snap.scenarios[0].X)
         by = self.colour_by.value
         key = (id(params), tuple(np.round(X[:3] / 0.005)), round(float(X[3]), 2), by)
         if key == seen:

@@ -1,0 +1,117 @@
+"""The trajectory every scenario of the app follows: which one (an id of
+``sim.TRAJECTORIES`` or the app's dragged ``TARGET``), the dragged target, and how each
+selection or drag becomes a checked ``Trajectory``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import MechanismParams
+from ..sim import (
+    TRAJECTORIES,
+    Hold,
+    Trajectory,
+    Waypoints,
+    check_trajectory,
+    named_trajectory,
+    point_to_point,
+)
+
+Array = NDArray[np.float64]
+
+TARGET = "target"
+"""The app's own trajectory id: hold a target dragged in the 3-D view (a move to it)."""
+TARGET_LABEL = "Drag a target"
+
+
+def trajectory_label(name: str) -> str:
+    """The menu label of a trajectory id (``sim.TRAJECTORIES``' label, or the target's)."""
+    return TARGET_LABEL if name == TARGET else TRAJECTORIES[name].label
+
+
+def trajectory_menu() -> dict[str, str]:
+    """Label -> id of every trajectory the app offers: the sim registry's at the time of
+    the call, then the dragged target."""
+    return {trajectory_label(n): n for n in [*TRAJECTORIES, TARGET]}
+
+
+def _hold(pose: Array) -> Trajectory:
+    return Hold(tuple(float(v) for v in pose))  # type: ignore[arg-type]
+
+
+def _trajectory(name: str, params: MechanismParams) -> Trajectory:
+    """The named trajectory on ``params`` (the target holds home); ValueError if unknown."""
+    return _hold(params.home_pose) if name == TARGET else named_trajectory(name, params)
+
+
+class ActiveTrajectory:
+    """The trajectory every scenario follows (not thread-safe: the runner holds its lock).
+
+    Attributes:
+        traj: the trajectory. name: its id (``sim.TRAJECTORIES`` or ``TARGET``).
+            target: the last dragged target (4,) (m, rad) or None. id: changes with every
+            new trajectory. info: its ``info()``, the line the app shows under its menu.
+    """
+
+    def __init__(self, params: MechanismParams, name: str):
+        self.params = params
+        self.name = name
+        self.target: Array | None = None
+        self.id = 0
+        self.traj = _trajectory(name, params)
+        self.info = self.traj.info()
+
+    def on(self, params: MechanismParams) -> ActiveTrajectory:
+        """The same trajectory (name, target) on another mechanism, as a new object with a
+        new id (ValueError if its name is no longer known)."""
+        other = ActiveTrajectory(params, self.name)
+        other.target, other.id = self.target, self.id + 1
+        return other
+
+    def set(self, traj: Trajectory, name: str) -> None:
+        self.traj, self.name, self.info = traj, name, traj.info()
+        self.id += 1
+
+    def pose(self, t: float) -> Array:
+        """X_d (4,) at time t (s)."""
+        return self.traj.sample(t)[0]
+
+    def select(self, name: str, t: float) -> tuple[Trajectory, bool]:
+        """The checked trajectory of id ``name`` selected at time ``t`` and whether the run
+        restarts: 'hold' and 'target' hold the pose at ``t``, the others start at 0."""
+        if name in ("hold", TARGET):
+            traj, restart = _hold(self.pose(t)), False
+        else:
+            traj, restart = named_trajectory(name, self.params), True
+        check_trajectory(self.params, traj)
+        return traj, restart
+
+    def move(self, target: Array, t: float) -> Trajectory:
+        """The checked quintic move from the reference at ``t`` to ``target`` (4,), held."""
+        traj = point_to_point(self.pose(t), target, start_time=t, hold=True)
+        check_trajectory(self.params, traj)
+        return traj
+
+    def settled(self) -> Trajectory | None:
+        """For a reset: a held move restarts as holding its end (None: keep as is)."""
+        if self.name in ("hold", TARGET) and isinstance(self.traj, Waypoints):
+            return _hold(self.traj.poses[-1])
+        return None
+
+    def path(self, t: float, n: int) -> Array:
+        """(N, 3) points of the desired tool path (see ``SimulationRunner.reference_path``)."""
+        traj = self.traj
+        if math.isfinite(traj.duration):
+            t0, t1 = 0.0, traj.duration
+        elif isinstance(traj, Waypoints):
+            t0 = traj.start_time
+            t1 = t0 + sum(traj.durations)
+        else:
+            t0, t1 = t, t
+        return traj.sample_many(np.linspace(t0, t1, n if t1 > t0 else 1))[0][:, :3].copy()
+
+
+__all__ = ["TARGET", "TARGET_LABEL", "ActiveTrajectory", "trajectory_label", "trajectory_menu"]
