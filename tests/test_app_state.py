@@ -392,3 +392,29 @@ def test_presets_by_name_in_and_out_of_compare_mode(paused) -> None:
     assert scenario_names(r) == ["smc"]
     with SimulationRunner(controller="smc_bl", playing=False) as s:
         assert s.snapshot().preset == "smc_bl" and s.gains() == PRESETS["smc_bl"].gains
+
+
+def test_set_params_builds_whole_or_changes_nothing(paused) -> None:
+    """Another mechanism: refused whole when the reference leaves its workspace (stroke_max
+    0.5 m keeps home but not Experiment 1's circle); taken whole otherwise, every simulator
+    on it (their own settings say so), restarted with the same controllers."""
+    paused.set_compare(True)
+    paused.step(20)
+    before = paused.snapshot()
+    bad = dataclasses.replace(paused.params, stroke_max=0.5)
+    with pytest.raises(WorkspaceError):
+        paused.set_params(bad)
+    after = paused.snapshot()
+    assert after.params is before.params and paused.params is before.params
+    assert (after.t, after.steps, after.run_id, after.traj_id) == (
+        before.t, before.steps, before.run_id, before.traj_id)
+    assert [s.name for s in after.scenarios] == [s.name for s in before.scenarios]
+    assert paused.step(5) == 5  # still runs on the old mechanism
+    good = dataclasses.replace(paused.params, stroke_max=0.6)
+    paused.set_params(good)
+    snap = paused.snapshot()
+    assert snap.params is good and snap.t == 0.0 and snap.run_id == before.run_id + 1
+    assert snap.traj_id != before.traj_id and snap.trajectory == before.trajectory
+    assert [s.name for s in snap.scenarios] == [s.name for s in before.scenarios]
+    assert all(s["mechanism"] == good.to_dict() for s in paused.settings()["scenarios"])
+    assert paused.step(5) == 5

@@ -209,7 +209,7 @@ class SimulationRunner:
         return g
 
     def set_compare(self, on: bool) -> None:
-        """Compare mode: the picked controllers (``compare_controllers``, plus the primary
+        """Compare mode: the picked controllers (``set_compare_controllers``, plus the primary
         one) side by side on the same reference and disturbance, restarted together at
         t = 0. Off: the primary scenario goes on alone."""
         with self._lock:

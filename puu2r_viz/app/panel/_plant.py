@@ -38,7 +38,7 @@ per-actuator field takes one value on all four)."""
 ESTIMATORS = ("ideal", "difference", "alpha_beta")
 IMPULSE_DEFAULT = 0.5
 """The impulse slider's initial value (N s)."""
-PRESETS = ("Paper", "Off")
+DISTURBANCE_PRESETS = ("Paper", "Off")
 
 
 class PlantTab(Component):
@@ -75,7 +75,7 @@ class PlantTab(Component):
                 h.on_update(self.callback(self._on_hardware))
         with gui.add_folder("Disturbance F_d (sinusoids)"):
             d = snap.disturbance
-            self.dist_buttons = gui.add_button_group("Preset", PRESETS)
+            self.dist_buttons = gui.add_button_group("Preset", DISTURBANCE_PRESETS)
             self.dist_buttons.on_click(self.callback(self._on_dist_preset))
             self.amp = [f.add(gui, d.amplitude[k]) for k, f in enumerate(AMPLITUDE)]
             self.freq = [f.add(gui, d.frequency[k]) for k, f in enumerate(FREQUENCY)]
@@ -148,7 +148,7 @@ class PlantTab(Component):
 
     def _on_dist_preset(self, event: Any) -> None:
         v = self.dist_buttons.value
-        if v not in PRESETS:
+        if v not in DISTURBANCE_PRESETS:
             raise ValueError(f"unknown disturbance preset {v!r}")
         d = paper_disturbance() if v == "Paper" else DisturbanceConfig()
         self.runner.set_disturbance(d)
