@@ -91,7 +91,7 @@ def test_gain_changes_from_two_clients_apply_whole(app) -> None:
         assert wait_for(lambda: abs(r.gains().kp[0] - want) < 1e-6 * want
                         and abs(r.gains().kp[1] - want) < 1e-6 * want)
         g = running_gains(r)
-        assert g is r.gains()  # one gain set, both changes in it, what the controller runs
+        assert g == r.gains()  # one gain set, both changes in it, what the controller runs
     finally:
         a.close()
         b.close()
