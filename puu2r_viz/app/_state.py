@@ -70,9 +70,9 @@ def checked_impulse(impulse: Array, width: float) -> tuple[Array, float]:
 class SimulationRunner:
     """Simulators plus the thread that runs them in (scaled) real time. It owns its parts
     and calls them under its lock: the run state machine (``RunState``), which controllers
-    run with which gains (``ControllerChoice``), the trajectory (``ActiveTrajectory``), the
-    scenarios (``Scenarios``) and the pacing thread (``Pacer``, named ``puu2r-sim-<id in
-    hex>``).
+    run with which gains (``ControllerChoice``), the scenarios on their trajectory, plant
+    and disturbance (``Scenarios``, ``ActiveTrajectory``) and the pacing thread (``Pacer``,
+    named ``puu2r-sim-<id in hex>``). What the GUI shows is read with ``snapshot()``.
 
     Args:
         params: the nominal mechanism (the controllers' model; the plant adds ``plant``).
