@@ -10,11 +10,13 @@ import math
 
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import scenario_names, wait_for
 
 from puu2r_viz import plots
+from puu2r_viz.app._cycle import planned_cycle
 from puu2r_viz.app._export import plot_files
-from puu2r_viz.app._state import TRAJECTORIES, SimulationRunner
+from puu2r_viz.app._following import trajectory_label
+from puu2r_viz.app._state import SimulationRunner
 from puu2r_viz.app.panel._plots import force_lines, peaks_md
 from puu2r_viz.cycle import CycleSpec, PlanLimits
 from puu2r_viz.model import WorkspaceError
@@ -32,6 +34,14 @@ def paused():
     r.close()
 
 
+def _set_cycle(r: SimulationRunner, spec: CycleSpec, payload: float, limits: PlanLimits):
+    """What the Cycle tab does: plan on the running mechanism and plant, then select it."""
+    snap = r.snapshot()
+    traj = planned_cycle(snap.params, snap.plant, spec, payload, limits)
+    r.set_trajectory(CYCLE, traj)
+    return traj
+
+
 def _run_to_end(r: SimulationRunner) -> None:
     while r.step(500):
         pass
@@ -42,9 +52,9 @@ def test_set_cycle_runs_the_plan_and_the_menu_keeps_it(paused) -> None:
     r = paused
     r.step(50)
     spec = CycleSpec(length=0.2, turn=math.pi / 2, dwell=0.05)
-    traj = r.set_cycle(spec, 0.5, PlanLimits(margin=0.9, smoothing=0.01))
+    traj = _set_cycle(r, spec, 0.5, PlanLimits(margin=0.9, smoothing=0.01))
     snap = r.snapshot()
-    assert r.trajectory_name == CYCLE and r.trajectory is traj and snap.t == 0.0
+    assert r.snapshot().trajectory == CYCLE and r.trajectory is traj and snap.t == 0.0
     plan = snap.cycle
     assert plan is traj.plan and plan.spec == spec and plan.payload == 0.5
     assert plan.limits.margin == 0.9 and plan.limits.smoothing == 0.01
@@ -54,15 +64,21 @@ def test_set_cycle_runs_the_plan_and_the_menu_keeps_it(paused) -> None:
     r.set_trajectory(CYCLE)  # the menu's cycle: the plan made in the app
     assert r.trajectory is traj
     # another mechanism: the plan was for the old one, the menu runs the registered cycle
+    with pytest.raises(ValueError, match="planned trajectory is the cycle"):
+        r.set_trajectory("experiment1", traj)
     r.set_params(dataclasses.replace(r.params, L=0.55))
     r.set_trajectory(CYCLE)
     assert r.trajectory.plan.params is r.params and r.trajectory.plan.spec == CycleSpec()
+    registered = r.trajectory
+    with pytest.raises(ValueError, match="another mechanism"):  # planned before the change
+        r.set_trajectory(CYCLE, traj)
+    assert r.trajectory is registered
 
 
 def test_the_plan_reserves_the_plants_friction(paused) -> None:
     r = paused
     r.set_plant(PlantConfig(viscous=2.0, coulomb=3.0))
-    plan = r.set_cycle(CycleSpec(), 1.0, PlanLimits()).plan
+    plan = _set_cycle(r, CycleSpec(), 1.0, PlanLimits()).plan
     assert (plan.limits.viscous, plan.limits.coulomb) == (2.0, 3.0)
 
 
@@ -73,11 +89,11 @@ def test_the_plan_reserves_the_plants_friction(paused) -> None:
 ])
 def test_a_refused_cycle_changes_nothing(paused, spec, payload, limits, words) -> None:
     r = paused
-    r.set_cycle(CycleSpec(length=0.25), 0.5, PlanLimits())
+    _set_cycle(r, CycleSpec(length=0.25), 0.5, PlanLimits())
     r.step(120)
     before = r.snapshot()
     with pytest.raises(ValueError) as err:  # WorkspaceError is a ValueError
-        r.set_cycle(spec, payload, limits)
+        _set_cycle(r, spec, payload, limits)
     for w in words:
         assert w in str(err.value), str(err.value)
     after = r.snapshot()
@@ -91,7 +107,7 @@ def test_the_payload_appears_at_the_pick_and_leaves_at_the_place(paused) -> None
     start until the reference reaches the place point, off until it is back at the pick."""
     r = paused
     spec, m = CycleSpec(length=0.2), 1.5
-    plan = r.set_cycle(spec, m, PlanLimits()).plan
+    plan = _set_cycle(r, spec, m, PlanLimits()).plan
     carried, at_place, at_pick = [], [], []
     while r.snapshot().t < plan.cycle_time + 0.02:
         s = r.snapshot().scenarios[0]
@@ -111,7 +127,7 @@ def test_place_point_errors_match_the_recorded_history(paused) -> None:
     """The figures of every arrival against the recorded errors read at the plan's own
     phase times (nearest sample), and the same figures in settings() (the export)."""
     r = paused
-    plan = r.set_cycle(CycleSpec(), 1.0, PlanLimits()).plan
+    plan = _set_cycle(r, CycleSpec(), 1.0, PlanLimits()).plan
     _run_to_end(r)
     snap = r.snapshot()
     arrivals = snap.scenarios[0].arrivals
@@ -130,7 +146,7 @@ def test_place_point_errors_match_the_recorded_history(paused) -> None:
     settings = r.settings()
     assert settings["arrivals"]["pid"] == [dataclasses.asdict(a) for a in arrivals]
     assert settings["cycle"]["summary"]["cycle_time_s"] == plan.cycle_time
-    files = plot_files(r.results(), r.scenario_names(), settings["cycle"])
+    files = plot_files(r.results(), scenario_names(r), settings["cycle"])
     assert files["place_errors.png"].startswith(b"\x89PNG")
     fig = plots.forces_figure({"pid": res}, limit=150.0, budget=120.0)
     levels = [ln.get_ydata()[0] for ln in fig.axes[0].lines[1:]]  # after the run's line
@@ -161,12 +177,12 @@ def app(app_server):
 def test_cycle_tab_plans_refuses_and_shows_the_payload(app) -> None:
     p, r = app.panel, app.runner
     c = p["cycle"]
-    p["run"].trajectory.value = TRAJECTORIES[CYCLE]  # the registered cycle
+    p["run"].trajectory.value = trajectory_label(CYCLE)  # the registered cycle
     assert wait_for(lambda: "Planned cycle" in c.plan_info.content)
     assert c.inputs["payload"].value == pytest.approx(r.trajectory.plan.payload)
     c.inputs["payload"].value = 2.0
     plan = r.snapshot().cycle
-    assert plan.payload == 2.0 and r.trajectory_name == CYCLE
+    assert plan.payload == 2.0 and r.snapshot().trajectory == CYCLE
     assert wait_for(lambda: f"{plan.cycle_time * 1e3:.0f} ms" in c.plan_info.content)
     c.inputs["length"].value = 250.0
     plan = r.snapshot().cycle
@@ -177,7 +193,7 @@ def test_cycle_tab_plans_refuses_and_shows_the_payload(app) -> None:
     c.inputs["heading"].value = 0.0  # along x: fine (cond(J) about 2.7 at the ends)
     assert r.snapshot().cycle.spec.heading == 0.0 and c.refusal.content == ""
     # the payload on the platform: shown while carried, hidden after the place
-    r.loop = True
+    r.set_loop(True)
     r.play()
     assert wait_for(lambda: p.payload.box.visible and p.payload.carried == 2.0)
     assert wait_for(lambda: not p.payload.box.visible)
@@ -185,6 +201,6 @@ def test_cycle_tab_plans_refuses_and_shows_the_payload(app) -> None:
     # the forces against their limit and the place-point errors, live
     assert wait_for(lambda: "budget 120 N" in p["plots"].peaks.content)
     assert wait_for(lambda: "place at" in p["run"].figures.content)
-    p["run"].trajectory.value = TRAJECTORIES["experiment1"]
+    p["run"].trajectory.value = trajectory_label("experiment1")
     assert wait_for(lambda: not p.payload.box.visible)
     assert wait_for(lambda: "budget" not in p["plots"].peaks.content)

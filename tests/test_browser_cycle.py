@@ -23,13 +23,14 @@ def app(app_server):
 def test_cycle_typed_at_a_persons_pace_and_a_bad_margin_refused(page, app, monkeypatch,
                                                                  tmp_path) -> None:
     c, r = app.panel["cycle"], app.runner
-    calls = ui.record_calls(monkeypatch, r, "set_cycle")
+    calls = ui.record_calls(monkeypatch, r, "set_trajectory")
     ui.open_tab(page, "Cycle")
     ms = r.snapshot().cycle.cycle_time * 1e3
     page.get_by_text(f"Planned cycle {ms:.0f} ms,").first.wait_for(timeout=30_000)
     ui.type_slowly(page, ui.slider_box(page, c.inputs["payload"]), "1.5")
     assert wait_for(lambda: r.snapshot().cycle.payload == 1.5, timeout=60)
-    assert [args[1] for args in calls] == [1.5], calls  # never 1 (a prefix of 1.5)
+    # planned once, for 1.5 kg: never for 1 (a prefix of 1.5)
+    assert [args[1].plan.payload for args in calls] == [1.5], calls
     plan = r.snapshot().cycle
     page.get_by_text(f"Planned cycle {plan.cycle_time * 1e3:.0f} ms,").first.wait_for(
         timeout=30_000)

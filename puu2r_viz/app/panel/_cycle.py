@@ -2,9 +2,10 @@
 force margin, smoothing), its plan's figures (cycle time, cycles per minute, peaks, what
 binds) and the place-point errors' table of the Run tab's figures.
 
-A change plans the cycle again (TOPP-RA, about 0.1 s, in the callback's thread; the run
-goes on meanwhile) and runs it from t = 0; the Trajectory menu's cycle is that plan from
-then on. A cycle that leaves the workspace, nears a singularity or cannot meet the limits
+A change plans the cycle again (``app._cycle.planned_cycle``: TOPP-RA, 0.1-0.5 s, in the
+callback's thread; the run goes on meanwhile) and runs it from t = 0
+(``set_trajectory(CYCLE, planned)``); the Trajectory menu's cycle is that plan from then
+on. A cycle that leaves the workspace, nears a singularity or cannot meet the limits
 (a margin too small for the payload) is refused with the point and the limit, shown here
 until the next plan, and nothing changes.
 """
@@ -21,6 +22,8 @@ import viser
 from ...colors import controller_color
 from ...cycle import CyclePlan, CycleSpec, PlanLimits
 from ...sim import DEFAULT_PAYLOAD
+from .._cycle import planned_cycle
+from .._following import CYCLE
 from .._state import Snapshot
 from ._base import REFUSED, Component, Field, md_text, message, swatch
 
@@ -127,14 +130,15 @@ class CycleTab(Component):
         with gui.add_folder("Plan"):
             self.plan_info = gui.add_markdown("")
 
-    def _current(self, snap: Snapshot | None = None) -> tuple[CycleSpec, float, PlanLimits]:
+    def _current(self, snap: Snapshot) -> tuple[CycleSpec, float, PlanLimits]:
         """(spec, payload, limits) of the cycle that runs, else of the last one planned."""
-        plan = (snap or self.runner.snapshot()).cycle
+        plan = snap.cycle
         return (plan.spec, plan.payload, plan.limits) if plan is not None else self._last
 
     def _on_change(self, event: Any) -> None:
         with self._plan_lock:  # one plan at a time, each on the one before it
-            spec, payload, limits = self._current()
+            snap = self.runner.snapshot()
+            spec, payload, limits = self._current(snap)
             try:
                 spec = dataclasses.replace(spec, **{
                     n: self.read_if(event, self.inputs[n], f, getattr(spec, n))
@@ -143,7 +147,10 @@ class CycleTab(Component):
                     n: self.read_if(event, self.inputs[n], f, getattr(limits, n))
                     for n, f in LIMIT_FIELDS.items()})
                 payload = self.read_if(event, self.inputs["payload"], PAYLOAD, payload)
-                self.runner.set_cycle(spec, payload, limits)
+                # planned here, outside the runner's lock: the run goes on meanwhile
+                traj = planned_cycle(snap.params, snap.plant, spec, payload, limits)
+                self.runner.set_trajectory(CYCLE, traj)
+                self._followed = traj.plan  # the sliders show it already
             except REFUSED as exc:
                 self.refusal.content = (f"**Refused:** {md_text(message(exc))}; nothing "
                                         "changed.")
@@ -161,9 +168,14 @@ class CycleTab(Component):
             self.put(self.inputs[n], f.to_gui(getattr(spec, n)))
 
     def follow(self, snap: Snapshot) -> None:
-        if snap.cycle is not None and snap.cycle is not self._followed:
-            self._followed = snap.cycle
-            self.sync(snap)  # e.g. the menu ran the cycle: show its parameters
+        if snap.cycle is None or snap.cycle is self._followed:
+            return
+        if self._plan_lock.acquire(blocking=False):  # not while this tab plans one
+            try:
+                self._followed = snap.cycle
+                self.sync(snap)  # e.g. the menu ran the registered cycle: its parameters
+            finally:
+                self._plan_lock.release()
 
     def refresh(self, snap: Snapshot) -> None:
         plan = snap.cycle

@@ -87,7 +87,7 @@ class PlotsTab(Component):
 
     def plot(self, snap: Snapshot, data: PlotData) -> None:
         t, d0 = data["t"], data[data["order"][0]]
-        lim = self.ctx.params.force_limit
+        lim = snap.params.force_limit
         budget = None if snap.cycle is None else lim * snap.cycle.limits.margin
         tau = d0["tau"]
         self.force_plot.set(t, [tau[:, k] for k in range(4)]
