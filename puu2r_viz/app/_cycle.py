@@ -1,5 +1,6 @@
 """The pick-and-place cycle of the app: planned from the Cycle tab's parameters
-(``SimulationRunner.set_cycle``) and written into the export's settings."""
+(``planned_cycle``, then ``SimulationRunner.set_trajectory(CYCLE, planned)``) and written
+into the export's settings."""
 
 from __future__ import annotations
 

@@ -28,7 +28,8 @@ TARGET = "target"
 """The app's own trajectory id: hold a target dragged in the 3-D view (a move to it)."""
 TARGET_LABEL = "Drag a target"
 CYCLE = "pick_and_place_cycle"
-"""The id of the pick-and-place cycle (planned in the app by ``set_cycle``)."""
+"""The id of the pick-and-place cycle (the Cycle tab plans it: ``set_trajectory(CYCLE,
+planned)``)."""
 
 
 def trajectory_label(name: str) -> str:
@@ -68,7 +69,7 @@ class ActiveTrajectory:
         traj: the trajectory. name: its id (``sim.TRAJECTORIES`` or ``TARGET``).
             target: the last dragged target (4,) (m, rad) or None. id: changes with every
             new trajectory. info: its ``info()``, the line the app shows under its menu.
-        cycle: the cycle last planned in the app (``set_cycle``), which the menu's cycle
+        cycle: the cycle last planned in the app (``select``'s ``planned``), which the menu's cycle
             runs; None: the registered one (also on another mechanism: ``on`` drops it).
     """
 
