@@ -20,7 +20,7 @@ from puu2r_viz.app._state import SimulationRunner
 from puu2r_viz.app.panel._plots import force_lines, peaks_md
 from puu2r_viz.cycle import CycleSpec, PlanLimits
 from puu2r_viz.model import WorkspaceError
-from puu2r_viz.sim import DisturbanceConfig, PlantConfig
+from puu2r_viz.sim import DisturbanceConfig, PlantConfig, SimConfig
 
 CYCLE = "pick_and_place_cycle"
 
@@ -153,6 +153,26 @@ def test_place_point_errors_match_the_recorded_history(paused) -> None:
     assert sorted(levels) == [-150.0, -120.0, 120.0, 150.0]
     r.set_trajectory("experiment1")
     assert "cycle" not in r.settings() and r.snapshot().scenarios[0].arrivals == ()
+
+
+def test_the_apps_cycle_measures_what_the_cycle_study_measures() -> None:
+    """A second route: the study's own run of the same plan (``experiments.run_cycle``, one
+    Simulator, started on the path) gives the same place-point figures as the app's
+    runner started on the path, on the same plant."""
+    from puu2r_viz.experiments import run_cycle
+
+    r = SimulationRunner(controller="aftsmco", trajectory="experiment1", playing=False,
+                         plant=PlantConfig(), disturbance=DisturbanceConfig(), loop=False,
+                         sim_config=SimConfig(initial_offset=(0.0, 0.0, 0.0, 0.0)))
+    traj = _set_cycle(r, CycleSpec(), 1.0, PlanLimits())
+    _run_to_end(r)
+    app = r.snapshot().scenarios[0].arrivals
+    study = run_cycle(traj.plan, "aftsmco", cycles=traj.cycles).arrivals
+    assert len(app) == len(study) == 2 * traj.cycles
+    for a, b in zip(app, study, strict=True):
+        assert (a.end, a.t, a.settle_ms) == (b.end, b.t, b.settle_ms)
+        assert a.error_mm == pytest.approx(b.error_mm, rel=1e-9)
+        assert a.after_dwell_mm == pytest.approx(b.after_dwell_mm, rel=1e-9)
 
 
 def test_peaks_and_limit_lines() -> None:
