@@ -418,3 +418,25 @@ def test_set_params_builds_whole_or_changes_nothing(paused) -> None:
     assert [s.name for s in snap.scenarios] == [s.name for s in before.scenarios]
     assert all(s["mechanism"] == good.to_dict() for s in paused.settings()["scenarios"])
     assert paused.step(5) == 5
+
+
+def test_a_trajectory_registered_after_the_app_import_is_offered_and_followed(paused) -> None:
+    """The app's menu reads ``sim.TRAJECTORIES`` when asked (no copy made at import): a
+    trajectory registered now is offered under its label and followed (its own samples)."""
+    from puu2r_viz.app._following import TARGET, trajectory_menu
+    from puu2r_viz.sim import TRAJECTORIES, experiment1, register_trajectory
+
+    slow = dataclasses.replace(experiment1(), omega=1.0, name="slow_circle")
+    register_trajectory("slow_circle", "Slow circle", lambda p: slow)
+    try:
+        menu = trajectory_menu()
+        assert menu["Slow circle"] == "slow_circle" and list(menu.values())[-1] == TARGET
+        paused.set_trajectory("slow_circle")
+        paused.step(50)
+        snap = paused.snapshot()
+        assert snap.trajectory == "slow_circle"
+        np.testing.assert_allclose(snap.scenarios[0].ref, slow.sample(snap.t)[0], atol=1e-12)
+    finally:
+        del TRAJECTORIES["slow_circle"]
+    with pytest.raises(ValueError, match="unknown trajectory"):
+        paused.set_trajectory("slow_circle")  # gone from the registry: refused
