@@ -14,11 +14,15 @@ stops early has its remaining rows of the chunk filled with its frozen state.
 The loop is compiled once per controller family (``loop_kernels``): a copy of the
 template functions below whose globals hold that family's law, so a run compiles only the
 families it uses and the controller's gains, flags and state reach the loop as three
-arrays (``control.LoopSpec``).
+arrays (``control.LoopSpec``). The rest reaches it as six groups (named tuples, which numba
+passes as structs), grouped by meaning and built by ``Simulator._loop_groups`` only:
+``LoopPlant`` (the plants, the nominal model, the timing), ``LoopReference``,
+``LoopDisturbance``, ``LoopSensing`` (measurement noise), ``LoopState`` (advanced in place)
+and ``LoopHistory``; a new plant feature is a field of one group.
 
-History rows go into the simulator's ring buffer ``hist`` (N_FIELDS, B, capacity, 4) in the
-order of ``HISTORY_FIELDS`` (each scenario's steps contiguous: a batch writes streams, not
-scattered lines).
+History rows go into the simulator's ring buffer ``LoopHistory.block`` (N_FIELDS, B,
+capacity, 4) in the order of ``HISTORY_FIELDS`` (each scenario's steps contiguous: a batch
+writes streams, not scattered lines).
 """
 
 from __future__ import annotations
@@ -26,10 +30,11 @@ from __future__ import annotations
 import math
 import types
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, prange
+from numpy.typing import NDArray
 
 from ..control._kernels import model_scratch, nominal_known, nominal_one
 from ..model._kernels import kin_lite
@@ -40,7 +45,122 @@ from ._plant import plant_one, plant_scratch
 from ._sensing import HWI_ENCODERS, fk_scratch, measure_one
 
 H_REF, H_X, H_XDOT, H_ERR, H_Q, H_TAU, H_F, H_FD, H_DHAT, H_SW, H_XM = range(11)
-"""Rows of ``hist``, in the order of ``HISTORY_FIELDS``."""
+"""Rows of ``LoopHistory.block``, in the order of ``HISTORY_FIELDS``."""
+
+Array = NDArray[np.float64]
+
+
+class LoopPlant(NamedTuple):
+    """The plants of a chunk, their nominal model and the timing (read only)."""
+
+    nominal: Array
+    """(N_PARAMS,) the controllers' nominal parameter vector (read-only array)."""
+    P: Array
+    """(B, N_PARAMS) the true plants' parameter vectors (read-only array)."""
+    viscous: Array
+    """(B,) rail viscous friction (N s/m)."""
+    coulomb: Array
+    """(B,) rail Coulomb friction (N)."""
+    limit: Array
+    """(B,) actuator force limits (N)."""
+    hw: Array
+    """(B, 7) the hardware plant's float options (``_sensing``)."""
+    hwi: NDArray[np.int64]
+    """(B, 4) its int options (encoders, estimator, delay, lag)."""
+    max_pos: float
+    """Divergence limit of the position error (m)."""
+    max_ang: float
+    """Divergence limit of the angle error (rad)."""
+    dt: float
+    """Control period (s)."""
+    h: float
+    """RK4 step (s)."""
+    share: bool
+    """No measurement noise, no encoders and the nominal geometry is the plants': the
+    kinematics of each state are then computed once per step (see ``_scenario``)."""
+
+
+class LoopReference(NamedTuple):
+    """The reference at each step of a chunk."""
+
+    X: Array
+    """(K, 4) pose (m, rad)."""
+    Xd: Array
+    """(K, 4) velocity (m/s, rad/s)."""
+    Xdd: Array
+    """(K, 4) acceleration (m/s^2, rad/s^2)."""
+    payload: Array
+    """(K,) payload the reference carries (kg, added to every plant's platform mass: a
+    pick-and-place cycle), or (0,) for none."""
+
+
+class LoopDisturbance(NamedTuple):
+    """The external force of a chunk."""
+
+    det: Array
+    """(K, S, 3, 4) the deterministic part at the RK4 stage times of each step (N, N m)."""
+    scale: Array
+    """(B,) each scenario's factor on its whole F_d (``PlantConfig.disturbance_scale``)."""
+    noise: Array
+    """(B, 4) the noise filter's state, advanced in place."""
+    std: Array
+    """(4,) the noise's std (N, N m)."""
+    pole: float
+    """The noise filter's pole per control period."""
+    draws: Array
+    """(B, K, 4) standard normal draws of the noise, or (0, 1, 4) without noise."""
+
+
+class LoopSensing(NamedTuple):
+    """The measurement noise of a chunk."""
+
+    noise_pos: Array
+    """(B, 4) pose noise std (m, rad)."""
+    noise_vel: Array
+    """(B, 4) velocity noise std (m/s, rad/s)."""
+    draws: Array
+    """(B, K, 2, 4) standard normal draws (pose, velocity), or (0, 1, 2, 4) without noise."""
+
+
+class LoopState(NamedTuple):
+    """The simulator's state, advanced in place."""
+
+    X: Array
+    """(B, 4) pose (m, rad)."""
+    Xd: Array
+    """(B, 4) velocity (m/s, rad/s)."""
+    q: Array
+    """(B, 4) slider positions (m)."""
+    tau: Array
+    """(B, 4) last actuator forces (N)."""
+    F: Array
+    """(B, 4) last applied task forces (N, N m)."""
+    sat: NDArray[np.bool_]
+    """(B, 4) bool, the actuators saturated in the last step."""
+    status: NDArray[np.int64]
+    """(B,) int64 status codes (``model._status``)."""
+    detail: Array
+    """(B,) the number a stop's message quotes."""
+    hw_state: Array
+    """(B, N_STATE) the hardware plant's state (``_sensing``: measured pose, estimators,
+    delay line, actuator forces)."""
+
+
+class LoopHistory(NamedTuple):
+    """Where a chunk's rows go."""
+
+    block: Array
+    """(11, B, cap, 4) ring buffer in the order of ``HISTORY_FIELDS``."""
+    sat: NDArray[np.bool_]
+    """(B, cap, 4) bool saturation flags."""
+    pos0: int
+    """Row of this chunk's first step."""
+    cap: int
+    """Rows of the ring buffer."""
+    steps: NDArray[np.int64]
+    """(B,) int64 output: the steps each scenario took while running (its stopping step
+    included)."""
+
 
 LAW: Any = None
 VIEWS: Any = None
@@ -54,17 +174,23 @@ globals with its law, views, velocity, applied hook, model flag and work size, a
 ``_scenario``; this module's own functions are the templates, never compiled."""
 
 
-def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
-              cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise,
-              dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hw, hwi, hs, hist,
-              hsat, pos0, cap, pay):
+def _scenario(b, K, pl, ref, dist, sens, st, hi, gk, meta, cstate):
     """Steps 0..K-1 of scenario b while it runs; returns the steps taken (the stopping one
-    included). share: the measured pose is the true one and the nominal model has the
+    included). pl.share: the measured pose is the true one and the nominal model has the
     plant's geometry, so the kinematics of X (computed once at the end of each step) serve
     the controller, J^-T F and the first RK4 stage alike. The family's pieces are the
     globals LAW, VIEWS, VELOCITY, APPLIED, USES_MODEL, N_WORK of this function's copy
-    (``loop_kernels``). pay: (K,) payload picked by the reference at each step (kg, added
-    to the plant's platform mass) or (0,): none."""
+    (``loop_kernels``). ref.payload: (K,) payload picked by the reference at each step (kg,
+    added to the plant's platform mass) or (0,): none."""
+    Pn, P, dt, h, share = pl.nominal, pl.P, pl.dt, pl.h, pl.share
+    hw, hwi, hs = pl.hw[b], pl.hwi[b], st.hw_state[b]
+    rX, rXd, rXdd, pay = ref.X, ref.Xd, ref.Xdd, ref.payload
+    Fd_det, dscale, dnoise, dnstd, da, dist_rn = (dist.det, dist.scale, dist.noise, dist.std,
+                                                  dist.pole, dist.draws)
+    noise_pos, noise_vel, meas_rn = sens.noise_pos, sens.noise_vel, sens.draws
+    X, Xd, q, tau, Fapp, sat = st.X, st.Xd, st.q, st.tau, st.F, st.sat
+    status, detail = st.status, st.detail
+    hist, hsat, pos0, cap = hi.block, hi.sat, hi.pos0, hi.cap
     S = Fd_det.shape[1]
     meas_noisy = meas_rn.shape[0] > 0
     dist_noisy = dist_rn.shape[0] > 0
@@ -79,7 +205,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
     sq = math.sqrt(1.0 - da * da)
     kin = ps[2][0]  # the plant's model scratch: after each step, the kinematics of X
     known = -1
-    encoders = hwi[b, HWI_ENCODERS] != 0
+    encoders = hwi[HWI_ENCODERS] != 0
     fs, qm = fk_scratch(), np.empty(4)
     Pb = P[b].copy()  # the plant's vector; a payload schedule changes its platform mass
     m1 = Pb[P_M1]
@@ -90,8 +216,7 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
             known, _ = kin_lite(Pb, X[b], kin[2], kin[0], kin[1], kin[3], kin[4], kin[5])
         measured = True
         if encoders:
-            st_, de = measure_one(P[b], hw[b], hwi[b], hs[b], q[b], X[b], Xd[b], dt, Xm, Xdm,
-                                  fs, qm)
+            st_, de = measure_one(P[b], hw, hwi, hs, q[b], X[b], Xd[b], dt, Xm, Xdm, fs, qm)
             if st_ != ST_OK:  # no pose from the readings: this step is the stopping one
                 status[b] = st_
                 detail[b] = de
@@ -133,9 +258,9 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
         sat[b, :] = False
         if pay.shape[0] > 0:
             Pb[P_M1] = m1 + pay[j]
-        plant_one(Pb, Xm, Fc, X[b], Xd[b], Fdb, visc[b], coul[b], h, limit[b], rX[j],
-                  max_pos, max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b], status, detail,
-                  b, ps, known, not (meas_noisy or encoders), hw[b], hwi[b], hs[b])
+        plant_one(Pb, Xm, Fc, X[b], Xd[b], Fdb, pl.viscous[b], pl.coulomb[b], h, pl.limit[b],
+                  rX[j], pl.max_pos, pl.max_ang, tau[b], Fapp[b], qn, Xo, Xdo, err, sat[b],
+                  status, detail, b, ps, known, not (meas_noisy or encoders), hw, hwi, hs)
         known = ST_OK
         if ok:
             APPLIED(gk, b, meta, sv, Fapp[b], dt)
@@ -165,9 +290,12 @@ def _scenario(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk
 
 
 @njit(cache=True)
-def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, hist, hsat,
-                 pos0, cap):
+def _frozen_rows(b, j0, n, ref, dist, st, hi):
     """Rows j0..n-1 of a stopped scenario b: its frozen state, no force."""
+    rX, Fd_det, dnoise, dnstd, da, dist_rn = (ref.X, dist.det, dist.noise, dist.std, dist.pole,
+                                              dist.draws)
+    X, Xd, q, hist, hsat, pos0, cap = st.X, st.Xd, st.q, hi.block, hi.sat, hi.pos0, hi.cap
+    dscale = dist.scale
     dist_noisy = dist_rn.shape[0] > 0
     sq = math.sqrt(1.0 - da * da)
     for j in range(j0, n):
@@ -190,78 +318,45 @@ def _frozen_rows(b, j0, n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd
                 dnoise[b, k] = da * dnoise[b, k] + sq * dist_rn[b, j, k]
 
 
-def run_chunk(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta, cstate,
-              rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn, dnoise, dnstd, da,
-              dist_rn, X, Xd, q, tau, Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0,
-              cap, steps, pay):
+def run_chunk(K, plant, ref, dist, sens, state, hist, gk, meta, cstate):
     """Up to K control steps of every scenario; returns the steps taken (< K when every
-    scenario stopped). Arrays are the simulator's and the controller's state, in place.
-    One copy per controller family (``loop_kernels``).
+    scenario stopped). The groups' arrays are the simulator's and the controller's state,
+    in place. One copy per controller family (``loop_kernels``).
 
     Args:
         K: steps in this chunk (``run_chunk_parallel``: the same over numba's threads).
-        share: no measurement noise and the nominal geometry is the plants' (the
-            kinematics of each state are then computed once per step, see ``_scenario``).
-        Pn: (N_PARAMS,) nominal parameter vector; P (B, N_PARAMS) the true plants'.
-        visc, coul, limit: (B,) friction (N s/m, N) and force limits (N).
-        max_pos, max_ang: divergence limits (m, rad). dt: control period; h: RK4 step (s).
+        plant, ref, dist, sens, state, hist: ``LoopPlant``, ``LoopReference``,
+            ``LoopDisturbance``, ``LoopSensing``, ``LoopState``, ``LoopHistory`` (their
+            fields' shapes and units are documented there).
         gk, meta, cstate: the controller's packed gains (n, B, 4), int flags (m,) and
             state (B, n_state) (``control.LoopSpec``).
-        rX, rXd, rXdd: (K, 4) reference of each step. Fd_det: (K, S, 3, 4) the
-            deterministic disturbance at the RK4 stage times of each step; dscale (B,)
-            each scenario's factor on its whole F_d (``PlantConfig.disturbance_scale``).
-        noise_pos, noise_vel: (B, 4) measurement noise std; meas_rn (B, K, 2, 4) the
-            standard normal draws (or (0, K, 2, 4) without measurement noise).
-        dnoise: (B, 4) disturbance noise filter state; dnstd (4,) its std (N, N m); da the
-            filter pole; dist_rn (B, K, 4) the draws (or (0, K, 4) without that noise).
-        X, Xd, q, tau, Fapp: (B, 4) state, slider positions, last actuator / task forces;
-            sat (B, 4) bool; status (B,) int64; detail (B,).
-        hw (B, 7), hwi (B, 4), hs (B, N_STATE): the hardware plant's options and state
-            (``_sensing``: encoders, velocity estimator, delay, current loop).
-        hist: (11, B, cap, 4) ring buffer, hsat (B, cap, 4); row pos0 is this chunk's first.
-        steps: (B,) int64 output, the steps each scenario took while running (its stopping
-            step included).
-        pay: (K,) payload (kg) the reference carries at each step, added to every plant's
-            platform mass (a pick-and-place cycle), or (0,) for none.
     """
-    for b in range(X.shape[0]):
-        steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
-                            gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
-                            noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
-                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap,
-                            pay)
-    return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
-                   pos0, cap, steps)
+    steps = hist.steps
+    for b in range(steps.shape[0]):
+        steps[b] = SCENARIO(b, K, plant, ref, dist, sens, state, hist, gk, meta, cstate)
+    return _finish(K, ref, dist, state, hist)
 
 
-def run_chunk_parallel(K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h, gk, meta,
-                       cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos, noise_vel, meas_rn,
-                       dnoise, dnstd, da, dist_rn, X, Xd, q, tau, Fapp, sat, status, detail,
-                       hw, hwi, hs, hist, hsat, pos0, cap, steps, pay):
+def run_chunk_parallel(K, plant, ref, dist, sens, state, hist, gk, meta, cstate):
     """``run_chunk`` with the scenarios spread over numba's threads (a separate entry point,
     so that a single run never loads the threading layer)."""
-    for b in prange(X.shape[0]):
-        steps[b] = SCENARIO(b, K, share, Pn, P, visc, coul, limit, max_pos, max_ang, dt, h,
-                            gk, meta, cstate, rX, rXd, rXdd, Fd_det, dscale, noise_pos,
-                            noise_vel, meas_rn, dnoise, dnstd, da, dist_rn, X, Xd, q, tau,
-                            Fapp, sat, status, detail, hw, hwi, hs, hist, hsat, pos0, cap,
-                            pay)
-    return _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat,
-                   pos0, cap, steps)
+    steps = hist.steps  # a local: numba 0.68 drops `hist.steps[b] = ...` in a prange body
+    for b in prange(steps.shape[0]):
+        steps[b] = SCENARIO(b, K, plant, ref, dist, sens, state, hist, gk, meta, cstate)
+    return _finish(K, ref, dist, state, hist)
 
 
 @njit(cache=True)
-def _finish(K, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q, status, hist, hsat, pos0,
-            cap, steps):
+def _finish(K, ref, dist, st, hi):
     """The steps of the chunk (K unless every scenario stopped); frozen rows of the
     scenarios that stopped before it ends."""
+    steps, status = hi.steps, st.status
     n = steps[0]  # not a literal 0: numba would compile _frozen_rows for it as well
-    for b in range(X.shape[0]):
+    for b in range(status.shape[0]):
         n = max(n, K if status[b] == ST_OK else steps[b])
-    for b in range(X.shape[0]):
+    for b in range(status.shape[0]):
         if steps[b] < n:
-            _frozen_rows(b, steps[b], n, rX, Fd_det, dscale, dnoise, dnstd, da, dist_rn, X, Xd, q,
-                         hist, hsat, pos0, cap)
+            _frozen_rows(b, steps[b], n, ref, dist, st, hi)
     return n
 
 

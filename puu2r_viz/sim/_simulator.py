@@ -32,7 +32,16 @@ from ..model._layout import GEOMETRY_INDICES
 from ..model._status import ST_CONTROLLER, ST_OK
 from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
-from ._loop import PARALLEL_FROM, loop_kernels
+from ._loop import (
+    PARALLEL_FROM,
+    LoopDisturbance,
+    LoopHistory,
+    LoopPlant,
+    LoopReference,
+    LoopSensing,
+    LoopState,
+    loop_kernels,
+)
 from ._python_path import python_period
 from ._sensing import ESTIMATORS, HWI_ENCODERS, MAX_DELAY_STEPS, hardware_options, hardware_state
 from ._stops import StopReason, stop_reason
@@ -568,36 +577,17 @@ class Simulator:
                 done += self._compiled_chunk(K, spec)
         return done
 
-    def _stage_times(self, times: Array) -> Array:
-        return (times[:, None] + self.config.dt / int(self.config.substeps)
-                * self._stage_offsets).ravel()
-
     def _compiled_chunk(self, K: int, spec: LoopSpec) -> int:
         """K periods in one call of the compiled loop (``_loop.run_chunk``)."""
-        cfg, B = self.config, self.batch
-        dt, nsub = cfg.dt, int(cfg.substeps)
+        B, dt = self.batch, self.config.dt
         times = (self.step_count + np.arange(K)) * dt
-        rX, rXd, rXdd = (np.ascontiguousarray(a, dtype=float)
-                         for a in self.trajectory.sample_many(times))
-        dist = self.disturbance
-        Fd_det = np.ascontiguousarray(dist.deterministic(self._stage_times(times))
-                                      .reshape(K, nsub, 3, 4))
-        meas_rn = self._measurement_draws(K) if self._noisy else _NO_MEAS
-        dist_rn = dist.draws(K) if dist.noisy else _NO_DIST
         h = self.history
         pos0 = h.count % h.capacity
-        steps = np.zeros(B, dtype=np.int64)
-        share = not self._noisy and not self._encoders and self._same_geometry
         serial, parallel = loop_kernels(spec.family)
         kernel = parallel if B >= PARALLEL_FROM else serial
-        n = kernel(K, share, self.nominal.vector, self._P, self._visc, self._coul, self._limit,
-                   cfg.max_position_error, cfg.max_angle_error, dt, dt / nsub, spec.gk,
-                   spec.meta, spec.state, rX, rXd, rXdd, Fd_det, self._dscale,
-                   self._noise_pos, self._noise_vel, meas_rn, dist.noise_state,
-                   dist.noise_std, dist.pole, dist_rn, self.X, self.Xdot, self.q, self.tau,
-                   self.F, self.saturated, self.status, self._detail, self._hw, self._hwi,
-                   self._hs, h.block, h.sat_block, pos0, h.capacity, steps,
-                   self._payload_schedule(times))
+        groups = self._loop_groups(K, times, pos0)
+        n = kernel(K, *groups, spec.gk, spec.meta, spec.state)
+        steps = groups[-1].steps
         self.controller.loop_done()
         h.t[(pos0 + np.arange(n)) % h.capacity] = times[:n]
         h.count += n
@@ -610,6 +600,32 @@ class Simulator:
                     self._record_stop(b, float(times[steps[b] - 1]), h.data["error"][row, b])
             self._n_stopped = int(np.count_nonzero(self.status))
         return n
+
+    def _loop_groups(self, K: int, times: Array, pos0: int) -> tuple[Any, ...]:
+        """The compiled loop's inputs for the K steps at times (K,) whose first row of the
+        history is pos0: (LoopPlant, LoopReference, LoopDisturbance, LoopSensing,
+        LoopState, LoopHistory), built here only."""
+        cfg, dist, h = self.config, self.disturbance, self.history
+        share = not self._noisy and not self._encoders and self._same_geometry
+        plant = LoopPlant(self.nominal.vector, self._P, self._visc, self._coul, self._limit,
+                          self._hw, self._hwi, float(cfg.max_position_error),
+                          float(cfg.max_angle_error), float(cfg.dt),
+                          cfg.dt / int(cfg.substeps), share)
+        rX, rXd, rXdd = (np.ascontiguousarray(a, dtype=float)
+                         for a in self.trajectory.sample_many(times))
+        ref = LoopReference(rX, rXd, rXdd, self._payload_schedule(times))
+        stages = (times[:, None] + plant.h * self._stage_offsets).ravel()
+        Fd_det = dist.deterministic(stages).reshape(K, -1, 3, 4)
+        disturbance = LoopDisturbance(np.ascontiguousarray(Fd_det), self._dscale,
+                                      dist.noise_state, dist.noise_std, float(dist.pole),
+                                      dist.draws(K) if dist.noisy else _NO_DIST)
+        sensing = LoopSensing(self._noise_pos, self._noise_vel,
+                              self._measurement_draws(K) if self._noisy else _NO_MEAS)
+        state = LoopState(self.X, self.Xdot, self.q, self.tau, self.F, self.saturated,
+                          self.status, self._detail, self._hs)
+        history = LoopHistory(h.block, h.sat_block, int(pos0), h.capacity,
+                              np.zeros(self.batch, dtype=np.int64))
+        return plant, ref, disturbance, sensing, state, history
 
     def _payload_schedule(self, times: Array) -> Array:
         """The reference's payload (kg) at each of times (K,), or (0,) when it has none."""
