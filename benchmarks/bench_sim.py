@@ -102,10 +102,9 @@ def main() -> None:
         w, c = single(name, P, plant="hardware")
         print(f"{name + ' hw':12s} {w:13.3f} {10.0 / w:12.1f} {c:8.3f} {10.0 / c:12.1f} "
               f"{w / 1e4 * 1e6:8.1f}   (--plant hardware)")
-    from puu2r_viz.control import load_controller
-    load_controller(f"{ROOT / 'examples' / 'my_controller.py'}:PDGravity")
-    Simulator(P, make_controller("pd_gravity", P), experiment1()).run(0.01)  # compile the path
-    w, c = single("pd_gravity", P, 1)
+    user = f"{ROOT / 'examples' / 'my_controller.py'}:PDGravity"  # loading registers nothing
+    Simulator(P, make_controller(user, P), experiment1()).run(0.01)  # compile the path
+    w, c = single(user, P, 1)
     print(f"{'user (py)':12s} {w:13.3f} {10.0 / w:12.1f} {c:8.3f} {10.0 / c:12.1f} "
           f"{w / 1e4 * 1e6:8.1f}   (examples/my_controller.py, Python path)")
     rate_w, rate_c = batch(P)
