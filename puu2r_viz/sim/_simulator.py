@@ -601,10 +601,10 @@ class Simulator:
             self._n_stopped = int(np.count_nonzero(self.status))
         return n
 
-    def _loop_groups(self, K: int, times: Array, pos0: int) -> tuple[Any, ...]:
+    def _loop_groups(self, K: int, times: Array, pos0: int) -> tuple[
+            LoopPlant, LoopReference, LoopDisturbance, LoopSensing, LoopState, LoopHistory]:
         """The compiled loop's inputs for the K steps at times (K,) whose first row of the
-        history is pos0: (LoopPlant, LoopReference, LoopDisturbance, LoopSensing,
-        LoopState, LoopHistory), built here only."""
+        history is pos0, built here only."""
         cfg, dist, h = self.config, self.disturbance, self.history
         share = not self._noisy and not self._encoders and self._same_geometry
         plant = LoopPlant(self.nominal.vector, self._P, self._visc, self._coul, self._limit,
