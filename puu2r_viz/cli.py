@@ -114,7 +114,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
                     figures=not args.no_figures, executor=ex, threads=args.threads,
                     progress=_progress(not args.quiet),
                     tune_progress=lambda row: _tune_bar(args, f"tune {row}"), cancel=cancel,
-                    objective_plant=_objective_plant(args))
+                    objective_plant=_objective_plant(args), cycle=not args.no_cycle)
             except Cancelled:
                 print(f"interrupted: the finished trials are kept in {args.out}/tune; the "
                       "same command continues", file=sys.stderr)
@@ -128,6 +128,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         print(Path(args.out, "table4_tuned.md").read_text())
         for claim, value in summary["tuned_claims"].items():
             print(f"- tuned {claim}: {value}")
+        if "pick_and_place_tuned" in summary:
+            print(f"- pick and place, tuned: {summary['pick_and_place_tuned']['verdict']}")
     print(f"wrote {args.out}")
     return 0
 
@@ -228,7 +230,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                        mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=args.duration_scale,
                        popsize=args.population, executor=ex, threads=args.threads,
                        progress=_tune_bar(args, f"tune {name}"), cancel=cancel,
-                       plant=_objective_plant(args))
+                       plant=_objective_plant(args), objective=args.objective)
         except (KeyboardInterrupt, Cancelled):
             print(f"interrupted: the finished trials are kept in {url}; the same command "
                   "continues the study", file=sys.stderr)
@@ -612,6 +614,9 @@ def _add_studies(sub: Any) -> None:
     t.add_argument("--out", required=True, help="output folder (holds study.db by default)")
     t.add_argument("--storage", help="Optuna storage URL (default sqlite:///OUT/study.db)")
     t.add_argument("--population", type=int, help="CMA-ES population (default 4 + 3 ln n)")
+    t.add_argument("--objective", choices=["paper", "cycle"], default="paper",
+                   help="paper: Jc over the experiments at 0/1/2 kg; cycle: the pick-and-place "
+                        "cycle picking 0.1/1/2 kg (Jc at rest and Jc); see README (paper)")
     _study_flags(t)
     t.set_defaults(func=_cmd_tune)
     w = sub.add_parser("sweep", help="cost against one gain (the others fixed): sweep.csv/.png")

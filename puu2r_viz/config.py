@@ -47,11 +47,12 @@ PAYLOAD_IN_PLANT = ("[mechanism] payload: the payload belongs in [plant] (payloa
                     "[mechanism] would be known to them")
 
 
-def make_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
-    """The named reference trajectory (one of ``sim.TRAJECTORIES``); ConfigError for another
-    name."""
+def make_trajectory(name: str, params: MechanismParams | None = None,
+                    plant: PlantConfig | None = None, sim: SimConfig | None = None) -> Trajectory:
+    """The named reference trajectory (one of ``sim.TRAJECTORIES``), a planned one planned
+    for ``plant`` and ``sim`` (the pick-and-place cycle); ConfigError for another name."""
     try:
-        return named_trajectory(name, params)
+        return named_trajectory(name, params, plant, sim)
     except ValueError as exc:
         raise ConfigError(f"[run] experiment: {exc}") from None
 
@@ -116,7 +117,8 @@ class Config:
         return dataclasses.replace(self, gains=tuple(sorted(d.items())))
 
     def trajectory(self) -> Trajectory:
-        return make_trajectory(self.experiment, self.mechanism)
+        """The run's reference, planned for its plant and timing if it is planned."""
+        return make_trajectory(self.experiment, self.mechanism, self.plant, self.sim)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/TOML-ready nested dict, the inverse of ``config_from_dict``."""

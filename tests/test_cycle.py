@@ -10,6 +10,7 @@ from functools import cache
 
 import numpy as np
 import pytest
+from cycle_support import sampled_forces
 
 from puu2r_viz.control import make_controller
 from puu2r_viz.cycle import CycleSpec, PlanLimits, cycle_legs, plan_cycle
@@ -59,16 +60,7 @@ def test_path_is_c2_passes_the_points_and_ends_vertically(spec: CycleSpec) -> No
 
 
 def _sampled_forces(plan, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
-    """(tau, qdot) (n, 4) along the reference sampled at dt, by the model's inverse
-    dynamics at the mass carried at each sample (no friction)."""
-    t = np.arange(0.0, plan.cycle_time, dt)
-    X, Xd, Xdd = plan.sample(t)
-    m = plan.carried(t)
-    tau = np.empty_like(X)
-    for mass in np.unique(m):
-        k = m == mass
-        tau[k] = inverse_dynamics(dataclasses.replace(P, payload=float(mass)), X[k], Xd[k], Xdd[k])
-    return tau, joint_velocity(P, X, Xd)
+    return sampled_forces(plan, dt, P)
 
 
 def _within_limits(plan, dt: float = 1e-3) -> tuple[float, float]:

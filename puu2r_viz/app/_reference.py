@@ -10,7 +10,16 @@ from numpy.typing import NDArray
 
 from ..model import MechanismParams
 from ..sim import TRAJECTORIES as SIM_TRAJECTORIES
-from ..sim import Hold, Trajectory, Waypoints, check_trajectory, named_trajectory, point_to_point
+from ..sim import (
+    Hold,
+    PlantConfig,
+    SimConfig,
+    Trajectory,
+    Waypoints,
+    check_trajectory,
+    named_trajectory,
+    point_to_point,
+)
 
 Array = NDArray[np.float64]
 
@@ -35,18 +44,22 @@ class Reference:
     Attributes:
         traj: the trajectory. name: its id in ``TRAJECTORIES``. target: the last dragged
             target (4,) (m, rad) or None. id: changes with every new trajectory.
+        plant, sim: the plant and timing a planned reference (the pick-and-place cycle)
+            is planned for when selected (None: a run's defaults, 1 kg picked at 1 ms).
     """
 
-    def __init__(self, params: MechanismParams, name: str):
+    def __init__(self, params: MechanismParams, name: str, plant: PlantConfig | None = None,
+                 sim: SimConfig | None = None):
         self.params = params
         self.name = name
+        self.plant, self.sim = plant, sim
         self.target: Array | None = None
         self.id = 0
         if name == "target":
             self.traj = _hold(params.home_pose)
         else:
             check_name(name)
-            self.traj = named_trajectory(name, params)
+            self.traj = named_trajectory(name, params, plant, sim)
 
     def set(self, traj: Trajectory, name: str) -> None:
         self.traj, self.name = traj, name
@@ -63,7 +76,7 @@ class Reference:
         if name in ("hold", "target"):
             traj, restart = _hold(self.pose(t)), False
         else:
-            traj, restart = named_trajectory(name, self.params), True
+            traj, restart = named_trajectory(name, self.params, self.plant, self.sim), True
         check_trajectory(self.params, traj)
         return traj, restart
 

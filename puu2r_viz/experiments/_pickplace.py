@@ -26,6 +26,7 @@ from ..cycle import CyclePlan, CycleSpec, PlanLimits, plan_cycle
 from ..metrics import metrics
 from ..model import MechanismParams
 from ..sim import DisturbanceConfig, PickPlaceCycle, PlantConfig, RunResult, SimConfig, Simulator
+from ._claims import against_families
 
 SETTLE_BAND = 1e-4
 """Settled: the position error stays inside this (m) until the end of the dwell."""
@@ -206,3 +207,47 @@ def reproduce_cycle(out: Path, mechanism: MechanismParams, figures: bool = True,
     study.write(out, figures)
     return {"cycle_time_s": {f"{m:g} kg": p.cycle_time for m, p in study.plans.items()},
             "verdict": verdict(study)}
+
+
+CLAIM_COLUMNS = (("place_after_dwell_mm", "place error at the end of the dwell"),
+                 ("max_error_mm", "largest path error"))
+"""The figures the cycle's claim is judged on (the columns of ``CycleStudy.rows``)."""
+
+
+def cycle_claims(rows: Sequence[dict[str, Any]], families: dict[str, Sequence[str]],
+                 subject: str = "aftsmco") -> dict[str, Any]:
+    """Per payload and figure: does ``subject`` beat the best surviving row of every other
+    family (MECHANISM.md "Fair comparison")? claim -> bool, and '<claim>: numbers'."""
+    res: dict[str, Any] = {}
+    for m in sorted({r["payload_kg"] for r in rows}):
+        by = {r["controller"]: r for r in rows if r["payload_kg"] == m}
+        if subject not in by:
+            continue
+        for col, what in CLAIM_COLUMNS:
+            holds, rivals = against_families(by, subject, families, col)
+            claim = (f"{m:g} kg: {subject} lowest {what} (mm) against the best surviving row "
+                     "of each family")
+            res[claim] = holds
+            res[f"{claim}: numbers"] = f"{subject} {by[subject][col]:.4g}; " + "; ".join(rivals)
+    return res
+
+
+def reproduce_cycle_tuned(out: Path, tuned: dict[str, Any], families: dict[str, Sequence[str]],
+                          mechanism: MechanismParams, figures: bool = True,
+                          progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """``reproduce --tuned``'s tuned pick-and-place section: every row of ``tuned`` (row ->
+    ``studies.TuneResult`` on the cycle objective) with its best gains on the cycle at
+    0.1, 1 and 2 kg, the same setting as the default section; writes ``out`` (cycle.csv,
+    cycle.md, figures) and returns the verdict and the claims (``families``: family ->
+    its rows, ``cycle_claims``)."""
+    from ._pickplace_report import verdict
+    gains = {row: r.best_gains for row, r in tuned.items()}
+    study = cycle_study(REPRODUCE_PAYLOADS, list(tuned), mechanism, gains=gains,
+                        progress=progress)
+    study.write(out, figures)
+    fams = {f: tuple(n for n in names if n in tuned) for f, names in families.items()}
+    infeasible = [row for row, r in tuned.items() if r.best is None]
+    return {"verdict": verdict(study), "claims": cycle_claims(study.rows(), fams),
+            "no_feasible_trial": infeasible,
+            "objective": {row: None if r.best is None else r.best.value
+                          for row, r in tuned.items()}}

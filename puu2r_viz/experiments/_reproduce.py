@@ -32,6 +32,7 @@ from ..sim import (
     SimConfig,
     Simulator,
 )
+from ._claims import against_families, survivors
 from ._tables import write_table
 
 TABLE_COLUMNS = ("experiment", "controller", "cost", "cost_after_1s", "rms_x_mm", "rms_y_mm",
@@ -75,8 +76,9 @@ def run_variant(variant: Variant, experiment: str, plant: PlantConfig,
     """One closed-loop run of a variant on a named experiment."""
     mech = mechanism or MechanismParams()
     ctrl = make_controller(variant.controller, mech, variant.gains)
-    s = Simulator(mech, ctrl, make_trajectory(experiment, mech), plant, disturbance,
-                  sim or SimConfig())
+    sim = sim or SimConfig()
+    s = Simulator(mech, ctrl, make_trajectory(experiment, mech, plant, sim), plant, disturbance,
+                  sim)
     return s.run(duration)
 
 
@@ -187,11 +189,6 @@ def _best(by: dict[str, dict[str, Any]], names: Sequence[str], col: str) -> str 
     return min(names, key=lambda k: _rank_key(col)(by[k]))
 
 
-def _survivors(by: dict[str, dict[str, Any]], names: Sequence[str], col: str) -> list[str]:
-    return [k for k in names if k in by and not by[k].get("stopped")
-            and not by[k].get("infeasible") and not math.isnan(by[k][col])]
-
-
 def check_claims(rows: Sequence[dict[str, Any]],
                  families: dict[str, Sequence[str]] | None = None,
                  subject: str = "aftsmco") -> dict[str, Any]:
@@ -216,24 +213,14 @@ def check_claims(rows: Sequence[dict[str, Any]],
         for col in ("cost", "cost_after_1s"):
             if math.isnan(me[col]) and not me.get("stopped"):
                 continue
-            rivals, holds = [], not me.get("stopped")
-            for fam, names in fams.items():
-                if subject in names:
-                    continue
-                alive = _survivors(by, names, col)
-                if not alive:
-                    rivals.append(f"{fam}: every variant stopped")
-                    continue
-                best = min(alive, key=lambda k: by[k][col])
-                rivals.append(f"{fam}: {best} {by[best][col]:.4g}")
-                holds = holds and me[col] < by[best][col]
+            holds, rivals = against_families(by, subject, fams, col)
             claim = (f"{exp}: {subject} lowest {col} against the best surviving variant "
                      "of each family")
             res[claim] = holds
             mine = "stopped" if me.get("stopped") else f"{me[col]:.4g}"
             res[f"{claim}: numbers"] = f"{subject} {mine}; " + "; ".join(rivals)
             res[f"{exp}: lowest {col} of all variants"] = _best(by, list(by), col)
-        smcs = _survivors(by, fams.get("smc", ()), "cost")
+        smcs = survivors(by, fams.get("smc", ()), "cost")
         if smcs and not me.get("stopped"):
             best = min(smcs, key=lambda k: by[k]["cost"])
             res[f"{exp}: {subject} chattering / best surviving smc ({best}) chattering"] = (
@@ -294,17 +281,21 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
                     progress: Callable[[str], None] | None = None,
                     tune_progress=None,  # noqa: ANN001
                     cancel: Callable[[], bool] | None = None,
-                    objective_plant: PlantConfig | None = None) -> dict[str, Any]:
+                    objective_plant: PlantConfig | None = None,
+                    cycle: bool = True) -> dict[str, Any]:
     """The default table (``reproduce``) and the fair one: every family of TUNED_PRESETS
     tuned at the same ``budget`` (studies in out/tune/<row>/, continued when rerun), then
     run in the paper setting: table4_tuned.csv/.md, tuning.md, summary.json with the claims
     judged on both tables. cancel: polled while tuning (``studies.tune``).
     objective_plant: the plant of the tuning objective (default the ideal one; the
-    hardware plant for ``reproduce --plant hardware``, whose tables run on config.plant)."""
+    hardware plant for ``reproduce --plant hardware``, whose tables run on config.plant).
+    With ``cycle``: the pick-and-place section with default gains (``reproduce``) and,
+    every row tuned alike on the cycle objective (out/tune_cycle/<row>/, at full duration:
+    the cycle is short), the tuned section (``reproduce_cycle_tuned``)."""
     out = Path(out)
     cfg = config or Config()
     say = progress or (lambda msg: None)
-    summary = reproduce(out, cfg, duration_scale, sweeps, figures, progress)
+    summary = reproduce(out, cfg, duration_scale, sweeps, figures, progress, cycle)
     tuned = _tune_families(out, budget, cfg, seed, duration_scale, executor, threads, say,
                            tune_progress, cancel, objective_plant)
     variants = [Variant(row, tuned[row].controller, tuned[row].best_gains)
@@ -321,25 +312,36 @@ def reproduce_tuned(out: str | Path, budget: int, config: Config | None = None, 
                                                   "aftsmco")
     summary["tuning"] = tuning
     summary["budget"] = budget
+    if cycle:
+        from ._pickplace import reproduce_cycle_tuned
+        on_cycle = _tune_families(out, budget, cfg, seed, 1.0, executor, threads, say,
+                                  tune_progress, cancel, objective_plant, "cycle")
+        summary["pick_and_place_tuned"] = reproduce_cycle_tuned(
+            out / "pick_and_place_tuned", on_cycle, {**TUNED_FAMILIES, **MODERN_FAMILIES},
+            cfg.mechanism, figures, say)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return summary
 
 def _tune_families(out: Path, budget: int, cfg: Config, seed: int, duration_scale: float,
                    executor, threads: int | None, say: Callable[[str], None],  # noqa: ANN001
                    tune_progress, cancel: Callable[[], bool] | None,  # noqa: ANN001
-                   plant: PlantConfig | None = None) -> dict[str, Any]:
-    """Every row of TUNED_PRESETS tuned at ``budget`` (out/tune/<row>/): row -> TuneResult."""
+                   plant: PlantConfig | None = None,
+                   objective: str = "paper") -> dict[str, Any]:
+    """Every row of TUNED_PRESETS tuned at ``budget`` on ``objective`` (out/tune/<row>/,
+    out/tune_<objective>/<row>/ for another): row -> TuneResult."""
     from ..studies import tune
     tuned: dict[str, Any] = {}
+    folder = "tune" if objective == "paper" else f"tune_{objective}"
     for row, preset in TUNED_PRESETS:
-        say(f"tuning {row} (from preset {preset}), budget {budget}")
-        d = out / "tune" / row
+        say(f"tuning {row} (from preset {preset}) on the {objective} objective, budget "
+            f"{budget}")
+        d = out / folder / row
         d.mkdir(parents=True, exist_ok=True)
         res = tune(preset, budget, f"sqlite:///{d / 'study.db'}", seed=seed,
                    mechanism=cfg.mechanism, sim=cfg.sim, duration_scale=duration_scale,
                    executor=executor, threads=threads,
                    progress=None if tune_progress is None else tune_progress(row),
-                   cancel=cancel, plant=plant)
+                   cancel=cancel, plant=plant, objective=objective)
         res.write(d)
         tuned[row] = res
     return tuned

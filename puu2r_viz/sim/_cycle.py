@@ -5,12 +5,19 @@ The reference is the plan's sampled X, Xdot, Xddot (``cycle.CyclePlan.sample``),
 so that the arrival at both ends and the dwell after it are in the run. The payload is
 the reference's: ``carried_mass`` says what the plant carries at each time (added when the
 pick dwell starts, removed when the place dwell starts), unknown to the controllers.
+
+The registered ``pick_and_place_cycle`` is planned for the run (``CyclePlanner``): the
+plant's payload is the mass it picks (the plant carries nothing else: the return leg is
+empty), the plan is made for the plant's masses (mass mismatch, reflected mass) and rail
+friction, at the run's control period, with the default force margin (0.8; the ``cycle``
+command sets another). Without a plant it is planned as a run's default plant: 1 kg.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Hashable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,12 +25,17 @@ from numpy.typing import NDArray
 
 from ..cycle import CyclePlan, CycleSpec, PlanLimits, plan_cycle
 from ..model import MechanismParams
+from ._simulator import PlantConfig, SimConfig
 from ._trajectory import Trajectory, register_trajectory
 
 Array = NDArray[np.float64]
 
 DEFAULT_PAYLOAD = 1.0
-"""Payload (kg) of the registered ``pick_and_place_cycle`` (the IRB 360's rated 1 kg)."""
+"""Payload (kg) of the registered ``pick_and_place_cycle`` planned without a plant (the
+IRB 360's rated 1 kg; a run's default plant, ``config.Config``, carries it too)."""
+
+PLAN_FIELDS = ("payload", "mass_mismatch", "reflected_mass", "viscous", "coulomb")
+"""The PlantConfig fields the registered cycle is planned for (with the control period)."""
 
 
 @dataclass(frozen=True, eq=False)  # holds a plan: compared by identity
@@ -63,12 +75,17 @@ class PickPlaceCycle(Trajectory):
     def info(self) -> str:
         s = self.plan.summary()
         return (f"Planned cycle {s['cycle_time_s'] * 1e3:.0f} ms ({s['cycles_per_min']:.0f} "
-                f"cycles/min) carrying {self.plan.payload:g} kg (on top of the plant's "
+                f"cycles/min) picking {self.plan.payload:g} kg (it replaces the plant's "
                 f"payload); peak {s['peak_acc_m_s2']:.0f} m/s^2 ({s['peak_acc_g']:.1f} g), "
                 f"|tau| <= {s['force_budget_N']:.0f} N (margin {self.plan.limits.margin:g}).")
 
     def carried_mass(self, t: Array) -> Array:
         return self.plan.carried(self._clamped(t))
+
+    def planned_forces(self, t: Array) -> Array:
+        """The plan's actuator forces (n, 4) (N) at times t (n,) of the run
+        (``CyclePlan.forces``: inverse dynamics at the mass carried, plus friction)."""
+        return self.plan.forces(self._clamped(np.asarray(t, dtype=float)))
 
     def arrivals(self) -> list[tuple[str, float, float]]:
         """(end, arrival time, end of its dwell) (s) of every arrival in the run: 'place'
@@ -90,12 +107,30 @@ def pick_place_cycle(params: MechanismParams, payload: float = DEFAULT_PAYLOAD,
     return PickPlaceCycle(plan_cycle(params, spec, payload, limits), cycles=cycles)
 
 
-@functools.lru_cache(maxsize=8)
-def _registered(params: MechanismParams) -> Trajectory:
-    """The registered cycle, planned once per mechanism (it is immutable: shared; TOPP-RA
-    loads when it is first planned)."""
-    return pick_place_cycle(params)
+@functools.lru_cache(maxsize=32)
+def _planned(params: MechanismParams, key: tuple[float, ...]) -> Trajectory:
+    """The registered cycle for the nominal ``params`` and a ``CyclePlanner.key``, planned
+    once (it is immutable: shared; TOPP-RA loads when it is first planned)."""
+    payload, mismatch, reflected, viscous, coulomb, dt = key
+    true = PlantConfig(mass_mismatch=mismatch, reflected_mass=reflected).true_params(params)
+    limits = PlanLimits(viscous=viscous, coulomb=coulomb, dt=dt)
+    return pick_place_cycle(true, payload, limits=limits)
 
+
+class CyclePlanner:
+    """Plans the registered cycle for the plant and timing of a run (``ReferencePlanner``)."""
+
+    def key(self, plant: PlantConfig, sim: SimConfig) -> Hashable:
+        return tuple(float(getattr(plant, f)) for f in PLAN_FIELDS) + (float(sim.dt),)
+
+    def plan(self, params: MechanismParams, plant: PlantConfig | None,
+             sim: SimConfig | None) -> Trajectory:
+        plant = plant if plant is not None else PlantConfig(payload=DEFAULT_PAYLOAD)
+        return _planned(params, self.key(plant, sim or SimConfig()))
+
+
+PLANNER = CyclePlanner()
 
 register_trajectory("pick_and_place_cycle",
-                    "Pick-and-place cycle (25/305/25 mm, time-optimal, 1 kg picked)", _registered)
+                    "Pick-and-place cycle (25/305/25 mm, time-optimal, picks the payload)",
+                    lambda p: PLANNER.plan(p, None, None), PLANNER)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..model import MechanismParams
+from ._simulator import PlantConfig, SimConfig
 from ._trajectory import TRAJECTORIES, Trajectory, named_trajectory
 
 
@@ -44,9 +45,11 @@ class Experiment:
         """Run length (s): the trajectory's."""
         return self.make().duration
 
-    def make(self, params: MechanismParams | None = None) -> Trajectory:
-        """Its trajectory on the nominal mechanism ``params``."""
-        return named_trajectory(self.trajectory, params)
+    def make(self, params: MechanismParams | None = None, plant: PlantConfig | None = None,
+             sim: SimConfig | None = None) -> Trajectory:
+        """Its trajectory on the nominal mechanism ``params`` (a planned one for ``plant``
+        and ``sim``)."""
+        return named_trajectory(self.trajectory, params, plant, sim)
 
 
 EXPERIMENTS: dict[str, Experiment] = {}

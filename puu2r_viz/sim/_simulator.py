@@ -219,6 +219,11 @@ class SimConfig(Validated):
             raise ValueError(f"dt: must be in [1e-5, 0.02] s, got {self.dt!r}")
 
 
+def _picks(trajectory: Trajectory) -> bool:
+    """Whether the reference picks and places a payload (``Trajectory.carried_mass``)."""
+    return trajectory.carried_mass(np.zeros(1)) is not None
+
+
 CHUNK = 500
 """Most control periods per call of the compiled loop (Python samples the reference, the
 disturbance and the noise of a chunk at once)."""
@@ -397,9 +402,9 @@ class Simulator:
         self._plants = self._checked_plants(plant)
         self.disturbance = Disturbance(disturbance, self.batch, dt=config.dt,
                                        seeds=self._disturbance_seeds())
-        self._set_plant_arrays()
         check_trajectory(nominal, trajectory)
         self.trajectory = trajectory
+        self._set_plant_arrays()
         if capacity is None:
             T = trajectory.duration if math.isfinite(trajectory.duration) else 20.0
             capacity = int(round(T / config.dt)) + 2
@@ -413,7 +418,10 @@ class Simulator:
 
     # ------------------------------------------------------------------ settings
     def _set_plant_arrays(self) -> None:
-        trues = [p.true_params(self.nominal) for p in self._plants]
+        # a reference that picks and places carries its own payload instead of the plant's
+        picks = _picks(self.trajectory)
+        trues = [(dataclasses.replace(p, payload=0.0) if picks else p).true_params(self.nominal)
+                 for p in self._plants]
         self._P = np.ascontiguousarray(np.stack([t.vector for t in trues]))
         self._P.flags.writeable = False  # read-only like the nominal vector: one compiled type
         self._visc = np.array([p.viscous for p in self._plants])
@@ -464,7 +472,11 @@ class Simulator:
     def set_trajectory(self, trajectory: Trajectory, restart_time: bool = False) -> None:
         """Replace the reference (checked first; a refused one changes nothing)."""
         check_trajectory(self.nominal, trajectory)
+        picked = _picks(self.trajectory)
         self.trajectory = trajectory
+        if _picks(trajectory) != picked:  # the plant's payload leaves or returns
+            self._set_plant_arrays()
+            self._reset_hardware_state()
         if restart_time:
             self.t = 0.0
             self.step_count = 0

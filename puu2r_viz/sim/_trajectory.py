@@ -8,8 +8,9 @@ chain where it would leave.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +22,9 @@ from ..model import (
     kinematics_batch,
     workspace_margins,
 )
+
+if TYPE_CHECKING:
+    from ._simulator import PlantConfig, SimConfig
 
 Array = NDArray[np.float64]
 
@@ -44,8 +48,10 @@ class Trajectory:
         return ""
 
     def carried_mass(self, t: Array) -> Array | None:
-        """The payload (kg) the reference picks and places, at times t (n,), added to the
-        plant's; None (the default): the plant's payload is fixed."""
+        """The payload (kg) the reference picks and places, at times t (n,); None (the
+        default): the plant's payload is fixed. A reference that picks one replaces the
+        plant's fixed payload (the plant carries only what it picked; a planned reference
+        was planned at the plant's payload, ``ReferencePlanner``)."""
         return None
 
     def sample_many(self, t: Array) -> tuple[Array, Array, Array]:
@@ -236,6 +242,22 @@ def check_trajectory(params: MechanismParams, traj: Trajectory, dt: float = 5e-3
                              X[k].copy())
 
 
+class ReferencePlanner(Protocol):
+    """How a reference is planned for the plant and timing it runs on (the pick-and-place
+    cycle: its timing depends on the masses, the friction and the control period)."""
+
+    def plan(self, params: MechanismParams, plant: PlantConfig | None,
+             sim: SimConfig | None) -> Trajectory:
+        """The reference for the nominal ``params``, the true ``plant`` and the timing
+        ``sim`` (None: the defaults of a run, ``config.Config``'s)."""
+        ...
+
+    def key(self, plant: PlantConfig, sim: SimConfig) -> Hashable:
+        """What of ``plant`` and ``sim`` the plan depends on: runs with equal keys share
+        one reference (the studies batch them)."""
+        ...
+
+
 @dataclass(frozen=True)
 class TrajectoryEntry:
     """A named reference: its id, a label for people and how to build it.
@@ -243,11 +265,25 @@ class TrajectoryEntry:
     Attributes:
         name: id used by configs (``[run] experiment``), the CLI and the app.
         label: for menus and tables. factory: the nominal parameters -> the Trajectory.
+        planner: for a reference planned for its plant and timing (``factory`` is then its
+            plan for the defaults); None: the reference does not depend on them.
     """
 
     name: str
     label: str
     factory: Callable[[MechanismParams], Trajectory]
+    planner: ReferencePlanner | None = None
+
+    def make(self, params: MechanismParams, plant: PlantConfig | None = None,
+             sim: SimConfig | None = None) -> Trajectory:
+        """The reference for ``params`` (and, if planned, for ``plant`` and ``sim``)."""
+        if self.planner is None or (plant is None and sim is None):
+            return self.factory(params)
+        return self.planner.plan(params, plant, sim)
+
+    def key(self, plant: PlantConfig, sim: SimConfig) -> Hashable:
+        """The planner's key of ``plant`` and ``sim`` (None when not planned)."""
+        return None if self.planner is None else self.planner.key(plant, sim)
 
 
 TRAJECTORIES: dict[str, TrajectoryEntry] = {}
@@ -255,9 +291,10 @@ TRAJECTORIES: dict[str, TrajectoryEntry] = {}
 
 
 def register_trajectory(name: str, label: str,
-                        factory: Callable[[MechanismParams], Trajectory]) -> TrajectoryEntry:
+                        factory: Callable[[MechanismParams], Trajectory],
+                        planner: ReferencePlanner | None = None) -> TrajectoryEntry:
     """Add (or replace) a named reference; returns its entry."""
-    entry = TRAJECTORIES[name] = TrajectoryEntry(name, label, factory)
+    entry = TRAJECTORIES[name] = TrajectoryEntry(name, label, factory, planner)
     return entry
 
 
@@ -267,9 +304,12 @@ register_trajectory("pick_and_place", "Pick and place (loop)", lambda p: pick_an
 register_trajectory("hold", "Hold the current pose", lambda p: Hold(pose=p.home))
 
 
-def named_trajectory(name: str, params: MechanismParams | None = None) -> Trajectory:
-    """The named reference (one of ``TRAJECTORIES``); ``hold`` holds ``params``' home pose."""
+def named_trajectory(name: str, params: MechanismParams | None = None,
+                     plant: PlantConfig | None = None, sim: SimConfig | None = None
+                     ) -> Trajectory:
+    """The named reference (one of ``TRAJECTORIES``); ``hold`` holds ``params``' home pose;
+    a planned one is planned for ``plant`` and ``sim`` (``TrajectoryEntry.make``)."""
     entry = TRAJECTORIES.get(name)
     if entry is None:
         raise ValueError(f"unknown trajectory {name!r}; known: {', '.join(TRAJECTORIES)}")
-    return entry.factory(params or MechanismParams())
+    return entry.make(params or MechanismParams(), plant, sim)

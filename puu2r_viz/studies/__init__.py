@@ -24,8 +24,13 @@ from ._dask import DaskExecutor as DaskExecutor
 from ._dask import make_executor as make_executor
 from ._kind import StudyKind as StudyKind
 from ._kinds import STUDY_KINDS as STUDY_KINDS
+from ._objective import CYCLE_PAYLOADS as CYCLE_PAYLOADS
+from ._objective import OBJECTIVES as OBJECTIVES
 from ._objective import Evaluation as Evaluation
+from ._objective import Objective as Objective
+from ._objective import cycle_scenarios as cycle_scenarios
 from ._objective import evaluate_candidates as evaluate_candidates
+from ._objective import get_objective as get_objective
 from ._objective import objective_scenarios as objective_scenarios
 from ._objective import score as score
 from ._space import SearchSpace as SearchSpace

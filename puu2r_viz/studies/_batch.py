@@ -30,7 +30,16 @@ from ..config import make_trajectory
 from ..control import Gains, make_controller
 from ..metrics import Metrics, RunningMetrics
 from ..model import MechanismParams
-from ..sim import DisturbanceConfig, PlantConfig, RunResult, SimConfig, Simulator, StopReason
+from ..sim import (
+    TRAJECTORIES,
+    DisturbanceConfig,
+    PlantConfig,
+    RunResult,
+    SimConfig,
+    Simulator,
+    StopReason,
+    Trajectory,
+)
 
 Array = NDArray[np.float64]
 
@@ -73,11 +82,14 @@ class Job:
 @dataclass(frozen=True)
 class Outcome:
     """What a study keeps of a run: its metrics (up to the stop, if it stopped), the stop
-    reason (None: ran to the end) and the run's full duration (s)."""
+    reason (None: ran to the end), the run's full duration (s) and ``cost_at_rest``: Jc
+    over the steps where the reference rests (Xdot_d = 0) after it first moved (a cycle's
+    dwells after its first leg, where it places and picks), NaN if it never rests."""
 
     metrics: Metrics
     stop: StopReason | None
     duration: float
+    cost_at_rest: float = math.nan
 
     @property
     def completed(self) -> bool:
@@ -92,7 +104,8 @@ class Outcome:
 @dataclass(frozen=True)
 class Chunk:
     """A batch that runs as one Simulator: jobs of one family, experiment, disturbance and
-    duration, with per-scenario gains and plants. Picklable (sent to Dask workers)."""
+    duration (and, for a planned reference, one plan key), with per-scenario gains and
+    plants. Picklable (sent to Dask workers)."""
 
     controller: str
     experiment: str
@@ -110,9 +123,12 @@ class Chunk:
 
     def steps(self) -> int:
         """Control steps of the whole chunk (its duration / dt)."""
-        T = self.duration if self.duration is not None else make_trajectory(
-            self.experiment, self.mechanism).duration
+        T = self.duration if self.duration is not None else self.trajectory().duration
         return int(round(T / self.sim.dt))
+
+    def trajectory(self) -> Trajectory:
+        """The chunk's reference (a planned one for its plants, which share its key)."""
+        return make_trajectory(self.experiment, self.mechanism, self.plants[0], self.sim)
 
 
 def make_chunks(jobs: Sequence[Job], mechanism: MechanismParams, sim: SimConfig,
@@ -123,9 +139,12 @@ def make_chunks(jobs: Sequence[Job], mechanism: MechanismParams, sim: SimConfig,
     groups: dict[tuple, list[int]] = {}
     for i, j in enumerate(jobs):
         s = j.scenario
-        groups.setdefault((j.controller, s.experiment, s.disturbance, s.duration), []).append(i)
+        plan = TRAJECTORIES[s.experiment].key(s.plant, sim) if s.experiment in TRAJECTORIES \
+            else None  # a planned reference: one chunk per plan
+        groups.setdefault((j.controller, s.experiment, s.disturbance, s.duration, plan),
+                          []).append(i)
     chunks, index = [], []
-    for (ctrl, exp, dist, dur), idx in groups.items():
+    for (ctrl, exp, dist, dur, _), idx in groups.items():
         for a in range(0, len(idx), chunk_size):
             part = idx[a:a + chunk_size]
             chunks.append(Chunk(ctrl, exp, dist, dur, tuple(jobs[i].gains for i in part),
@@ -163,7 +182,7 @@ def _simulator(chunk: Chunk, capacity: int | None) -> Simulator:
     the whole run)."""
     mech = chunk.mechanism
     ctrl = make_controller(chunk.controller, mech, list(chunk.gains), batch=chunk.size)
-    traj = make_trajectory(chunk.experiment, mech)
+    traj = chunk.trajectory()
     if capacity is None:
         capacity = chunk.steps() + 2
     return Simulator(mech, ctrl, traj, list(chunk.plants), chunk.disturbance, chunk.sim,
@@ -212,6 +231,7 @@ def simulate_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
         n = chunk.steps()
         T = n * chunk.sim.dt
         sums = RunningMetrics(batch=B)  # the one metrics definition, all B at once
+        rest_sq, rest_n, moved = np.zeros(B), np.zeros(B), False
         done = 0
         while done < n and sim.alive.any():
             if cancel is not None and cancel():
@@ -224,11 +244,31 @@ def simulate_chunk(chunk: Chunk, on_steps: Callable[[int], None] | None = None,
             t = h.times(new)
             stop_t = np.array([math.inf if s is None else s.time for s in sim.stops])
             keep = t[:, None] <= stop_t[None, :] + 1e-12  # each scenario's rows to its stop
-            sums.update(t, h.get("error", new), h.get("tau", new), keep)
+            err = h.get("error", new)
+            sums.update(t, err, h.get("tau", new), keep)
+            still = _at_rest(sim.trajectory, t)
+            after = moved | np.maximum.accumulate(~still)  # the start at rest does not count
+            moved = bool(after[-1]) if len(after) else moved
+            rest = keep & (still & after)[:, None]
+            rest_sq += np.where(rest, (err**2).sum(axis=2), 0.0).sum(axis=0)
+            rest_n += rest.sum(axis=0)
             if on_steps is not None:
                 on_steps((n - done if not sim.alive.any() else k) * B)
             done += k
-        return [Outcome(sums.result(b), sim.stops[b], T) for b in range(B)]
+        at_rest = np.sqrt(rest_sq / np.maximum(rest_n, 1))
+        return [Outcome(sums.result(b), sim.stops[b], T,
+                        float(at_rest[b]) if rest_n[b] else math.nan) for b in range(B)]
+
+
+REST_SPEED = 1e-6
+"""The reference rests where every component of Xdot_d is within this (m/s, rad/s): a
+dwell's ends, where the next leg starts from rest, count whichever side of it a recorded
+time falls on in floating point."""
+
+
+def _at_rest(traj: Trajectory, t: Array) -> NDArray[np.bool_]:
+    """(n,) whether the reference rests (``REST_SPEED``) at times t (n,)."""
+    return np.abs(traj.sample_many(t)[1]).max(axis=1) <= REST_SPEED
 
 
 ProgressFn = Callable[[float], None]

@@ -22,14 +22,14 @@ from ..control import Gains
 from ..model import MechanismParams
 from ..sim import EXPERIMENTS, PlantConfig, SimConfig
 from ._batch import ProgressFn, Scenario
-from ._objective import Evaluation, Score, evaluate_candidates, objective_scenarios
+from ._objective import Evaluation, Score, evaluate_candidates, get_objective
 from ._space import SearchSpace, search_space
 
 STUDY_NAME = "puu2r-tune"
-def objective_id() -> str:
+def objective_id(objective: str = "paper") -> str:
     """The objective's description, stored with a study (a study of another is refused)."""
-    return (f"mean whole-run Jc, {'+'.join(e.short for e in EXPERIMENTS.values())}, "
-            "payload 0/1/2 kg, paper F_d, small noise")
+    return get_objective(objective).description.format(
+        experiments="+".join(e.short for e in EXPERIMENTS.values()))
 
 
 class StudyError(ValueError):
@@ -86,6 +86,7 @@ class TuneResult:
     storage: str
     seed: int
     labels: list[str] = field(default_factory=list)
+    objective: str = "paper"
 
     def best_config(self, base=None):  # noqa: ANN001, ANN201
         """A puu2r_viz.config.Config with the best gains (what best.toml holds): ``base``
@@ -100,8 +101,10 @@ class TuneResult:
         trial) and ``best_config(base)``, which ``run --config`` and ``app.py --config``
         accept as is."""
         how = how or (f"python -m puu2r_viz tune --controller {self.preset} --budget "
-                      f"{self.budget} (seed {self.seed})")
-        head = f"# tuned by: {how}\n# objective: {objective_id()}\n"
+                      f"{self.budget}" + ("" if self.objective == "paper" else
+                                          f" --objective {self.objective}")
+                      + f" (seed {self.seed})")
+        head = f"# tuned by: {how}\n# objective: {objective_id(self.objective)}\n"
         if self.best is not None:
             b = self.best
             head += (f"# best trial {b.number} of {len(self.trials)}: objective "
@@ -176,9 +179,10 @@ def _record(trial_number: int, ev: Evaluation, gains: Gains) -> Trial:
 
 
 def _signature(space: SearchSpace, seed: int, duration_scale: float, popsize: int,
-               plant: PlantConfig | None = None) -> dict:
+               plant: PlantConfig | None = None, objective: str = "paper") -> dict:
     sig = {"preset": space.preset, "controller": space.controller, "seed": seed,
-           "objective": objective_id(), "duration_scale": duration_scale, "popsize": popsize,
+           "objective": objective_id(objective), "duration_scale": duration_scale,
+           "popsize": popsize,
            "space": space.describe(), "centre": json.dumps(space.centre.to_dict())}
     if plant is not None and plant != PlantConfig():  # the ideal plant's studies stay as they were
         sig["plant"] = json.dumps(plant.to_dict())
@@ -202,8 +206,8 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
          sim: SimConfig | None = None, scenarios: Sequence[Scenario] | None = None,
          duration_scale: float = 1.0, popsize: int | None = None, executor=None,  # noqa: ANN001
          chunk_size: int = 64, threads: int | None = None, progress: TuneProgress | None = None,
-         cancel: Callable[[], bool] | None = None, plant: PlantConfig | None = None
-         ) -> TuneResult:
+         cancel: Callable[[], bool] | None = None, plant: PlantConfig | None = None,
+         objective: str = "paper") -> TuneResult:
     """Tune ``preset``'s gains until ``budget`` evaluations are finished in ``storage``.
 
     Args:
@@ -213,9 +217,10 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
         storage: Optuna storage URL (e.g. sqlite:///DIR/study.db); continued if it exists.
         seed: CMA-ES seed; the same seed on a fresh storage gives the same trials.
         centre: gains of the family to centre the space on (default: the preset's).
-        scenarios: the objective's scenarios (default ``objective_scenarios(duration_scale,
-            plant)``). plant: the objective's plant (default the ideal one); a study
+        scenarios: the objective's scenarios (default its own, for ``duration_scale`` and
+            ``plant``). plant: the objective's plant (default the ideal one); a study
             remembers it, so its storage is not continued on another plant.
+        objective: 'paper' or 'cycle' (``studies.OBJECTIVES``), remembered by the study.
         popsize: CMA-ES population (default 4 + 3 ln n), evaluated as one batch.
         executor: InProcess (default) or DaskExecutor; progress, cancel: see TuneProgress
             and ``evaluate`` (from a background thread: cancel() is polled every 0.5 s of
@@ -230,13 +235,13 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
     pop = popsize or default_popsize(space)
     if not isinstance(pop, int) or pop < 4:
         raise ValueError(f"population: must be a whole number >= 4, got {pop!r}")
-    scen = list(scenarios or objective_scenarios(duration_scale, plant))
-    study = _open_study(storage, space, _signature(space, seed, duration_scale, pop, plant),
-                        seed, pop)
+    scen = list(scenarios or get_objective(objective).scenarios(duration_scale, plant))
+    study = _open_study(storage, space, _signature(space, seed, duration_scale, pop, plant,
+                                                   objective), seed, pop)
 
     def evaluate(cands: list[Gains], tick: ProgressFn) -> list[Evaluation]:
         return evaluate_candidates(space.controller, cands, scen, mechanism, sim, executor,
-                                   chunk_size, threads, tick, cancel)
+                                   chunk_size, threads, tick, cancel, objective)
 
     _run_generations(study, space, budget, pop, evaluate, progress)
     recs = _records(study)
@@ -246,7 +251,7 @@ def tune(preset: str, budget: int, storage: str, *, seed: int = 0,
                   else space.centre)
     return TuneResult(space.preset, space.controller, space, budget, recs, best_rec,
                       best_gains, storage if isinstance(storage, str) else "", seed,
-                      [s.label for s in scen])
+                      [s.label for s in scen], objective)
 
 
 def _open_study(storage: Any, space: SearchSpace, sig: dict[str, Any], seed: int,
