@@ -13,6 +13,7 @@ import dataclasses
 import functools
 import gc
 import json
+import math
 import signal
 import sys
 import threading
@@ -241,9 +242,10 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if b is None:
         print(f"no feasible trial in {len(res.trials)}; best.toml holds the preset's gains")
     else:
+        late = (f"Jc after 1 s {b.cost_after_1s * 1e3:.4g}e-3, "
+                if math.isfinite(b.cost_after_1s) else "")  # a cycle's runs last < 1 s
         print(f"best of {len(res.trials)} trials: #{b.number}, objective "
-              f"{b.value * 1e3:.4g}e-3 (Jc after 1 s {b.cost_after_1s * 1e3:.4g}e-3, "
-              f"chattering {b.chattering:.3g} N/step)")
+              f"{b.value * 1e3:.4g}e-3 ({late}chattering {b.chattering:.3g} N/step)")
     print(f"wrote {out} (study in {url})")
     return 0
 
@@ -412,8 +414,6 @@ def _add_export(sub: Any) -> None:
 
 
 def _cmd_cycle(args: argparse.Namespace) -> int:
-    import math
-
     from .cycle import CycleSpec, PlanLimits
     from .experiments import cycle_study
     from .sim import PlantConfig

@@ -153,3 +153,14 @@ def test_the_tuned_section_runs_every_row_on_its_tuned_gains(tmp_path) -> None: 
                                                                  rel=1e-8)
         assert float(r["max_error_mm"]) == pytest.approx(d["max_error_mm"], rel=1e-8)
     assert any("aftsmco lowest" in k for k in s["claims"]) and s["verdict"]
+
+
+def test_tune_cli_takes_the_cycle_objective(tmp_path, capsys) -> None:  # noqa: ANN001
+    from puu2r_viz.cli import main
+    out = tmp_path / "t"
+    assert main(["tune", "--controller", "pid", "--budget", "1", "--objective", "cycle",
+                 "--duration-scale", "0.3", "--quiet", "--out", str(out)]) == 0
+    text = (out / "best.toml").read_text()
+    assert "--objective cycle" in text and "# objective: mean of (Jc at rest" in text
+    trials = (out / "trials.csv").read_text().splitlines()
+    assert "cost[cycle 0.1kg]" in trials[0] and len(trials) == 2

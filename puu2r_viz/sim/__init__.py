@@ -22,6 +22,7 @@ from ._stops import StopReason as StopReason
 from ._trajectory import TRAJECTORIES as TRAJECTORIES
 from ._trajectory import Circle as Circle
 from ._trajectory import Hold as Hold
+from ._trajectory import ReferencePlanner as ReferencePlanner
 from ._trajectory import Trajectory as Trajectory
 from ._trajectory import TrajectoryEntry as TrajectoryEntry
 from ._trajectory import Waypoints as Waypoints

@@ -107,9 +107,10 @@ class TuneResult:
         head = f"# tuned by: {how}\n# objective: {objective_id(self.objective)}\n"
         if self.best is not None:
             b = self.best
+            late = (f", Jc after 1 s {b.cost_after_1s:.6g}" if math.isfinite(b.cost_after_1s)
+                    else "")  # (a cycle's runs are shorter than 1 s)
             head += (f"# best trial {b.number} of {len(self.trials)}: objective "
-                     f"{b.value:.6g}, Jc after 1 s {b.cost_after_1s:.6g}, chattering "
-                     f"{b.chattering:.4g} N/step\n")
+                     f"{b.value:.6g}{late}, chattering {b.chattering:.4g} N/step\n")
         else:
             head += "# no feasible trial: these are the gains it started from (trial 0)\n"
         return head + self.best_config(base).to_toml()
