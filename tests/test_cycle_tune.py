@@ -164,3 +164,15 @@ def test_tune_cli_takes_the_cycle_objective(tmp_path, capsys) -> None:  # noqa: 
     assert "--objective cycle" in text and "# objective: mean of (Jc at rest" in text
     trials = (out / "trials.csv").read_text().splitlines()
     assert "cost[cycle 0.1kg]" in trials[0] and len(trials) == 2
+
+
+def test_the_plan_follows_the_plant_masses_and_refuses_a_dt_off_the_dwell() -> None:
+    from puu2r_viz.config import ConfigError
+    hw = PlantConfig(payload=1.0, reflected_mass=0.5, mass_mismatch=0.1)
+    traj = Config(experiment=CYCLE, plant=hw).trajectory()
+    assert traj.plan.params.m_slider == pytest.approx(P.m_slider * 1.1 + 0.5)
+    assert traj.plan.params.m_platform == pytest.approx(P.m_platform * 1.1)
+    # heavier sliders: the same forces move them slower
+    assert traj.plan.cycle_time > Config(experiment=CYCLE).trajectory().plan.cycle_time
+    with pytest.raises(ConfigError, match=r"\[run\] experiment: dwell: must be a whole number"):
+        Config(experiment=CYCLE, sim=SimConfig(dt=2e-3)).trajectory()
