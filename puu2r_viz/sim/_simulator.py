@@ -46,7 +46,9 @@ class PlantConfig(Validated):
     """The TRUE plant, distinct from the controllers' nominal model.
 
     Attributes:
-        payload: point mass at the platform centre (kg), unknown to the controllers.
+        payload: point mass at the platform centre (kg), unknown to the controllers; under
+            a reference that picks and places (the cycle) it is not carried throughout: the
+            reference's schedule is, and the registered cycle picks this mass.
         mass_mismatch: relative error of every body mass and inertia (0.1: 10 % heavier).
         viscous: rail viscous friction (N s/m). coulomb: rail Coulomb friction (N).
         noise_pos: std of the pose measurement noise (m, m, m, rad).
