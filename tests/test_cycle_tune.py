@@ -88,7 +88,8 @@ def test_the_cycle_objective_recomputed_from_the_histories() -> None:
     pr = get_preset("aftsmco")
     scen = cycle_scenarios()
     ev = evaluate_candidates(pr.controller, [pr.gains], scen, objective="cycle")[0]
-    runs = histories([Job(pr.controller, pr.gains, s) for s in scen])
+    runs = histories([Job(pr.controller, pr.gains, s) for s in scen],
+                     sim=SimConfig(initial_offset=(0.0, 0.0, 0.0, 0.0)))  # from rest, like it
     figs = [_by_hand(r, Config(experiment=CYCLE, plant=s.plant).trajectory(), 1e-3)
             for r, s in zip(runs, scen, strict=True)]
     rest, jc, allowance = (np.array(v) for v in zip(*figs, strict=True))

@@ -6,10 +6,10 @@ controller), the paper's disturbance and a small measurement noise (10 um and 0.
 the pose, 1 mm/s and 10 mrad/s on the velocity).
 
 ``cycle``: the time-optimal pick-and-place cycle (``pick_and_place_cycle``, two cycles,
-planned for each payload) picking 0.1, 1 and 2 kg (unknown to the controller), the same
-noise, no disturbance (the ``cycle`` study's setting); per run the mean of Jc at rest (over
-the dwells, from each arrival to the end of its dwell: where the gripper picks and places)
-and the whole-run Jc (the path), averaged over the payloads.
+planned for each payload) picking 0.1, 1 and 2 kg (unknown to the controller), from rest
+at the pick, the same noise, no disturbance (the ``cycle`` study's setting); per run the
+mean of Jc at rest (over the dwells, from each arrival to the end of its dwell: where the
+gripper places and picks) and the whole-run Jc (the path), averaged over the payloads.
 
 Both share the survival rule: a candidate is infeasible when a run stops or when its mean
 chattering index exceeds 1 N per step; infeasible candidates get
@@ -125,6 +125,8 @@ class Objective:
         allowance: (scenarios, mechanism, sim) -> the chattering index (N/step) each
             scenario's reference needs by itself; the survival rule counts the mean
             chattering beyond it.
+        initial_offset: where its runs start from X_d(0) (m, m, m, rad), replacing the
+            run's ``SimConfig.initial_offset``; None: the run's.
     """
 
     name: str
@@ -133,15 +135,23 @@ class Objective:
     value: Callable[[Sequence[Outcome]], NDArray[np.float64]]
     allowance: Callable[[Sequence[Scenario], MechanismParams, SimConfig],
                         NDArray[np.float64]] = no_allowance
+    initial_offset: tuple[float, float, float, float] | None = None
+
+    def sim(self, sim: SimConfig | None) -> SimConfig:
+        """The timing its runs use: ``sim`` (default ``SimConfig()``) with its start."""
+        sim = sim or SimConfig()
+        if self.initial_offset is None:
+            return sim
+        return dataclasses.replace(sim, initial_offset=self.initial_offset)
 
 
 OBJECTIVES: dict[str, Objective] = {
     "paper": Objective("paper", "mean whole-run Jc, {experiments}, payload 0/1/2 kg, paper "
                        "F_d, small noise", objective_scenarios, paper_value),
     "cycle": Objective("cycle", "mean of (Jc at rest + whole-run Jc) / 2, time-optimal "
-                       "pick-and-place cycle x2, picking 0.1/1/2 kg, no F_d, small noise; "
-                       "chattering beyond the planned forces' own", cycle_scenarios,
-                       cycle_value, cycle_allowance)}
+                       "pick-and-place cycle x2, picking 0.1/1/2 kg, from rest at the pick, "
+                       "no F_d, small noise; chattering beyond the planned forces' own",
+                       cycle_scenarios, cycle_value, cycle_allowance, (0.0, 0.0, 0.0, 0.0))}
 """The tuning objectives by name (``paper`` is the default)."""
 
 
@@ -218,11 +228,11 @@ def evaluate_candidates(controller: str, candidates: Sequence[Gains],
     one batch."""
     obj = get_objective(objective)
     scen = list(scenarios or obj.scenarios(1.0, None))
+    sim = obj.sim(sim)
     jobs = [Job(controller, g, s) for g in candidates for s in scen]
     outs = evaluate(jobs, mechanism, sim, executor, chunk_size, threads, progress, cancel)
     labels = [s.label for s in scen]
-    allow = float(np.mean(obj.allowance(scen, mechanism or MechanismParams(),
-                                         sim or SimConfig())))
+    allow = float(np.mean(obj.allowance(scen, mechanism or MechanismParams(), sim)))
     n = len(scen)
     return [score(outs[i * n:(i + 1) * n], labels, objective, allow)
             for i in range(len(candidates))]
