@@ -29,21 +29,21 @@ Array = NDArray[np.float64]
 
 def python_period(sim: Simulator) -> None:
     """Advance every live scenario of ``sim`` by one control period and record it."""
-    cfg, B, t = sim.config, sim.batch, sim.t
+    cfg, B, t, pa = sim.config, sim.batch, sim.t, sim._pa
     nsub = int(cfg.substeps)
     Fd = sim.disturbance.values(t + cfg.dt / nsub * sim._stage_offsets)
-    Fd = Fd.reshape(nsub, 3, Fd.shape[1], 4) * sim._dscale[:, None]  # per-scenario factor
+    Fd = Fd.reshape(nsub, 3, Fd.shape[1], 4) * pa.dscale[:, None]  # per-scenario factor
     ref = Reference(*(np.broadcast_to(a, (B, 4)) if B > 1 else a.reshape(1, 4)
                       for a in sim.trajectory.sample(t)))
     Xm, Xdm = sim.X, sim.Xdot
-    if sim._encoders:
+    if pa.encoders:
         Xm, Xdm = np.empty((B, 4)), np.empty((B, 4))
-        measure_batch(sim._P, sim._hw, sim._hwi, sim._hs, sim.q, sim.X, sim.Xdot, cfg.dt, Xm,
-                      Xdm, sim.status, sim._detail)
-    if sim._noisy:
+        measure_batch(pa.P, pa.hw, pa.hwi, sim._hs, sim.q, sim.X, sim.Xdot, cfg.dt, Xm, Xdm,
+                      sim.status, sim._detail)
+    if pa.noisy:
         rn = sim._measurement_draws(1)[:, 0]
-        Xm = Xm + sim._noise_pos * rn[:, 0]
-        Xdm = Xdm + sim._noise_vel * rn[:, 1]
+        Xm = Xm + pa.noise_pos * rn[:, 0]
+        Xdm = Xdm + pa.noise_vel * rn[:, 1]
     try:
         F = np.asarray(sim.controller.step(t, Xm.copy(), Xdm.copy(), ref, cfg.dt), dtype=float)
         if F.shape != (B, 4):
@@ -54,16 +54,16 @@ def python_period(sim: Simulator) -> None:
     tau, F_app, q = np.zeros((B, 4)), np.zeros((B, 4)), np.empty((B, 4))
     X_new, Xd_new, err = np.empty((B, 4)), np.empty((B, 4)), np.empty((B, 4))
     sat = np.zeros((B, 4), dtype=bool)
-    P = sim._P
+    P = pa.P
     pay = sim._payload_schedule(np.array([t]))
     if pay.size:  # the reference picks and places a payload: this period's platform mass
-        P = sim._P.copy()
+        P = pa.P.copy()
         P[:, P_M1] += pay[0]
         P.flags.writeable = False  # the compiled step's one argument type
     plant_step(P, np.ascontiguousarray(Xm), np.ascontiguousarray(F), sim.X, sim.Xdot,
-               Fd, sim._visc, sim._coul, cfg.dt / nsub, sim._limit,
+               Fd, pa.viscous, pa.coulomb, cfg.dt / nsub, pa.limit,
                np.ascontiguousarray(ref.X), cfg.max_position_error, cfg.max_angle_error, tau,
-               F_app, q, X_new, Xd_new, err, sat, sim.status, sim._detail, sim._hw, sim._hwi,
+               F_app, q, X_new, Xd_new, err, sat, sim.status, sim._detail, pa.hw, pa.hwi,
                sim._hs)
     try:
         sim.controller.applied(F_app)

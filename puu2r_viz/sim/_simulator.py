@@ -28,7 +28,6 @@ from numpy.typing import NDArray
 
 from ..control import Controller, Gains, LoopSpec
 from ..model import MechanismParams, WorkspaceError, inverse_kinematics
-from ..model._layout import GEOMETRY_INDICES
 from ..model._status import ST_CONTROLLER, ST_OK
 from ..validated import Axis, Validated
 from ._disturbance import Disturbance, DisturbanceConfig
@@ -42,8 +41,9 @@ from ._loop import (
     LoopState,
     loop_kernels,
 )
+from ._plant_arrays import PlantArrays
 from ._python_path import python_period
-from ._sensing import ESTIMATORS, HWI_ENCODERS, MAX_DELAY_STEPS, hardware_options, hardware_state
+from ._sensing import ESTIMATORS, MAX_DELAY_STEPS, hardware_state
 from ._stops import StopReason, stop_reason
 from ._trajectory import Trajectory, check_trajectory
 
@@ -429,24 +429,9 @@ class Simulator:
 
     # ------------------------------------------------------------------ settings
     def _set_plant_arrays(self) -> None:
-        # a reference that picks and places carries its own payload instead of the plant's
-        picks = _picks(self.trajectory)
-        trues = [(dataclasses.replace(p, payload=0.0) if picks else p).true_params(self.nominal)
-                 for p in self._plants]
-        self._P = np.ascontiguousarray(np.stack([t.vector for t in trues]))
-        self._P.flags.writeable = False  # read-only like the nominal vector: one compiled type
-        self._visc = np.array([p.viscous for p in self._plants])
-        self._coul = np.array([p.coulomb for p in self._plants])
-        self._limit = np.array([t.force_limit for t in trues])
-        self._noise_pos = np.array([p.noise_pos for p in self._plants])
-        self._noise_vel = np.array([p.noise_vel for p in self._plants])
-        self._dscale = np.array([p.disturbance_scale for p in self._plants])
-        self._noisy = bool(self._noise_pos.any() or self._noise_vel.any())
-        self._hw, self._hwi = hardware_options(self._plants, self.config.dt,
-                                               self.config.dt / int(self.config.substeps))
-        self._encoders = bool(self._hwi[:, HWI_ENCODERS].any())
-        geo = list(GEOMETRY_INDICES)  # what the kinematics read, the layout included
-        self._same_geometry = bool(np.all(self._P[:, geo] == self.nominal.vector[geo]))
+        cfg = self.config
+        self._pa = PlantArrays.of(self._plants, self.nominal, _picks(self.trajectory), cfg.dt,
+                                  cfg.dt / int(cfg.substeps))
 
     @property
     def plants(self) -> list[PlantConfig]:
@@ -467,7 +452,7 @@ class Simulator:
         return plants
 
     def _reset_hardware_state(self) -> None:
-        self._hs = hardware_state(self._P, self._hw, self._hwi, self.X, self.q)
+        self._hs = hardware_state(self._pa.P, self._pa.hw, self._pa.hwi, self.X, self.q)
 
     def set_disturbance(self, config: DisturbanceConfig) -> None:
         """Replace the disturbance configuration between two steps."""
@@ -620,9 +605,10 @@ class Simulator:
         """The compiled loop's inputs for the K steps at times (K,) whose first row of the
         history is pos0, built here only."""
         cfg, dist, h = self.config, self.disturbance, self.history
-        share = not self._noisy and not self._encoders and self._same_geometry
-        plant = LoopPlant(self.nominal.vector, self._P, self._visc, self._coul, self._limit,
-                          self._hw, self._hwi, float(cfg.max_position_error),
+        pa = self._pa
+        share = not pa.noisy and not pa.encoders and pa.same_geometry
+        plant = LoopPlant(self.nominal.vector, pa.P, pa.viscous, pa.coulomb, pa.limit,
+                          pa.hw, pa.hwi, float(cfg.max_position_error),
                           float(cfg.max_angle_error), float(cfg.dt),
                           cfg.dt / int(cfg.substeps), share)
         rX, rXd, rXdd = (np.ascontiguousarray(a, dtype=float)
@@ -630,11 +616,11 @@ class Simulator:
         ref = LoopReference(rX, rXd, rXdd, self._payload_schedule(times))
         stages = (times[:, None] + plant.h * self._stage_offsets).ravel()
         Fd_det = dist.deterministic(stages).reshape(K, -1, 3, 4)
-        disturbance = LoopDisturbance(np.ascontiguousarray(Fd_det), self._dscale,
+        disturbance = LoopDisturbance(np.ascontiguousarray(Fd_det), pa.dscale,
                                       dist.noise_state, dist.noise_std, float(dist.pole),
                                       dist.draws(K) if dist.noisy else _NO_DIST)
-        sensing = LoopSensing(self._noise_pos, self._noise_vel,
-                              self._measurement_draws(K) if self._noisy else _NO_MEAS)
+        sensing = LoopSensing(pa.noise_pos, pa.noise_vel,
+                              self._measurement_draws(K) if pa.noisy else _NO_MEAS)
         state = LoopState(self.X, self.Xdot, self.q, self.tau, self.F, self.saturated,
                           self.status, self._detail, self._hs)
         history = LoopHistory(h.block, h.sat_block, int(pos0), h.capacity,
