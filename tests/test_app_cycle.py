@@ -37,7 +37,7 @@ def paused():
 def _set_cycle(r: SimulationRunner, spec: CycleSpec, payload: float, limits: PlanLimits):
     """What the Cycle tab does: plan on the running mechanism and plant, then select it."""
     snap = r.snapshot()
-    traj = planned_cycle(snap.params, snap.plant, spec, payload, limits)
+    traj = planned_cycle(snap.params, snap.plant, r.sim_config.dt, spec, payload, limits)
     r.set_trajectory(CYCLE, traj)
     return traj
 
@@ -68,18 +68,27 @@ def test_set_cycle_runs_the_plan_and_the_menu_keeps_it(paused) -> None:
         r.set_trajectory("experiment1", traj)
     r.set_params(dataclasses.replace(r.params, L=0.55))
     r.set_trajectory(CYCLE)
-    assert r.trajectory.plan.params is r.params and r.trajectory.plan.spec == CycleSpec()
+    assert r.trajectory.plan.params == r.params and r.trajectory.plan.spec == CycleSpec()
     registered = r.trajectory
     with pytest.raises(ValueError, match="another mechanism"):  # planned before the change
         r.set_trajectory(CYCLE, traj)
     assert r.trajectory is registered
 
 
-def test_the_plan_reserves_the_plants_friction(paused) -> None:
+def test_the_plan_is_for_the_plant(paused) -> None:
+    """Planned like the registered cycle: for the plant's friction and masses; a plan for
+    a plant that changed meanwhile is refused."""
     r = paused
-    r.set_plant(PlantConfig(viscous=2.0, coulomb=3.0))
-    plan = _set_cycle(r, CycleSpec(), 1.0, PlanLimits()).plan
+    r.set_plant(PlantConfig(viscous=2.0, coulomb=3.0, mass_mismatch=0.2, payload=0.7))
+    traj = _set_cycle(r, CycleSpec(), 1.0, PlanLimits())
+    plan = traj.plan
     assert (plan.limits.viscous, plan.limits.coulomb) == (2.0, 3.0)
+    assert plan.params.m_platform == pytest.approx(1.2 * r.params.m_platform)
+    assert plan.params.payload == r.params.payload and plan.payload == 1.0  # picks its own
+    r.set_plant(PlantConfig())
+    with pytest.raises(ValueError, match="another mechanism or plant"):
+        r.set_trajectory(CYCLE, traj)
+    assert r.snapshot().cycle is plan
 
 
 @pytest.mark.parametrize(("spec", "payload", "limits", "words"), [

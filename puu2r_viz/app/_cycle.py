@@ -12,26 +12,41 @@ from ..model import MechanismParams
 from ..sim import PickPlaceCycle, PlantConfig, check_trajectory, pick_place_cycle
 
 
-def plan_limits(limits: PlanLimits, plant: PlantConfig) -> PlanLimits:
-    """``limits`` with the plant's rail friction reserved: the planner knows the friction
-    the plant has (not its fixed payload, which the registered cycle ignores too)."""
+def plan_limits(limits: PlanLimits, plant: PlantConfig, dt: float) -> PlanLimits:
+    """``limits`` with the plant's rail friction reserved, checked at the control period
+    ``dt`` (s): as the registered cycle is planned for a run (``sim.CyclePlanner``)."""
     return dataclasses.replace(limits, viscous=float(plant.viscous),
-                               coulomb=float(plant.coulomb))
+                               coulomb=float(plant.coulomb), dt=float(dt))
 
 
-def planned_cycle(params: MechanismParams, plant: PlantConfig, spec: CycleSpec,
+def cycle_params(params: MechanismParams, plant: PlantConfig) -> MechanismParams:
+    """The masses a cycle is planned for: the plant's (mass mismatch, reflected mass) on
+    ``params``, without its payload (a cycle picks its own)."""
+    return dataclasses.replace(plant, payload=0.0).true_params(params)
+
+
+def planned_cycle(params: MechanismParams, plant: PlantConfig, dt: float, spec: CycleSpec,
                   payload: float, limits: PlanLimits) -> PickPlaceCycle:
-    """The cycle planned at ``payload`` (kg) picked, with ``plant``'s friction reserved,
-    as a checked reference (about 0.1 s: call it outside the runner's lock).
+    """The cycle picking ``payload`` (kg), planned for ``plant`` on ``params`` at the control
+    period ``dt`` (s), as a checked reference (0.1-0.5 s: call it outside the runner's lock).
 
     Raises:
         ValueError, WorkspaceError: the cycle leaves the workspace, nears a singularity
             or cannot meet the limits (the message gives the point and the limit).
     """
-    traj = pick_place_cycle(params, payload=payload, spec=spec,
-                            limits=plan_limits(limits, plant))
+    traj = pick_place_cycle(cycle_params(params, plant), payload=payload, spec=spec,
+                            limits=plan_limits(limits, plant, dt))
     check_trajectory(params, traj)
     return traj
+
+
+def check_planned(traj: PickPlaceCycle, params: MechanismParams, plant: PlantConfig) -> None:
+    """ValueError unless ``traj`` was planned for ``plant`` on ``params`` (the geometry or
+    the plant changed while it was planned)."""
+    if traj.plan.params != cycle_params(params, plant) or traj.plan.limits != plan_limits(
+            traj.plan.limits, plant, traj.plan.limits.dt):
+        raise ValueError("the cycle was planned for another mechanism or plant (it changed "
+                         "meanwhile); nothing changed, try again")
 
 
 def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
@@ -49,4 +64,4 @@ def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
                          for sc in scenarios}}
 
 
-__all__ = ["cycle_settings", "plan_limits", "planned_cycle"]
+__all__ = ["check_planned", "cycle_params", "cycle_settings", "plan_limits", "planned_cycle"]

@@ -52,13 +52,10 @@ def _trajectory(name: str, params: MechanismParams) -> Trajectory:
     return _hold(params.home_pose) if name == TARGET else named_trajectory(name, params)
 
 
-def _own_plan(name: str, planned: Trajectory, params: MechanismParams) -> Trajectory:
-    """``planned`` if it is a cycle for ``name`` planned on ``params``; ValueError if not."""
+def _own_plan(name: str, planned: Trajectory) -> Trajectory:
+    """``planned`` if it is a cycle planned for ``name``; ValueError if not."""
     if name != CYCLE or not isinstance(planned, PickPlaceCycle):
         raise ValueError(f"a planned trajectory is the cycle {CYCLE!r}, got {name!r}")
-    if planned.plan.params is not params:
-        raise ValueError("the cycle was planned for another mechanism (the geometry "
-                         "changed meanwhile); nothing changed, try again")
     return planned
 
 
@@ -110,7 +107,7 @@ class ActiveTrajectory:
         restarts: 'hold' and 'target' hold the pose at ``t``, the others start at 0; the
         cycle is the one planned last (``planned``, else ``cycle``, else the registered)."""
         if planned is not None:
-            traj, restart = _own_plan(name, planned, self.params), True
+            traj, restart = _own_plan(name, planned), True
         elif name in ("hold", TARGET):
             traj, restart = _hold(self.pose(t)), False
         elif name == CYCLE and self.cycle is not None:

@@ -26,7 +26,7 @@ from ..sim import (
     Trajectory,
     check_trajectory,
 )
-from ._cycle import cycle_settings
+from ._cycle import check_planned, cycle_settings
 from ._following import TARGET, ActiveTrajectory
 from ._snapshot import ScenarioState
 
@@ -168,6 +168,8 @@ class Scenarios:
         """Follow trajectory ``name`` (see ``SimulationRunner.set_trajectory``); returns
         whether the run restarts (WorkspaceError, ValueError: nothing changed)."""
         traj, restart = self.following.select(name, self.primary.sim.t, planned)
+        if planned is not None:
+            check_planned(traj, self.params, self.plant)  # type: ignore[arg-type]
         self._set_trajectory(traj, restart)
         self.following.set(traj, name)
         return restart

@@ -148,7 +148,8 @@ class CycleTab(Component):
                     for n, f in LIMIT_FIELDS.items()})
                 payload = self.read_if(event, self.inputs["payload"], PAYLOAD, payload)
                 # planned here, outside the runner's lock: the run goes on meanwhile
-                traj = planned_cycle(snap.params, snap.plant, spec, payload, limits)
+                traj = planned_cycle(snap.params, snap.plant, self.runner.sim_config.dt,
+                                     spec, payload, limits)
                 self.runner.set_trajectory(CYCLE, traj)
                 self._followed = traj.plan  # the sliders show it already
             except REFUSED as exc:
