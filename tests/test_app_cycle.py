@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 from app_support import scenario_names, wait_for
+from cycle_support import sampled_forces
 
 from puu2r_viz import plots
 from puu2r_viz.app._cycle import planned_cycle
@@ -35,10 +36,12 @@ def paused():
 
 
 def _set_cycle(r: SimulationRunner, spec: CycleSpec, payload: float, limits: PlanLimits):
-    """What the Cycle tab does: plan on the running mechanism and plant, then select it."""
+    """What the Cycle tab does: plan on the running mechanism and plant picking ``payload``
+    (the plant's payload then), then run the plant and the plan together."""
     snap = r.snapshot()
-    traj = planned_cycle(snap.params, snap.plant, r.sim_config.dt, spec, payload, limits)
-    r.set_trajectory(CYCLE, traj)
+    plant = dataclasses.replace(snap.plant, payload=payload)
+    traj = planned_cycle(snap.params, plant, r.sim_config.dt, spec, payload, limits)
+    r.set_plant(plant, traj)
     return traj
 
 
@@ -64,14 +67,12 @@ def test_set_cycle_runs_the_plan_and_the_menu_keeps_it(paused) -> None:
     r.set_trajectory(CYCLE)  # the menu's cycle: the plan made in the app
     assert r.trajectory is traj
     # another mechanism: the plan was for the old one, the menu runs the registered cycle
-    with pytest.raises(ValueError, match="planned trajectory is the cycle"):
-        r.set_trajectory("experiment1", traj)
     r.set_params(dataclasses.replace(r.params, L=0.55))
     r.set_trajectory(CYCLE)
     assert r.trajectory.plan.params == r.params and r.trajectory.plan.spec == CycleSpec()
     registered = r.trajectory
     with pytest.raises(ValueError, match="another mechanism"):  # planned before the change
-        r.set_trajectory(CYCLE, traj)
+        r.set_plant(r.snapshot().plant, traj)
     assert r.trajectory is registered
 
 
@@ -85,10 +86,33 @@ def test_the_plan_is_for_the_plant(paused) -> None:
     assert (plan.limits.viscous, plan.limits.coulomb) == (2.0, 3.0)
     assert plan.params.m_platform == pytest.approx(1.2 * r.params.m_platform)
     assert plan.params.payload == r.params.payload and plan.payload == 1.0  # picks its own
-    r.set_plant(PlantConfig())
+    assert r.snapshot().plant.payload == 1.0  # the plant's payload is the mass picked
+    r.set_plant(PlantConfig())  # planned again for it: same path and limits, no friction
+    again = r.snapshot().cycle
+    assert again is not plan and again.spec == plan.spec and again.payload == 0.0
+    assert (again.limits.viscous, again.limits.margin) == (0.0, plan.limits.margin)
+    assert again.params.m_platform == r.params.m_platform
     with pytest.raises(ValueError, match="another mechanism or plant"):
-        r.set_trajectory(CYCLE, traj)
-    assert r.snapshot().cycle is plan
+        r.set_plant(r.snapshot().plant, traj)
+    assert r.snapshot().cycle is again
+
+
+def test_the_plant_payload_is_the_mass_the_cycle_picks(paused) -> None:
+    """One payload: the Plant tab's slider under a cycle plans it again for that mass (the
+    plan's recomputed forces hold the budget, an independent check of the new plan); a
+    payload the margin cannot carry is refused and nothing changes."""
+    r = paused
+    _set_cycle(r, CycleSpec(length=0.25), 0.5, PlanLimits(margin=0.15))
+    r.set_plant(dataclasses.replace(r.snapshot().plant, payload=1.5))
+    snap = r.snapshot()
+    plan = snap.cycle
+    assert plan.payload == 1.5 and plan.spec.length == 0.25 and snap.t == 0.0
+    assert snap.plant.payload == 1.5
+    tau, _ = sampled_forces(plan, r.sim_config.dt, r.params)  # an ideal plant: no friction
+    assert np.abs(tau).max() <= 150.0 * 0.15 * (1 + 1e-6)
+    with pytest.raises(ValueError, match="too small for a payload"):
+        r.set_plant(dataclasses.replace(snap.plant, payload=3.0))
+    assert r.snapshot().cycle is plan and r.snapshot().plant.payload == 1.5
 
 
 @pytest.mark.parametrize(("spec", "payload", "limits", "words"), [

@@ -224,14 +224,17 @@ def test_plant_tab_hardware_preset_and_options_run_live(app) -> None:
 def test_every_registered_reference_can_be_picked_and_is_followed(app) -> None:
     """Each reference of the sim registry is offered under its own label, and picking it
     makes the runner follow that trajectory (its samples, not the menu's bookkeeping);
-    'hold' holds where the previous reference was."""
+    'hold' holds where the previous reference was; the cycle is the one planned for the
+    app's plant (its payload picked)."""
     p, r = app.panel, app.runner
     was_playing = playing(r)
     r.pause()  # 'hold' holds the pose at the time of the pick: keep it still
     for name, entry in SIM_TRAJECTORIES.items():
         before = r.trajectory.sample(r.snapshot().t)[0]
         p["run"].trajectory.value = entry.label
-        want = named_trajectory(name, r.params) if name != "hold" else Hold(tuple(before))
+        # a planned reference (the cycle) is planned for the app's plant and timing
+        want = (named_trajectory(name, r.params, r.snapshot().plant, r.sim_config)
+                if name != "hold" else Hold(tuple(before)))
         for t in (0.0, 0.37, 1.9):
             np.testing.assert_allclose(r.trajectory.sample(t)[0], want.sample(t)[0], atol=1e-12)
     p["run"].trajectory.value = SIM_TRAJECTORIES["experiment1"].label

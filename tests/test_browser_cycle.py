@@ -23,7 +23,7 @@ def app(app_server):
 def test_cycle_typed_at_a_persons_pace_and_a_bad_margin_refused(page, app, monkeypatch,
                                                                  tmp_path) -> None:
     c, r = app.panel["cycle"], app.runner
-    calls = ui.record_calls(monkeypatch, r, "set_trajectory")
+    calls = ui.record_calls(monkeypatch, r, "set_plant")
     ui.open_tab(page, "Cycle")
     ms = r.snapshot().cycle.cycle_time * 1e3
     page.get_by_text(f"Planned cycle {ms:.0f} ms,").first.wait_for(timeout=30_000)

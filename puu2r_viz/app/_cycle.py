@@ -1,5 +1,5 @@
 """The pick-and-place cycle of the app: planned from the Cycle tab's parameters
-(``planned_cycle``, then ``SimulationRunner.set_trajectory(CYCLE, planned)``) and written
+(``planned_cycle``, then ``SimulationRunner.set_plant(plant, planned)``) and written
 into the export's settings."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from ..cycle import CycleSpec, PlanLimits
+from ..cycle import CyclePlan, CycleSpec, PlanLimits
 from ..model import MechanismParams
 from ..sim import PickPlaceCycle, PlantConfig, check_trajectory, pick_place_cycle
 
@@ -43,10 +43,30 @@ def planned_cycle(params: MechanismParams, plant: PlantConfig, dt: float, spec: 
 def check_planned(traj: PickPlaceCycle, params: MechanismParams, plant: PlantConfig) -> None:
     """ValueError unless ``traj`` was planned for ``plant`` on ``params`` (the geometry or
     the plant changed while it was planned)."""
-    if traj.plan.params != cycle_params(params, plant) or traj.plan.limits != plan_limits(
-            traj.plan.limits, plant, traj.plan.limits.dt):
+    if not fits(traj.plan, params, plant, traj.plan.limits.dt):
         raise ValueError("the cycle was planned for another mechanism or plant (it changed "
                          "meanwhile); nothing changed, try again")
+
+
+def fits(plan: CyclePlan, params: MechanismParams, plant: PlantConfig, dt: float) -> bool:
+    """Whether a cycle's ``plan`` is the one for ``plant`` on ``params`` at period ``dt``:
+    its masses, friction, period and payload (the plant's payload is the mass picked)."""
+    return (plan.params == cycle_params(params, plant) and plan.payload == plant.payload
+            and plan.limits == plan_limits(plan.limits, plant, dt))
+
+
+def replanned(plan: CyclePlan | None, params: MechanismParams, plant: PlantConfig,
+              dt: float) -> PickPlaceCycle | None:
+    """The cycle of ``plan`` (same path, dwell and limits) planned again for ``plant`` on
+    ``params`` at ``dt``; None when there is no plan or it already fits (0.1-0.5 s).
+
+    Raises:
+        ValueError, WorkspaceError: the new plant cannot run it (e.g. a payload too heavy
+            for the margin; the message gives the point and the limit).
+    """
+    if plan is None or fits(plan, params, plant, dt):
+        return None
+    return planned_cycle(params, plant, dt, plan.spec, plant.payload, plan.limits)
 
 
 def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
@@ -64,4 +84,5 @@ def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
                          for sc in scenarios}}
 
 
-__all__ = ["check_planned", "cycle_params", "cycle_settings", "plan_limits", "planned_cycle"]
+__all__ = ["check_planned", "cycle_params", "cycle_settings", "fits", "plan_limits",
+           "planned_cycle", "replanned"]

@@ -15,12 +15,15 @@ from ..sim import (
     TRAJECTORIES,
     Hold,
     PickPlaceCycle,
+    PlantConfig,
+    SimConfig,
     Trajectory,
     Waypoints,
     check_trajectory,
     named_trajectory,
     point_to_point,
 )
+from ._cycle import replanned
 
 Array = NDArray[np.float64]
 
@@ -47,9 +50,13 @@ def _hold(pose: Array) -> Trajectory:
     return Hold(tuple(float(v) for v in pose))  # type: ignore[arg-type]
 
 
-def _trajectory(name: str, params: MechanismParams) -> Trajectory:
-    """The named trajectory on ``params`` (the target holds home); ValueError if unknown."""
-    return _hold(params.home_pose) if name == TARGET else named_trajectory(name, params)
+def _trajectory(name: str, params: MechanismParams, plant: PlantConfig,
+                sim: SimConfig) -> Trajectory:
+    """The named trajectory on ``params``, planned for ``plant`` and ``sim`` if it is planned
+    (the cycle); the target holds home. ValueError if unknown."""
+    if name == TARGET:
+        return _hold(params.home_pose)
+    return named_trajectory(name, params, plant, sim)
 
 
 def _own_plan(name: str, planned: Trajectory) -> Trajectory:
@@ -68,28 +75,33 @@ class ActiveTrajectory:
             new trajectory. info: its ``info()``, the line the app shows under its menu.
         cycle: the cycle last planned in the app (``select``'s ``planned``), which the menu's cycle
             runs; None: the registered one (also on another mechanism: ``on`` drops it).
+        plant, sim: the plant and timing a cycle is planned for (its payload is the mass
+            picked); the runner's ``set_plant`` keeps ``plant`` current.
     """
 
-    def __init__(self, params: MechanismParams, name: str):
+    def __init__(self, params: MechanismParams, name: str, plant: PlantConfig | None = None,
+                 sim: SimConfig | None = None):
         self.params = params
         self.name = name
+        self.plant = plant or PlantConfig()
+        self.sim = sim or SimConfig()
         self.target: Array | None = None
         self.id = 0
-        self.cycle: Trajectory | None = None
-        self.traj = _trajectory(name, params)
+        self.cycle: PickPlaceCycle | None = None
+        self.traj = _trajectory(name, params, self.plant, self.sim)
         self.info = self.traj.info()
 
     def on(self, params: MechanismParams) -> ActiveTrajectory:
         """The same trajectory (name, target) on another mechanism, as a new object with a
         new id (ValueError if its name is no longer known)."""
-        other = ActiveTrajectory(params, self.name)
+        other = ActiveTrajectory(params, self.name, self.plant, self.sim)
         other.target, other.id = self.target, self.id + 1
         return other
 
     def set(self, traj: Trajectory, name: str) -> None:
         self.traj, self.name, self.info = traj, name, traj.info()
         self.id += 1
-        if name == CYCLE:
+        if name == CYCLE and isinstance(traj, PickPlaceCycle):
             self.cycle = traj
 
     def pose(self, t: float) -> Array:
@@ -105,15 +117,17 @@ class ActiveTrajectory:
                planned: Trajectory | None = None) -> tuple[Trajectory, bool]:
         """The checked trajectory of id ``name`` selected at time ``t`` and whether the run
         restarts: 'hold' and 'target' hold the pose at ``t``, the others start at 0; the
-        cycle is the one planned last (``planned``, else ``cycle``, else the registered)."""
+        cycle is the one planned last (``planned``, else ``cycle`` planned again if the plant
+        changed since, else the registered one for the plant)."""
         if planned is not None:
             traj, restart = _own_plan(name, planned), True
         elif name in ("hold", TARGET):
             traj, restart = _hold(self.pose(t)), False
         elif name == CYCLE and self.cycle is not None:
-            traj, restart = self.cycle, True
+            traj = replanned(self.cycle.plan, self.params, self.plant, self.sim.dt) or self.cycle
+            restart = True
         else:
-            traj, restart = named_trajectory(name, self.params), True
+            traj, restart = _trajectory(name, self.params, self.plant, self.sim), True
         check_trajectory(self.params, traj)
         return traj, restart
 

@@ -26,8 +26,8 @@ from ..sim import (
     Trajectory,
     check_trajectory,
 )
-from ._cycle import check_planned, cycle_settings
-from ._following import TARGET, ActiveTrajectory
+from ._cycle import check_planned, cycle_settings, replanned
+from ._following import CYCLE, TARGET, ActiveTrajectory
 from ._snapshot import ScenarioState
 
 Array = NDArray[np.float64]
@@ -201,12 +201,19 @@ class Scenarios:
             else:
                 sc.sim.set_trajectory(traj, restart_time=restart_time)
 
-    def set_plant(self, plant: PlantConfig) -> None:
+    def set_plant(self, plant: PlantConfig, planned: Trajectory | None = None) -> bool:
+        """The plant of every scenario (and the cycle ``planned`` for it, if given: see
+        ``SimulationRunner.set_plant``); returns whether the run restarts."""
         if not isinstance(plant, PlantConfig):
             raise TypeError(f"expected PlantConfig, got {type(plant).__name__}")
+        if planned is None:  # a caller that did not plan outside the lock: planned here
+            planned = replanned(self.following.plan, self.params, plant, self.config.dt)
+        else:
+            check_planned(planned, self.params, plant)  # type: ignore[arg-type]
         for sc in self.items:
             sc.sim.set_plant(plant)
-        self.plant = plant
+        self.plant = self.following.plant = plant
+        return planned is not None and self.follow(CYCLE, planned)
 
     def set_disturbance(self, config: DisturbanceConfig) -> None:
         if not isinstance(config, DisturbanceConfig):

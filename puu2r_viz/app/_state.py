@@ -100,8 +100,9 @@ class SimulationRunner:
         self._choice = ControllerChoice(GainBook(gains, presets), controller)
         capacity = int(round(history_seconds / self.sim_config.dt)) + 2
         self._speed = clamp_speed(speed)
-        self._sc = Scenarios(self.params, self.sim_config, capacity,
-                             ActiveTrajectory(self.params, trajectory), plant or PlantConfig(),
+        plant = plant or PlantConfig()
+        self._sc = Scenarios(self.params, self.sim_config, capacity, ActiveTrajectory(
+                             self.params, trajectory, plant, self.sim_config), plant,
                              paper_disturbance() if disturbance is None else disturbance,
                              self._choice.book.controller)
         self._sc.build(self._choice.names())
@@ -243,17 +244,16 @@ class SimulationRunner:
             self._run.attach(sc)
 
     # ------------------------------------------------------------------ trajectory, plant
-    def set_trajectory(self, name: str, planned: Trajectory | None = None) -> None:
-        """Select a trajectory by id (``planned``: made for it outside the lock, the Cycle
-        tab's cycle). The experiments and pick-and-place restart the run at t = 0; 'hold'
-        holds the current reference pose, 'target' too (then ``set_target`` moves it).
+    def set_trajectory(self, name: str) -> None:
+        """Select a trajectory by id. The experiments and pick-and-place restart the run at
+        t = 0; 'hold' holds the current reference pose, 'target' too (``set_target``).
 
         Raises:
             WorkspaceError: the reference is not reachable (nothing changed).
-            ValueError: unknown id, a plan for another mechanism (nothing changed).
+            ValueError: unknown id (nothing changed).
         """
         with self._lock:
-            if self._sc.follow(name, planned):
+            if self._sc.follow(name):
                 self._run.reset()
             else:
                 self._run.finished = False
@@ -281,10 +281,12 @@ class SimulationRunner:
     def trajectory(self) -> Trajectory:
         return self._sc.following.traj
 
-    def set_plant(self, plant: PlantConfig) -> None:
-        """Replace the true plant (payload, mass mismatch, noise) of every scenario."""
+    def set_plant(self, plant: PlantConfig, planned: Trajectory | None = None) -> None:
+        """The true plant (payload, mass mismatch, noise) of every scenario; ``planned``: the
+        cycle planned for it outside the lock, run with it from t = 0 (``_cycle``)."""
         with self._lock:
-            self._sc.set_plant(plant)
+            if self._sc.set_plant(plant, planned):
+                self._run.reset()
 
     def set_disturbance(self, config: DisturbanceConfig) -> None:
         """Replace the disturbance of every scenario (the same for all)."""

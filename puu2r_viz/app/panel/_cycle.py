@@ -4,10 +4,11 @@ binds) and the place-point errors' table of the Run tab's figures.
 
 A change plans the cycle again (``app._cycle.planned_cycle``: TOPP-RA, 0.1-0.5 s, in the
 callback's thread; the run goes on meanwhile) and runs it from t = 0
-(``set_trajectory(CYCLE, planned)``); the Trajectory menu's cycle is that plan from then
-on. A cycle that leaves the workspace, nears a singularity or cannot meet the limits
-(a margin too small for the payload) is refused with the point and the limit, shown here
-until the next plan, and nothing changes.
+(``set_plant(plant, planned)``); the Trajectory menu's cycle is that plan from then on.
+The payload picked is the plant's payload (the Plant tab's slider is the same value: a
+change there plans the running cycle again too). A cycle that leaves the workspace,
+nears a singularity or cannot meet the limits (a margin too small for the payload) is
+refused with the point and the limit, shown here until the next plan, and nothing changes.
 """
 
 from __future__ import annotations
@@ -21,9 +22,7 @@ import viser
 
 from ...colors import controller_color
 from ...cycle import CyclePlan, CycleSpec, PlanLimits
-from ...sim import DEFAULT_PAYLOAD
 from .._cycle import planned_cycle
-from .._following import CYCLE
 from .._state import Snapshot
 from ._base import REFUSED, Component, Field, md_text, message, swatch
 
@@ -101,8 +100,7 @@ class CycleTab(Component):
     def __init__(self, ctx: Any):
         super().__init__(ctx)
         self._plan_lock = threading.Lock()
-        self._last: tuple[CycleSpec, float, PlanLimits] = (CycleSpec(), DEFAULT_PAYLOAD,
-                                                           PlanLimits())
+        self._last: tuple[CycleSpec, PlanLimits] = (CycleSpec(), PlanLimits())
         self._shown: object = None
         """The plan whose figures ``plan_info`` shows."""
         self._followed: object = None
@@ -115,7 +113,8 @@ class CycleTab(Component):
                          "again and runs it from t = 0 (Run > Trajectory: the cycle); the "
                          "plant picks the payload at the pick and leaves it at the place, "
                          "unknown to the controllers.</small>")
-        spec, payload, limits = self._last
+        spec, limits = self._last
+        payload = self.runner.snapshot().plant.payload
         self.inputs: dict[str, Any] = {}
         with gui.add_folder("Payload and limits"):
             self.inputs["payload"] = PAYLOAD.add(gui, payload)
@@ -131,9 +130,11 @@ class CycleTab(Component):
             self.plan_info = gui.add_markdown("")
 
     def _current(self, snap: Snapshot) -> tuple[CycleSpec, float, PlanLimits]:
-        """(spec, payload, limits) of the cycle that runs, else of the last one planned."""
+        """(spec, payload, limits): the spec and limits of the cycle that runs, else of the
+        last one planned; the payload is the plant's (the mass a cycle picks)."""
         plan = snap.cycle
-        return (plan.spec, plan.payload, plan.limits) if plan is not None else self._last
+        spec, limits = (plan.spec, plan.limits) if plan is not None else self._last
+        return spec, snap.plant.payload, limits
 
     def _on_change(self, event: Any) -> None:
         with self._plan_lock:  # one plan at a time, each on the one before it
@@ -148,15 +149,16 @@ class CycleTab(Component):
                     for n, f in LIMIT_FIELDS.items()})
                 payload = self.read_if(event, self.inputs["payload"], PAYLOAD, payload)
                 # planned here, outside the runner's lock: the run goes on meanwhile
-                traj = planned_cycle(snap.params, snap.plant, self.runner.sim_config.dt,
+                plant = dataclasses.replace(snap.plant, payload=payload)  # the Plant tab's too
+                traj = planned_cycle(snap.params, plant, self.runner.sim_config.dt,
                                      spec, payload, limits)
-                self.runner.set_trajectory(CYCLE, traj)
+                self.runner.set_plant(plant, traj)
                 self._followed = traj.plan  # the sliders show it already
             except REFUSED as exc:
                 self.refusal.content = (f"**Refused:** {md_text(message(exc))}; nothing "
                                         "changed.")
                 raise
-            self._last = (spec, payload, limits)
+            self._last = (spec, limits)
             self.refusal.content = ""
         self.ctx.redraw()
 

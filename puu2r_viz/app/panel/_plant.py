@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 import viser
 
-from ...sim import PLANT_PRESETS, DisturbanceConfig, paper_disturbance
+from ...sim import PLANT_PRESETS, DisturbanceConfig, PlantConfig, paper_disturbance
+from .._cycle import replanned
 from .._state import Snapshot
 from ._base import AXES, Component, Field
 
@@ -95,7 +96,7 @@ class PlantTab(Component):
             p, payload=self.read_if(event, self.payload, PAYLOAD, p.payload),
             mass_mismatch=self.read_if(event, self.mismatch, MISMATCH, p.mass_mismatch),
             noise_pos=(npos,) * 4, noise_vel=(nvel,) * 4)
-        self.runner.set_plant(plant)
+        self._set_plant(plant)
 
     @staticmethod
     def _si(plant: Any, field: Field) -> float:
@@ -115,7 +116,7 @@ class PlantTab(Component):
         if name == "custom":
             return
         plant = self.runner.snapshot().plant.with_preset(name)
-        self.runner.set_plant(plant)
+        self._set_plant(plant)
         self._show_hardware(plant, self.ctx.set_quiet)
 
     def _on_hardware(self, event: Any) -> None:
@@ -128,8 +129,15 @@ class PlantTab(Component):
         if getattr(event, "target", None) is self.estimator:
             values["velocity_estimator"] = self.estimator.value
         plant = dataclasses.replace(p, **values)
-        self.runner.set_plant(plant)
+        self._set_plant(plant)
         self.ctx.set_quiet(self.preset, self._preset_of(plant))
+
+    def _set_plant(self, plant: PlantConfig) -> None:
+        """Run on ``plant``; a running cycle is planned again for it here, outside the
+        runner's lock (its payload is the mass the cycle picks)."""
+        snap = self.runner.snapshot()
+        planned = replanned(snap.cycle, snap.params, plant, self.runner.sim_config.dt)
+        self.runner.set_plant(plant, planned)
 
     def _show_hardware(self, p: Any, put: Any) -> None:
         put(self.preset, self._preset_of(p))
