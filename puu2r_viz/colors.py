@@ -49,11 +49,11 @@ FORCE_COLORS: tuple[RGB, RGB, RGB, RGB] = ((224, 138, 40), (70, 120, 190), (140,
 
 STUDY_COLORS: dict[str, RGB] = {
     "trial": (31, 119, 180), "infeasible": (214, 39, 40), "best": (0, 0, 0),
-    "preset": (128, 128, 128), "stopped_cell": (217, 217, 217),
+    "preset": (128, 128, 128), "stopped_cell": (217, 217, 217), "chosen": (255, 127, 14),
 }
 """The studies' figures: feasible trials, infeasible runs (marks, bands, the chattering
 limit, stopped map cells' hatch and letter), the best-so-far and mean curves, the preset's
-value, the fill of a stopped map cell."""
+value, the fill of a stopped map cell, the design picked in the app's Design tab."""
 
 EXPERIMENT_COLORS: dict[str, RGB] = {"exp1": (31, 119, 180), "exp2": (255, 127, 14)}
 """Per-experiment curves of a sweep, by the short name of the studies' scenario labels

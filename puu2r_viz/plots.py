@@ -456,7 +456,8 @@ __all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "cycle_e
            "sweep_figure", "with_legend"]
 
 
-def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str) -> None:
+def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str,
+                  chosen: int | None = None) -> None:
     """One panel of ``pareto_figure``: ``ykey`` against the workspace radius."""
     feas, front, paper = result.feasible(), result.pareto(), result.paper()
     bad = [r for r in result.records if not r["feasible"] and math.isfinite(r[ykey])]
@@ -473,19 +474,25 @@ def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str) -
                 label=("the paper's design" if result.layout == "pinwheel" else
                        f"the paper's dimensions on {result.layout}")
                 + ("" if paper["feasible"] else " (infeasible)"))
+    pick = [r for r in result.records if r["number"] == chosen and math.isfinite(r[ykey])]
+    if pick:
+        ax.plot(*xy(pick), "D", mfc="none", mew=2.0, color=_study("chosen"), ms=12,
+                label=f"picked: design {chosen}")
     ax.set_xlabel("regular workspace radius R (mm)")
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
 
 
-def pareto_figure(result: Any) -> Any:
+def pareto_figure(result: Any, chosen: int | None = None, size: tuple[float, float] = (12, 4.5)
+                  ) -> Any:
     """The design study's front: GCI and the 1 kg cycle time against the regular
     workspace's radius, every trial, the front circled, the paper's design starred (a
-    ``design.DesignResult``)."""
-    fig = figure(12, 4.5)
+    ``design.DesignResult``); ``chosen``: a trial number marked as picked (the app's);
+    ``size``: inches."""
+    fig = figure(*size)
     axes = fig.subplots(1, 2)
-    _design_panel(axes[0], result, "gci", 1.0, "GCI (mean of 1/cond(J))")
-    _design_panel(axes[1], result, "cycle_time_s", 1e3, "cycle time at 1 kg (ms)")
+    _design_panel(axes[0], result, "gci", 1.0, "GCI (mean of 1/cond(J))", chosen)
+    _design_panel(axes[1], result, "cycle_time_s", 1e3, "cycle time at 1 kg (ms)", chosen)
     axes[0].legend(fontsize=7)
     fig.suptitle(f"design study, layout {result.layout}: {len(result.records)} trials, "
                  f"{len(result.pareto())} on the front (envelope <= "

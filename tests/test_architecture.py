@@ -99,7 +99,8 @@ LAYERS: tuple[frozenset[str], ...] = (
     frozenset({"plots"}),
     frozenset({"config"}),
     frozenset({"studies"}),
-    frozenset({"experiments", "app", "design"}),
+    frozenset({"design"}),
+    frozenset({"experiments", "app"}),
     frozenset({"cli"}),
     frozenset({"__main__"}),
 )

@@ -30,6 +30,7 @@ from ..control import (
     known_presets,
     register_controller,
 )
+from ..design import DesignResult, read_design
 from ._scene import MeshError as MeshError
 from ._scene import check_meshes
 from ._state import SimulationRunner as SimulationRunner
@@ -107,8 +108,12 @@ def _own_preset(pr: Preset) -> dict[str, Preset]:
 
 def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path | None = None,
               export_dir: str | Path = "exports", fps: float = 60.0, playing: bool = True,
-              play_on_connect: bool = False, **runner_kwargs: Any) -> App:
+              play_on_connect: bool = False, design: str | Path | DesignResult | None = None,
+              **runner_kwargs: Any) -> App:
     """Start the server, the simulation thread and the render loop; return at once.
+
+    ``design``: the Design tab's study, a ``design --out`` folder or a ``DesignResult``
+    (a folder that is not one: ValueError, before anything starts).
 
     ``play_on_connect``: the run waits at t = 0 (paused) until the first browser connects,
     then plays (a person who opens the page late still sees the run from its start);
@@ -124,6 +129,8 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
                     "address can control it and write exports", host)
 
     t0 = time.monotonic()
+    if design is not None and not isinstance(design, DesignResult):
+        design = read_design(design)
     kwargs: dict[str, Any] = {}
     if config is not None:
         kwargs.update(runner_kwargs_from_config(config))
@@ -138,7 +145,7 @@ def start_app(host: str = "127.0.0.1", port: int = 8080, *, config: str | Path |
     server = viser.ViserServer(host=host, port=port, verbose=False)
     server.gui.set_panel_label("puu2r-viz: 2-(PUU)2R")
     try:
-        panel = AppPanel(server, runner, export_dir=export_dir, fps=fps)
+        panel = AppPanel(server, runner, export_dir=export_dir, fps=fps, design=design)
     except BaseException:
         server.stop()
         raise
@@ -180,6 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "smc_robust, as in run --controller), or one of your own, "
                          "path/to/file.py:ClassName or module.name:ClassName (it joins the "
                          "controller menu, with sliders for its gains)")
+    ap.add_argument("--design", metavar="DIR",
+                    help="a design study to show in the Design tab: the folder of "
+                         "`python -m puu2r_viz design --out DIR`; picking a design runs it")
     ap.add_argument("--open", action="store_true", help="open the app in a web browser")
     ap.add_argument("--export-dir", default="exports", metavar="DIR",
                     help="where export bundles are written (default ./exports)")
@@ -229,6 +239,11 @@ def _app_options(args: argparse.Namespace) -> dict[str, Any] | str:
         except (ValueError, TypeError) as exc:
             return str(exc)
     extra: dict[str, Any] = {}
+    if args.design is not None:
+        try:
+            extra["design"] = read_design(args.design)
+        except ValueError as exc:
+            return f"--design: {exc}"
     if args.controller is not None:
         try:  # a user controller is registered before the runner builds its gain table
             pr = get_preset(args.controller)

@@ -23,5 +23,7 @@ from ._study import MIN_RADIUS as MIN_RADIUS
 from ._study import DesignResult as DesignResult
 from ._study import design_study as design_study
 from ._study import evaluate_design as evaluate_design
+from ._study import load_design as load_design
 from ._study import paper_envelope as paper_envelope
 from ._study import pareto_mask as pareto_mask
+from ._study import read_design as read_design

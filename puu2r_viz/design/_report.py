@@ -44,7 +44,7 @@ def _write_csv(path: Path, result: DesignResult, rows: list[dict[str, Any]],
 
 def design_toml(result: DesignResult, rec: dict[str, Any]) -> str:
     """The TOML config of a design: comment lines with its indices, then ``[mechanism]``."""
-    params = result.space.params({n: rec[n] for n in result.space.names})
+    params = result.params(rec)
     mech = {k: v for k, v in params.to_dict().items() if k != "payload"}
     head = (f"# design {rec['number']} of the {result.layout} design study (seed "
             f"{result.seed}): regular workspace R = {rec['radius_m'] * 1e3:.1f} mm, "
@@ -92,6 +92,7 @@ def summarise(result: DesignResult) -> dict[str, Any]:
     out: dict[str, Any] = {"layout": result.layout, "trials": len(result.records),
                            "feasible": len(feas), "front": len(front),
                            "max_envelope_m": result.max_envelope,
+                           "storage": result.storage,
                            "paper_feasible": bool(paper and paper["feasible"]),
                            "paper_on_front": any(r["number"] == 0 for r in front)}
     sign = {k: (1.0 if d == "maximize" else -1.0) for k, d in OBJECTIVES}

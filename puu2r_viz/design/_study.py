@@ -13,13 +13,16 @@ is asked, scored (in this process, or as one Dask task per design) and told.
 
 from __future__ import annotations
 
+import ast
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..model import MechanismParams
 from ..studies import Cancelled, StudyError, fail_unfinished, open_storage
 from ._indices import WorkspaceSpec
 from ._score import OBJECTIVES, PAYLOAD, score_design
@@ -118,6 +121,17 @@ class DesignResult:
     def paper(self) -> dict[str, Any] | None:
         """Trial 0's record: the paper's dimensions on this layout."""
         return next((r for r in self.records if r["number"] == 0), None)
+
+    def record(self, number: int) -> dict[str, Any]:
+        """The record of trial ``number`` (a ValueError naming it when there is none)."""
+        rec = next((r for r in self.records if r["number"] == number), None)
+        if rec is None:
+            raise ValueError(f"design: no trial {number!r} in this study")
+        return rec
+
+    def params(self, rec: dict[str, Any]) -> MechanismParams:
+        """The mechanism of a record (its dimensions in this layout's design space)."""
+        return self.space.params({n: rec[n] for n in self.space.names})
 
     def summary(self) -> dict[str, Any]:
         """The paper's design against the front (``summary.json``)."""
@@ -236,3 +250,54 @@ def paper_envelope(spec: WorkspaceSpec = WorkspaceSpec()) -> float:  # noqa: B00
         _PAPER_ENVELOPE[key] = regular_workspace(space.params(space.paper_dims()),
                                                  spec).envelope
     return _PAPER_ENVELOPE[key]
+
+
+STUDY_PREFIX = "puu2r-design-"
+"""The name of a layout's design study in its storage is this prefix and the layout."""
+
+
+def load_design(storage: Any, layout: str | None = None) -> DesignResult:
+    """The design study in ``storage`` (a URL or an Optuna storage) read back: its records
+    and constraints as ``design_study`` left them. ``layout``: which study, needed only
+    when the storage holds several. ValueError (StudyError) naming what is missing."""
+    import optuna
+
+    store = open_storage(storage) if isinstance(storage, str) else storage
+    names = sorted(n[len(STUDY_PREFIX):] for n in optuna.study.get_all_study_names(store)
+                   if n.startswith(STUDY_PREFIX))
+    if layout is None and len(names) == 1:
+        layout = names[0]
+    if layout not in names:
+        held = ", ".join(names) or "none"
+        raise StudyError(f"design: the storage holds no design study of "
+                         f"{layout or 'one layout'} (its design studies: {held})")
+    study = optuna.load_study(study_name=STUDY_PREFIX + layout, storage=store)
+    attrs = study.user_attrs
+    try:
+        spec = WorkspaceSpec(**ast.literal_eval(attrs["spec"]))
+        env, rmin, seed = float(attrs["max_envelope"]), float(attrs["min_radius"]), attrs["seed"]
+    except (KeyError, ValueError, SyntaxError, TypeError) as exc:
+        raise StudyError(f"design: the study of {layout} lacks its settings ({exc})") from None
+    recs = _records(study)
+    return DesignResult(design_space(layout), recs, env, rmin, spec,
+                        storage if isinstance(storage, str) else "", int(seed), len(recs))
+
+
+def read_design(out: str | Path) -> DesignResult:
+    """The design study of a ``design --out`` folder: the storage its summary.json names,
+    else ``out/study.db``. ValueError saying what is missing."""
+    import json
+
+    out = Path(out)
+    summary = out / "summary.json"
+    if not summary.is_file():
+        raise StudyError(f"design: {out} is not the folder of a design study (no summary.json;"
+                         " `python -m puu2r_viz design --out DIR` writes one)")
+    try:
+        info = json.loads(summary.read_text())
+    except (OSError, ValueError) as exc:
+        raise StudyError(f"design: {summary} cannot be read ({exc})") from None
+    url = info.get("storage") or f"sqlite:///{(out / 'study.db').resolve()}"
+    if url.startswith("sqlite:///") and not Path(url[len("sqlite:///"):]).is_file():
+        raise StudyError(f"design: the study's storage {url} is missing")
+    return load_design(url, info.get("layout"))

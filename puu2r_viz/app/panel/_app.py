@@ -26,6 +26,7 @@ from .._scene import MechanismView, configure_scene
 from .._state import SimulationRunner, Snapshot
 from ._base import Component, PanelContext, md_text, message
 from ._controller import ControllerTab
+from ._design import DesignTab
 from ._export import ExportTab
 from ._geometry import GeometryTab
 from ._plant import PlantTab
@@ -43,11 +44,13 @@ BADGES = {"running": "RUNNING", "paused": "PAUSED", "finished": "FINISHED",
 ComponentFactory = Callable[[PanelContext], Component]
 
 
-def default_components(export_dir: str | Path = "exports") -> tuple[ComponentFactory, ...]:
+def default_components(export_dir: str | Path = "exports",
+                       design: Any = None) -> tuple[ComponentFactory, ...]:
     """The app's tabs, in order: Run, Controller, Plant, Plots, View, Geometry, Export,
-    Study."""
+    Study, Design (``design``: the ``DesignResult`` it shows, or None)."""
     return (RunTab, ControllerTab, PlantTab, PlotsTab, ViewTab, GeometryTab,
-            functools.partial(ExportTab, export_dir=export_dir), StudyTab)
+            functools.partial(ExportTab, export_dir=export_dir), StudyTab,
+            functools.partial(DesignTab, design=design))
 
 
 class AppPanel:
@@ -59,7 +62,8 @@ class AppPanel:
         export_dir: where export bundles go (the default Export tab's).
         fps: scene update rate (Hz); plot_hz: plot refresh rate (Hz).
         components: factories ``ctx -> Component``, one tab each, in order; default
-            ``default_components(export_dir)``.
+            ``default_components(export_dir, design)``.
+        design: the design study of the default Design tab (a ``DesignResult``), or None.
 
     Attributes:
         ctx: the shared ``PanelContext``. components: name -> component (e.g. 'run').
@@ -68,7 +72,7 @@ class AppPanel:
 
     def __init__(self, server: viser.ViserServer, runner: SimulationRunner, *,
                  export_dir: str | Path = "exports", fps: float = 60.0, plot_hz: float = 10.0,
-                 components: Sequence[ComponentFactory] | None = None):
+                 components: Sequence[ComponentFactory] | None = None, design: Any = None):
         self.server, self.runner, self.params = server, runner, runner.params
         self.fps, self.plot_hz = fps, plot_hz
         self.ctx = PanelContext(server, runner)
@@ -89,7 +93,7 @@ class AppPanel:
         self.status = gui.add_markdown("**starting**")
         tabs = gui.add_tab_group()
         self.components: dict[str, Component] = {}
-        for make in components or default_components(export_dir):
+        for make in components or default_components(export_dir, design):
             c = make(self.ctx)
             with tabs.add_tab(c.title, c.icon) as c.tab:
                 c.build()

@@ -1,0 +1,116 @@
+"""The Design tab without a browser: the front of a design study, a pick runs its design
+(plant, controllers, scene), a design the reference cannot run is refused, ``--design``."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+
+import numpy as np
+import pytest
+from app_support import wait_for
+
+from puu2r_viz.app import _app_options, build_parser, main
+from puu2r_viz.app.panel._design import NONE, design_label
+from puu2r_viz.config import load_config
+from puu2r_viz.design import (
+    DesignResult,
+    WorkspaceSpec,
+    design_space,
+    design_study,
+    evaluate_design,
+    read_design,
+)
+from puu2r_viz.studies import open_storage
+
+DIMS = [dict(W=0.25, L=0.5, e=0.08, r=0.06, s=0.05),  # the paper's (trial 0)
+        dict(W=0.3, L=0.55, e=0.06, r=0.06, s=0.05),  # dominates the paper's
+        dict(W=0.25, L=0.75, e=0.08, r=0.06, s=0.05)]  # its stroke ends above z = -0.30 m
+
+
+@pytest.fixture(scope="module")
+def result() -> DesignResult:
+    """Three scored designs of the pinwheel (a study's records, scored as it scores them)."""
+    spec = WorkspaceSpec()
+    recs = [dict(evaluate_design("pinwheel", d, spec, 2.0, 0.05), number=i)
+            for i, d in enumerate(DIMS)]
+    return DesignResult(design_space("pinwheel"), recs, 2.0, 0.05, spec, "", 0, len(recs))
+
+
+@pytest.fixture(scope="module")
+def app(app_server, result):
+    return app_server(design=result, playing=False)
+
+
+def test_the_tab_offers_the_front_and_marks_the_running_design(app, result) -> None:
+    d = app.panel["design"]
+    front = [r["number"] for r in result.pareto()]
+    assert front == [1, 2]  # 1 dominates the paper's design: larger R and GCI, shorter T
+    labels = list(d.choice.options)
+    assert labels == [NONE, *(design_label(result.record(n)) for n in (1, 2, 0))]
+    assert d.running() == 0 and d.choice.value == design_label(result.record(0))
+    assert d.image.image.ndim == 3 and d.image.image.shape[2] == 3
+
+
+def test_picking_a_design_runs_it_in_the_plant_the_controllers_and_the_scene(app,
+                                                                               result) -> None:
+    p, r, d = app.panel, app.runner, app.panel["design"]
+    first = d.image.image.copy()
+    d.choice.value = design_label(result.record(1))
+    assert r.params.L == pytest.approx(DIMS[1]["L"]) and r.params.W == pytest.approx(DIMS[1]["W"])
+    assert r.params.e == pytest.approx(DIMS[1]["e"])
+    assert r.params.home[2] == pytest.approx(-0.6 * DIMS[1]["L"])  # the design rule's home
+    assert p.params is r.params  # the scene was rebuilt on it
+    np.testing.assert_allclose(p.view.rails.batched_positions, r.params.chains.c, atol=1e-6)
+    sim = r.call_locked(lambda: r._primary.sim)
+    assert sim.nominal.L == pytest.approx(0.55) and sim.controller.nominal.L == pytest.approx(0.55)
+    assert d.running() == 1 and not np.array_equal(d.image.image, first)  # the pick marked
+    assert "Design 1" in d.info.content
+    r.play()
+    assert wait_for(lambda: r.snapshot().t > 0.05)  # it runs
+    r.pause()
+    # The Geometry tab takes another geometry: the Design tab says none of its designs runs.
+    p["geometry"].inputs["e"].value = 90.0
+    assert d.running() is None and d.choice.value == NONE
+    d.choice.value = design_label(result.record(0))
+    assert d.running() == 0 and r.params.L == pytest.approx(0.5)
+
+
+def test_a_design_the_reference_cannot_run_is_refused_and_changes_nothing(app, result) -> None:
+    p, r, d = app.panel, app.runner, app.panel["design"]
+    d.choice.value = design_label(result.record(0))
+    before = r.params
+    assert r.trajectory_name == "experiment1"  # around the paper's home, z = -0.30 m
+    d.choice.value = design_label(result.record(2))
+    assert r.params is before and p.params is before
+    assert d.choice.value == design_label(result.record(0))  # put back
+    assert "Refused" in d.info.content and "stroke" in d.info.content
+
+
+def test_read_design_gives_back_what_the_study_wrote(tmp_path) -> None:
+    out = tmp_path / "study"
+    out.mkdir()
+    url = f"sqlite:///{out / 'study.db'}"
+    res = design_study("pinwheel", 3, open_storage(url), max_envelope=2.0)
+    res.storage = url
+    res.write(out)
+    back = read_design(out)
+    assert back.layout == "pinwheel" and back.max_envelope == 2.0 and back.spec == res.spec
+    assert [r["number"] for r in back.pareto()] == [r["number"] for r in res.pareto()]
+    with open(out / "pareto.csv") as f:  # the CSV's dimensions are the params a pick runs
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        rec = back.record(int(row["number"]))
+        params = back.params(rec)
+        assert all(getattr(params, n) == pytest.approx(float(row[n]), rel=1e-12)
+                   for n in back.space.names)
+        toml = out / "designs" / f"design_{int(row['number']):04d}.toml"
+        assert dataclasses.replace(load_config(toml).mechanism, payload=0.0) == params
+
+
+def test_design_option_refuses_a_folder_that_is_no_study(tmp_path, capsys) -> None:
+    args = build_parser().parse_args(["--design", str(tmp_path)])
+    msg = _app_options(args)
+    assert isinstance(msg, str) and "--design" in msg and "summary.json" in msg
+    assert main(["--design", str(tmp_path), "--port", "0", "--run-for", "0"]) == 2
+    assert "summary.json" in capsys.readouterr().err
