@@ -33,7 +33,6 @@ SECTIONS = 24  # cylinder facets: smooth enough, small files
 
 # Shared sizes (m).
 RAIL_Z = (0.025, 0.055)  # rail body height span in the slider/rail frame
-PLATE_Z = (0.055, 0.070)  # fixed frame plate
 SLIDER_SIZE = (0.08, 0.06, 0.040)  # x (along rail), y, z
 SLIDER_Z0 = 0.012  # slider underside above the lower U joint centre
 UJ_RADIUS, UJ_LENGTH = 0.0065, 0.040
@@ -61,20 +60,9 @@ def _join(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
 
 
 def base_frame() -> trimesh.Trimesh:
-    """Fixed platform: a square ring plate plus a '#' of beams above the four rail lines."""
-    outer, width = Q_MAX + 0.06, 0.04
-    z0, z1 = PLATE_Z
-    inner = outer - width / 2  # side members and beams end inside the ring: no shared vertex
-    parts = [
-        _box((-outer, outer - width, z0), (outer, outer, z1)),
-        _box((-outer, -outer, z0), (outer, -outer + width, z1)),
-        _box((-outer, -inner, z0), (-outer + width, inner, z1)),
-        _box((outer - width, -inner, z0), (outer, inner, z1)),
-    ]
-    for c in (-W, W):  # beams carrying the rails: along X at y = +-W, along Y at x = +-W
-        parts.append(_box((-inner, c - width / 2, z0), (inner, c + width / 2, z1)))
-        parts.append(_box((c - width / 2, -inner, z0), (c + width / 2, inner, z1)))
-    return _join(parts)
+    """One member of the fixed frame: a unit beam, X from 0 to 1, Y and Z in [-0.5, 0.5]
+    (the scene scales and places one per member of the layout's frame)."""
+    return _box((0.0, -0.5, -0.5), (1.0, 0.5, 0.5))
 
 
 def rail() -> trimesh.Trimesh:

@@ -66,6 +66,24 @@ def test_picking_a_design_runs_it_in_the_plant_the_controllers_and_the_scene(app
     assert sim.nominal.L == pytest.approx(0.55) and sim.controller.nominal.L == pytest.approx(0.55)
     assert d.running() == 1 and not np.array_equal(d.image.image, first)  # the pick marked
     assert "Design 1" in d.info.content
+    # the View tab's workspace overlay is the design's: its reachable grid, not the paper's
+    from puu2r_viz.app.panel._view import workspace_grid
+    from puu2r_viz.model import MechanismParams, workspace_margins
+
+    v = p["view"]
+    v.workspace.value = True
+    X = np.asarray(r.snapshot().scenarios[0].X)  # paused at the design's home
+    grid = workspace_grid(X)
+
+    def reachable(params: MechanismParams) -> np.ndarray:
+        m = workspace_margins(params, grid)
+        return grid[m.reachable & np.all(m.stroke >= 0, axis=-1), :3].astype(np.float32)
+
+    mine, papers = reachable(r.params), reachable(MechanismParams())
+    assert mine.shape != papers.shape or not np.array_equal(mine, papers)
+    assert wait_for(lambda: v.computed > 0 and v.cloud.visible and v.cloud.points.shape
+                    == mine.shape and np.allclose(v.cloud.points, mine, atol=1e-3))
+    v.workspace.value = False
     r.play()
     assert wait_for(lambda: r.snapshot().t > 0.05)  # it runs
     r.pause()

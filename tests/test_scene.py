@@ -131,3 +131,62 @@ def test_rails_and_sliders_follow_every_layout(layout: str) -> None:
     np.testing.assert_allclose(np.einsum("nij,nj->ni", np.swapaxes(R, 1, 2),
                                          np.tile([0.0, 0.0, 1.0], (4, 1)))[:, 1], 0.0,
                                atol=1e-12)  # no roll about the rail
+
+
+def _on_segment(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    t = np.clip(np.dot(P - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+    return bool(np.linalg.norm(a + t * (b - a) - P) < 1e-9)
+
+
+@pytest.mark.parametrize("layout", ["pinwheel", "parallel", "roof"])
+def test_the_fixed_frame_carries_every_rail_of_its_layout_in_one_piece(layout: str) -> None:
+    """Every rail has a member above it along its whole length (its own frame's Z, the rail
+    direction from the layout); every member's end lies on another member (one connected
+    frame); the ring lies around everything, at the highest member."""
+    from puu2r_viz.app._scene import FRAME_Z, RAIL_END, _slider_wxyz, frame_members
+
+    P = dataclasses.replace(MechanismParams(), layout=layout, W=0.3)
+    start, end = frame_members(P)
+    R = vtf.SO3(_slider_wxyz(P)).as_matrix()
+    for i in range(4):
+        for q in np.linspace(0.0, RAIL_END, 7):  # points of the rail, lifted onto the frame
+            pt = P.chains.c[i] + q * R[i, :, 0] + FRAME_Z * R[i, :, 2]
+            assert any(_on_segment(pt, a, b) for a, b in zip(start, end, strict=True)), (i, q)
+    for k, pt in enumerate([*start, *end]):
+        j = k % len(start)
+        assert any(_on_segment(pt, a, b) for m, (a, b) in enumerate(zip(start, end, strict=True))
+                   if m != j), k
+    top = max(start[:, 2].max(), end[:, 2].max())
+    ring_xy = np.concatenate([start, end])[:, :2]
+    ring = np.abs(np.concatenate([start, end])[:, 2] - top) < 1e-9
+    assert ring.any()
+    lo, hi = ring_xy[ring].min(0), ring_xy[ring].max(0)
+    assert np.all(ring_xy >= lo - 1e-9) and np.all(ring_xy <= hi + 1e-9)
+
+
+def test_the_pinwheel_frame_is_the_papers_square_ring_with_its_hash_of_beams() -> None:
+    from puu2r_viz.app._scene import frame_members
+
+    W = PARAMS.W
+    start, end = frame_members(PARAMS)
+    spans = {(round(float(a[1]), 6), round(float(min(a[0], b[0])), 3), round(float(max(a[0],
+             b[0])), 3)) for a, b in zip(start, end, strict=True) if abs(a[1] - b[1]) < 1e-9}
+    outer = max(np.abs(start[:, 0]).max(), np.abs(end[:, 0]).max())
+    assert np.all(start[:, 2] == start[0, 2]) and np.all(end[:, 2] == start[0, 2])  # flat
+    for y in (W, -W):  # the beams at y = +-W cover the ring's width, as the '#' did
+        pieces = sorted((lo, hi) for yy, lo, hi in spans if yy == round(y, 6))
+        assert pieces[0][0] == pytest.approx(-outer) and pieces[-1][1] == pytest.approx(outer)
+        assert all(b[0] <= a[1] + 1e-9 for a, b in zip(pieces, pieces[1:], strict=False))
+
+
+def test_the_frame_mesh_is_drawn_from_the_members(server: viser.ViserServer) -> None:
+    from puu2r_viz.app._scene import FRAME_SECTION, frame_members
+
+    P = dataclasses.replace(MechanismParams(), layout="roof")
+    view = MechanismView(server.scene, P, prefix="/t_frame")
+    start, end = frame_members(P)
+    Rm = vtf.SO3(view.base.batched_wxyzs.astype(float)).as_matrix()
+    sc = view.base.batched_scales
+    np.testing.assert_allclose(view.base.batched_positions + Rm[:, :, 0] * sc[:, :1], end,
+                               atol=1e-5)  # the unit beam's far end lands on the member's
+    np.testing.assert_allclose(sc[:, 1:], np.tile(FRAME_SECTION, (len(start), 1)), atol=1e-6)

@@ -40,6 +40,16 @@ _MESH_L, _MESH_E, _MESH_R, _MESH_S = 1.0, 0.08, 0.06, 0.05
 
 COLORS = PART_COLORS  # the parts this view draws, in their colours
 
+FRAME_Z = 0.0625
+"""Height of the frame's members above their rail's line, in the rail's frame (m): above
+the rail mesh (z 0.025 to 0.055), as the paper's plate was."""
+FRAME_SECTION = (0.04, 0.015)
+"""Width and thickness of a frame member (m)."""
+RAIL_END = 0.862
+"""Where the rail mesh ends along its rail, past its end stop (m)."""
+FRAME_PAD = 0.04
+"""The frame's ring: this far outside every rail member's end (m)."""
+
 
 
 @functools.cache
@@ -125,15 +135,67 @@ def _slider_wxyz(params: MechanismParams) -> NDArray[np.float64]:
     return _wxyz_from_columns(x, np.cross(z, x), z)
 
 
+def frame_members(params: MechanismParams) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The fixed frame of the layout as straight members, (start (n, 3), end (n, 3)) in m.
+
+    One member over each rail (its length, ``FRAME_Z`` above it, tilted with it); a
+    rectangular ring at the members' top height around their ends (``FRAME_PAD`` outside);
+    a vertical post up to the ring from every member end below it (an inclined rail); a
+    horizontal tie on from every member end along its rail out to the ring (the paper's
+    pinwheel: the '#' of beams in its square ring).
+    """
+    R = vtf.SO3(_slider_wxyz(params)).as_matrix()  # (4, 3, 3): columns x along the rail, z up
+    c = params.chains.c
+    near = c + R[:, :, 2] * FRAME_Z
+    far = near + R[:, :, 0] * RAIL_END
+    ends = np.concatenate([near, far])
+    top = float(ends[:, 2].max())
+    lo, hi = ends[:, :2].min(0) - FRAME_PAD, ends[:, :2].max(0) + FRAME_PAD
+    corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    corners = np.column_stack([corners, np.full(4, top)])
+    start, end = [*near, *corners], [*far, *np.roll(corners, -1, axis=0)]
+    outward = np.concatenate([-R[:, :, 0], R[:, :, 0]])  # from the near end back, the far on
+    for P, d in zip(ends, outward, strict=True):
+        up = np.array([P[0], P[1], top])
+        if top - P[2] > 1e-6:
+            start.append(P)
+            end.append(up)
+        h = np.array([d[0], d[1], 0.0])
+        if np.linalg.norm(h) < 1e-9:
+            continue  # a vertical rail: no tie
+        h /= np.linalg.norm(h)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(h[:2] > 0, (hi - up[:2]) / h[:2],
+                         np.where(h[:2] < 0, (lo - up[:2]) / h[:2], np.inf))
+        reach = float(np.min(t))
+        if reach > 1e-6:
+            start.append(up)
+            end.append(up + reach * h)
+    return np.array(start), np.array(end)
+
+
+def _beam_poses(start: NDArray[np.float64], end: NDArray[np.float64]) -> tuple:
+    """(positions, wxyzs, scales) of unit beams (the base_frame mesh) from start to end."""
+    d = end - start
+    length = np.linalg.norm(d, axis=1)
+    x = d / length[:, None]
+    ref = np.where(np.abs(x[:, 2:3]) > 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
+    y = np.cross(ref, x)
+    y /= np.linalg.norm(y, axis=1, keepdims=True)
+    z = np.cross(x, y)
+    w, t = FRAME_SECTION
+    scales = np.column_stack([length, np.full(len(d), w), np.full(len(d), t)])
+    return start, _wxyz_from_columns(x, y, z), scales
+
+
 def _add_static_parts(parts: _Parts, params: MechanismParams,
                       slider_wxyz: NDArray[np.float64]) -> tuple:
-    """The fixed frame and the four rails (at c_i, from the home pose)."""
-    rail_zero = params.chains.c
-    base = parts.scene.add_mesh_simple(parts.name("base_frame"),
-                                       color=parts.colour("base_frame"),
-                                       **parts.mesh("base_frame"))
+    """The fixed frame (its members from the layout) and the four rails (at c_i)."""
+    pos, wxyz, scales = _beam_poses(*frame_members(params))
+    base = parts.batched("base_frame", "base_frame", len(pos), batched_positions=pos,
+                         batched_wxyzs=wxyz, batched_scales=scales)
     rails = parts.batched("rails", "rail", 4, batched_wxyzs=slider_wxyz,
-                          batched_positions=rail_zero)
+                          batched_positions=params.chains.c)
     return base, rails
 
 
