@@ -74,3 +74,21 @@ class WsClient:
         self._halt.set()
         self.ws.socket.close()
         self._thread.join(5)
+
+
+DESIGN_DIMS = [dict(W=0.25, L=0.5, e=0.08, r=0.06, s=0.05),  # the paper's (trial 0)
+               dict(W=0.3, L=0.55, e=0.06, r=0.06, s=0.05),  # dominates the paper's
+               dict(W=0.25, L=0.75, e=0.08, r=0.06, s=0.05)]  # its stroke ends above z = -0.3
+"""The three pinwheel designs of ``three_designs`` (m)."""
+
+
+def three_designs():  # noqa: ANN201
+    """A ``DesignResult`` of the DESIGN_DIMS, scored as a design study scores its trials
+    (envelope up to 2 m): the front is designs 1 and 2; on design 2 the paper's experiments,
+    at the paper's height, leave the stroke."""
+    from puu2r_viz.design import DesignResult, WorkspaceSpec, design_space, evaluate_design
+
+    spec = WorkspaceSpec()
+    recs = [dict(evaluate_design("pinwheel", d, spec, 2.0, 0.05), number=i)
+            for i, d in enumerate(DESIGN_DIMS)]
+    return DesignResult(design_space("pinwheel"), recs, 2.0, 0.05, spec, "", 0, len(recs))

@@ -8,33 +8,19 @@ import dataclasses
 
 import numpy as np
 import pytest
-from app_support import wait_for
+from app_support import DESIGN_DIMS as DIMS
+from app_support import three_designs, wait_for
 
 from puu2r_viz.app import _app_options, build_parser, main
 from puu2r_viz.app.panel._design import NONE, design_label
 from puu2r_viz.config import load_config
-from puu2r_viz.design import (
-    DesignResult,
-    WorkspaceSpec,
-    design_space,
-    design_study,
-    evaluate_design,
-    read_design,
-)
+from puu2r_viz.design import DesignResult, design_study, read_design
 from puu2r_viz.studies import open_storage
-
-DIMS = [dict(W=0.25, L=0.5, e=0.08, r=0.06, s=0.05),  # the paper's (trial 0)
-        dict(W=0.3, L=0.55, e=0.06, r=0.06, s=0.05),  # dominates the paper's
-        dict(W=0.25, L=0.75, e=0.08, r=0.06, s=0.05)]  # its stroke ends above z = -0.30 m
 
 
 @pytest.fixture(scope="module")
 def result() -> DesignResult:
-    """Three scored designs of the pinwheel (a study's records, scored as it scores them)."""
-    spec = WorkspaceSpec()
-    recs = [dict(evaluate_design("pinwheel", d, spec, 2.0, 0.05), number=i)
-            for i, d in enumerate(DIMS)]
-    return DesignResult(design_space("pinwheel"), recs, 2.0, 0.05, spec, "", 0, len(recs))
+    return three_designs()
 
 
 @pytest.fixture(scope="module")

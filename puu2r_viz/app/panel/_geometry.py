@@ -94,10 +94,11 @@ class GeometryTab(Component):
         self.runner.set_params(params)
         self.ctx.rebuild_scene()
         self._show_layout(params)
-        tilt = f", tilt {math.degrees(params.rail_tilt):.1f} deg" if params.layout == TILTED else ""
-        self.info.content = "<small>Running the {} layout{} on W = {:.0f}, L = {:.0f}, " \
-            "e = {:.0f}, r = {:.0f}, s = {:.0f} mm, stroke {:.0f} to {:.0f} mm</small>".format(
-                params.layout, tilt, *(getattr(params, n) * 1e3 for n in FIELDS))
+        tilt = f", rails tilted {math.degrees(params.rail_tilt):.1f} deg" \
+            if params.layout == TILTED else ""
+        self.info.content = "<small>Running on W = {:.0f}, L = {:.0f}, e = {:.0f}, r = {:.0f}, " \
+            "s = {:.0f} mm, stroke {:.0f} to {:.0f} mm; the {} layout{}</small>".format(
+                *(getattr(params, n) * 1e3 for n in FIELDS), params.layout, tilt)
 
     def sync(self, snap: Snapshot) -> None:
         p = self.runner.params
