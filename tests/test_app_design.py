@@ -118,3 +118,24 @@ def test_design_option_refuses_a_folder_that_is_no_study(tmp_path, capsys) -> No
     assert isinstance(msg, str) and "--design" in msg and "summary.json" in msg
     assert main(["--design", str(tmp_path), "--port", "0", "--run-for", "0"]) == 2
     assert "summary.json" in capsys.readouterr().err
+
+
+def test_a_design_study_run_from_the_tab_replaces_the_front(app, result) -> None:
+    d, r = app.panel["design"], app.runner
+    d.study_layout.value = "roof"
+    d.budget.value = 3
+    d.envelope.value = 1500.0  # mm: the roof's paper dimensions reach wider than the pinwheel
+    d.start_button.value = True  # a click
+    assert d.background.busy and d.start_button.disabled
+    d.start_button.value = True  # a second one while it runs: refused, the study goes on
+    assert d.background.busy
+    assert wait_for(lambda: not d.background.busy, timeout=240)
+    assert d.result is not result and d.result.layout == "roof" and len(d.result.records) == 3
+    assert d.result.paper()["W"] == pytest.approx(0.25)  # trial 0: the paper's dimensions
+    want = [design_label(x) for x in d.result.pareto()]
+    assert list(d.choice.options)[1:len(want) + 1] == want
+    assert "Done" in d.study_status.content and not d.start_button.disabled
+    # its designs run like the loaded ones: the first of its front
+    d.choice.value = want[0]
+    assert r.params.layout == "roof" and d.running() == d.result.pareto()[0]["number"]
+    assert app.panel["geometry"].layout.value == "roof"  # the Geometry tab follows

@@ -62,3 +62,23 @@ def test_an_unknown_kind_is_refused_before_a_worker_starts() -> None:
         assert bg.worker_pid is None and not bg.busy
     finally:
         bg.close()
+
+
+def test_a_kind_of_a_higher_layer_registers_itself_and_a_clash_is_refused() -> None:
+    from puu2r_viz.design import DesignStudy
+    from puu2r_viz.studies import STUDY_KINDS, StudyKind, register_study_kind
+
+    assert isinstance(STUDY_KINDS["design"], DesignStudy)  # importing design registered it
+    register_study_kind(DesignStudy())  # the same kind again: fine
+
+    class Other(StudyKind):
+        name, label = "design", "another"
+
+        def run(self, kwargs, emit, cancel):  # noqa: ANN001, ANN201
+            return None
+
+    with pytest.raises(ValueError, match="already registered"):
+        register_study_kind(Other())
+    assert isinstance(STUDY_KINDS["design"], DesignStudy)
+    with pytest.raises(TypeError):
+        register_study_kind("design")  # type: ignore[arg-type]

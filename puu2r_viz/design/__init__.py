@@ -5,6 +5,7 @@ multi-objective design study over a layout's dimensions.
 Pure: numpy, the model, the cycle planner; Optuna only in the study.
 """
 
+from ..studies import register_study_kind
 from ._indices import RegularWorkspace as RegularWorkspace
 from ._indices import WorkspaceSpec as WorkspaceSpec
 from ._indices import gci as gci
@@ -27,3 +28,6 @@ from ._study import load_design as load_design
 from ._study import paper_envelope as paper_envelope
 from ._study import pareto_mask as pareto_mask
 from ._study import read_design as read_design
+from ._study_kind import DesignStudy as DesignStudy
+
+register_study_kind(DesignStudy())  # BackgroundStudies.submit("design", ...) runs it

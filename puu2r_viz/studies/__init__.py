@@ -22,8 +22,10 @@ from ._batch import simulate_chunk as simulate_chunk
 from ._dask import DaskError as DaskError
 from ._dask import DaskExecutor as DaskExecutor
 from ._dask import make_executor as make_executor
+from ._kind import Emit as Emit
 from ._kind import StudyKind as StudyKind
 from ._kinds import STUDY_KINDS as STUDY_KINDS
+from ._kinds import register_study_kind as register_study_kind
 from ._objective import Evaluation as Evaluation
 from ._objective import evaluate_candidates as evaluate_candidates
 from ._objective import objective_scenarios as objective_scenarios

@@ -74,7 +74,8 @@ class StudyEvent:
 
 # ---------------------------------------------------------------------- worker side
 def _worker_main(jobs: Any, events: Any, cancel: Any, nice: int) -> None:
-    """The worker process: studies from ``jobs`` one after the other, events to ``events``.
+    """The worker process: studies from ``jobs`` (job number, kind, keywords) one after the
+    other, events to ``events``.
 
     Ctrl-C is the parent's to handle (it cancels, then stops this process): ignored here,
     so a terminal's Ctrl-C does not print a traceback from the worker."""
@@ -87,14 +88,15 @@ def _worker_main(jobs: Any, events: Any, cancel: Any, nice: int) -> None:
         item = jobs.get()
         if item is None:
             return
-        job, study, kwargs = item
+        job, kind, kwargs = item
+        study = kind.name
 
         def emit(done: float, total: float, best: float, whole: bool = False,
                  _job: int = job, _study: str = study) -> None:
             events.put(StudyEvent("progress", _job, _study, float(done), float(total),
                                   float(best), bool(whole)))
         try:
-            result = STUDY_KINDS[study].run(kwargs, emit, cancel.is_set)
+            result = kind.run(kwargs, emit, cancel.is_set)
             events.put(StudyEvent("done", job, study, result=result))
         except Cancelled as exc:
             events.put(StudyEvent("cancelled", job, study, result=getattr(exc, "partial", None),
@@ -168,7 +170,8 @@ class BackgroundStudies:
             self._job += 1
             self._cancel.clear()
             self.study = study
-            self._jobs.put((self._job, study, kwargs))
+            self._jobs.put((self._job, STUDY_KINDS[study], kwargs))  # the kind itself: see
+            # register_study_kind
             return self._job
 
     def cancel(self) -> bool:

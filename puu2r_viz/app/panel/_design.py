@@ -12,16 +12,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
+import time
 from typing import Any
 
 import numpy as np
 import viser
 
-from ...design import DesignResult
-from ...model import MechanismParams
+from ...design import MIN_RADIUS as DESIGN_MIN_RADIUS
+from ...design import DesignResult, DesignStudy, paper_envelope
+from ...model import LAYOUTS, MechanismParams
 from ...plots import pareto_figure, rgb
+from ...studies import BackgroundStudies, StudyEvent
 from .._state import Snapshot
-from ._base import Component, PanelContext, md_text
+from ._base import Component, Field, PanelContext, md_text
 
 NONE = "(the running geometry: none of these)"
 """The dropdown's entry when the running mechanism is no design of the study."""
@@ -31,9 +35,20 @@ INTRO = ("<small>The Pareto front of a design study (regular-workspace radius R,
          "time T of the 1 kg pick-and-place cycle); the star is the paper's design, the "
          "diamond the design picked. Picking one runs it: the mechanism is rebuilt, the "
          "plant and the controllers take it, the run restarts at t = 0.</small>")
-NO_STUDY = ("<small>No design study loaded. Run one with `python -m puu2r_viz design "
-            "--layout pinwheel --budget 100 --out DIR`, then start the app with "
-            "`python app.py --design DIR`.</small>")
+NO_STUDY = ("<small>No design study loaded: run a small one below, or run one with "
+            "`python -m puu2r_viz design --layout pinwheel --budget 200 --out DIR` and start "
+            "the app with `python app.py --design DIR`.</small>")
+STUDY_INTRO = ("<small>The `design` command's study (multi-objective TPE, trial 0 the "
+               "paper's dimensions; the envelope and R bounds are the designer's constraints) in a "
+               "background process at low priority: the live run goes on. Its front "
+               "replaces the one above. About 0.3 s a trial here, more under load.</small>")
+BUDGET = Field("budget", "Budget", "trials", 2, 300, 1)
+"""Trials of a design study run from the tab."""
+DEFAULT_BUDGET = 30
+ENVELOPE = Field("max_envelope", "Envelope up to", "mm", 300.0, 1500.0, 1.0, scale=1e3)
+"""The designer's envelope bound (``design --envelope``; default the paper's design's)."""
+MIN_RADIUS = Field("min_radius", "Workspace R at least", "mm", 0.0, 300.0, 1.0, scale=1e3)
+"""The smallest regular-workspace radius (``design --min-radius``)."""
 
 
 def design_label(rec: dict[str, Any]) -> str:
@@ -66,48 +81,96 @@ def design_text(result: DesignResult, rec: dict[str, Any]) -> str:
             f"{rec.get('moving_mass_kg', math.nan):.2f} kg.")
 
 
+def summary_md(result: DesignResult) -> str:
+    """The study in one line (markdown)."""
+    return (f"<small>Layout {result.layout}: {len(result.records)} trials, "
+            f"{len(result.feasible())} feasible, {len(result.pareto())} on the front "
+            f"(envelope <= {result.max_envelope * 1e3:.0f} mm, R >= "
+            f"{result.min_radius * 1e3:.0f} mm).</small>")
+
+
 def _key(p: MechanismParams) -> tuple:
     """A mechanism's fields but its payload (the run's, not the design's)."""
     return tuple(getattr(p, f.name) for f in dataclasses.fields(p) if f.name != "payload")
 
 
 class DesignTab(Component):
-    """Attributes: result (the study, or None), choice (dropdown), image (the front),
-    info (markdown: the running design, or why a pick was refused), shown (the trial
-    number marked in the image, or None)."""
+    """The front of a design study and the pick of a design; a small study in the
+    background.
+
+    Args:
+        ctx: the panel context. design: the study shown at start (or None). nice: the
+            study worker's added niceness.
+
+    Attributes:
+        result: the study shown (or None). summary (markdown), image (the front), choice
+        (dropdown), info (markdown: the running design, or why a pick was refused), shown
+        (the trial number marked in the image, or None); study_layout (dropdown), budget,
+        envelope, min_radius (sliders), start_button, cancel_button, progress, study_status:
+        the background study's widgets. background: its ``BackgroundStudies`` (a worker
+        process, started by the first study).
+    """
 
     name = "design"
     title = "Design"
     icon = viser.Icon.CHART_DOTS
 
-    def __init__(self, ctx: PanelContext, *, design: DesignResult | None = None):
+    def __init__(self, ctx: PanelContext, *, design: DesignResult | None = None,
+                 nice: int = 5):
         super().__init__(ctx)
-        self.result = design
+        self.result: DesignResult | None = None
+        self._initial = design
         self._by_label: dict[str, dict[str, Any]] = {}
+        self._keys: dict[int, tuple] = {}
         self.shown: int | None = None
+        self._lock = threading.RLock()
+        self.background = BackgroundStudies(self._on_event, nice=nice)
+        self._t0 = 0.0
 
     def build(self) -> None:
         gui = self.ctx.server.gui
-        if self.result is None:
-            gui.add_markdown(NO_STUDY)
-            return
-        res = self.result
         gui.add_markdown(INTRO)
-        gui.add_markdown(f"<small>Layout {res.layout}: {len(res.records)} trials, "
-                         f"{len(res.feasible())} feasible, {len(res.pareto())} on the front "
-                         f"(envelope <= {res.max_envelope * 1e3:.0f} mm, R >= "
-                         f"{res.min_radius * 1e3:.0f} mm).</small>")
-        self._by_label = {design_label(r): r for r in design_choices(res)}
-        self._keys = {int(r["number"]): _key(res.params(r)) for r in self._by_label.values()}
-        running = self.running()
-        self.image = gui.add_image(self._figure(running), format="png")
-        self.shown = running
-        options = [NONE, *self._by_label]
-        self.choice = gui.add_dropdown("Design", options, initial_value=self._label_of(running),
+        self.summary = gui.add_markdown(NO_STUDY)
+        self.image = gui.add_image(np.full((2, 2, 3), 255, np.uint8), format="png",
+                                   visible=False)
+        self.choice = gui.add_dropdown("Design", (NONE,), initial_value=NONE, visible=False,
                                        hint="Runs the design picked: the mechanism is "
                                             "rebuilt and the run restarts at t = 0.")
         self.choice.on_update(self.callback(self._on_choice))
-        self.info = gui.add_markdown(self._info(running))
+        self.info = gui.add_markdown("")
+        with gui.add_folder("Run a design study", expand_by_default=self._initial is None):
+            gui.add_markdown(STUDY_INTRO)
+            self.study_layout = gui.add_dropdown("Layout", tuple(LAYOUTS),
+                                                 initial_value=self.runner.params.layout)
+            self.budget = BUDGET.add(gui, DEFAULT_BUDGET)
+            self.envelope = ENVELOPE.add(gui, paper_envelope(),
+                                         hint="The largest half-width of the mechanism's "
+                                              "footprint (default: the paper's design's).")
+            self.min_radius = MIN_RADIUS.add(gui, DESIGN_MIN_RADIUS)
+            self.start_button = gui.add_button("Run the design study", icon=viser.Icon.FLASK)
+            self.start_button.on_click(self.callback(self._on_start))
+            self.cancel_button = gui.add_button("Cancel", icon=viser.Icon.X, disabled=True)
+            self.cancel_button.on_click(self.callback(self._on_cancel))
+            self.progress = gui.add_progress_bar(0.0)
+            self.study_status = gui.add_markdown("")
+        if self._initial is not None:
+            self.show_result(self._initial)
+
+    # ------------------------------------------------------------------ the front
+    def show_result(self, result: DesignResult) -> None:
+        """Show ``result``'s front and offer its designs (the running one marked)."""
+        with self._lock:
+            self.result = result
+            self._by_label = {design_label(r): r for r in design_choices(result)}
+            self._keys = {int(r["number"]): _key(result.params(r))
+                          for r in self._by_label.values()}
+            self.summary.content = summary_md(result)
+            running = self.running()
+            self.choice.options = (NONE, *self._by_label)
+            self.ctx.set_quiet(self.choice, self._label_of(running))
+            self.shown = -1  # redrawn below
+            self._show(running)
+            self.image.visible = self.choice.visible = True
 
     def _figure(self, chosen: int | None) -> np.ndarray:
         assert self.result is not None
@@ -135,19 +198,20 @@ class DesignTab(Component):
         return f"**Refused:** {md_text(refused)} Nothing changed.  \n{small}" if refused else small
 
     def _on_choice(self, event: Any) -> None:
-        rec = self._by_label.get(self.choice.value)
-        if rec is None:  # the placeholder: nothing to run, the running design shown again
-            self.ctx.set_quiet(self.choice, self._label_of(self.running()))
-            return
-        try:
-            params = self.params_of(rec)
-            if params != self.runner.params:
-                self.runner.set_params(params)
-                self.ctx.rebuild_scene()
-        except ValueError as exc:
-            self.info.content = self._info(self.running(), f"design {rec['number']}: {exc}.")
-            raise
-        self._show(int(rec["number"]))
+        with self._lock:
+            rec = self._by_label.get(self.choice.value)
+            if rec is None:  # the placeholder: nothing to run, the running design shown again
+                self.ctx.set_quiet(self.choice, self._label_of(self.running()))
+                return
+            try:
+                params = self.params_of(rec)
+                if params != self.runner.params:
+                    self.runner.set_params(params)
+                    self.ctx.rebuild_scene()
+            except ValueError as exc:
+                self.info.content = self._info(self.running(), f"design {rec['number']}: {exc}.")
+                raise
+            self._show(int(rec["number"]))
 
     def _show(self, number: int | None) -> None:
         if number != self.shown:
@@ -156,18 +220,75 @@ class DesignTab(Component):
         self.info.content = self._info(number)
 
     def sync(self, snap: Snapshot) -> None:
-        if self.result is None:
-            return
-        self.put(self.choice, self._label_of(self.running()))
+        if self.result is not None:
+            self.put(self.choice, self._label_of(self.running()))
 
     def follow(self, snap: Snapshot) -> None:
         """Another tab changed the geometry: show which design runs (or none)."""
-        if self.result is None:
-            return
-        number = self.running()
-        if number != self.shown:
-            self.sync(snap)
-            self._show(number)
+        with self._lock:
+            if self.result is None:
+                return
+            number = self.running()
+            if number != self.shown:
+                self.sync(snap)
+                self._show(number)
+
+    # ------------------------------------------------------------------ the study
+    def _on_start(self, event: Any) -> None:
+        budget = self.read(self.budget, BUDGET)
+        if budget != int(budget):
+            raise ValueError(f"budget: a whole number of trials, got {budget:g}")
+        layout = self.study_layout.value
+        if layout not in LAYOUTS:
+            raise ValueError(f"layout: unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
+        with self._lock:
+            cold = self.background.worker_pid is None
+            self.background.submit(DesignStudy.name, layout=layout, budget=int(budget),
+                                   max_envelope=self.read(self.envelope, ENVELOPE),
+                                   min_radius=self.read(self.min_radius, MIN_RADIUS))
+            self._t0 = time.monotonic()
+            self.progress.value = 0.0
+            self.progress.animated = True
+            self.study_status.content = (f"Design study of {layout}: "
+                                         + ("starting the study worker (a few seconds)..."
+                                            if cold else "started"))
+            self._set_busy(True)
+
+    def _on_cancel(self, event: Any) -> None:
+        if not self.background.cancel():
+            raise ValueError("no design study is running")
+        self.study_status.content = "Cancelling..."
+
+    def _set_busy(self, busy: bool) -> None:
+        self.start_button.disabled = busy
+        self.cancel_button.disabled = not busy
+
+    def _on_event(self, ev: StudyEvent) -> None:
+        """A study's event (the worker's reader thread)."""
+        with self._lock:
+            if ev.kind == "progress":
+                self.progress.value = float(min(100.0, 100.0 * ev.done / max(ev.total, 1.0)))
+                self.study_status.content = f"{ev.done:.0f} / {ev.total:.0f} trials"
+                return
+            self.progress.animated = False
+            self._set_busy(False)
+            wall = time.monotonic() - self._t0
+            if ev.kind == "done":
+                self.progress.value = 100.0
+                self.show_result(ev.result)
+                text = (f"Done in {wall:.0f} s: {len(ev.result.records)} trials, "
+                        f"{len(ev.result.pareto())} on the front (shown above).")
+            else:
+                text = ("Cancelled." if ev.kind == "cancelled"
+                        else f"The design study failed: {ev.text}")
+            self.study_status.content = f"<small>{md_text(text)}</small>"
+            if ev.kind == "error":
+                self.ctx.notify(None, "Design study failed", ev.text, color="red")
+
+    def close(self) -> None:
+        """Cancel a running study and stop its worker process."""
+        self.background.close()
 
 
-__all__ = ["NONE", "DesignTab", "design_choices", "design_label", "design_text"]
+__all__ = ["BUDGET", "ENVELOPE", "MIN_RADIUS", "NONE", "DesignTab", "design_choices",
+           "design_label", "design_text", "summary_md"]
