@@ -481,10 +481,11 @@ def _add_cycle(sub: Any) -> None:
 
 @_study_command
 def _cmd_design(args: argparse.Namespace) -> int:
-    from .design import WorkspaceSpec, design_space, design_study
+    from .design import WorkspaceSpec, design_space, design_study, objectives_of
     from .studies import Cancelled, open_storage
 
     design_space(args.layout)  # an unknown layout: refused before anything is written
+    objectives_of(args.objectives.split(","))  # so are unknown objectives
     spec = WorkspaceSpec(max_cond=args.max_cond, min_constraint=args.min_constraint,
                          alpha_max=args.alpha, height_ratio=args.height_ratio,
                          height=args.height)
@@ -502,6 +503,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
             res = design_study(args.layout, args.budget, storage, seed=args.seed,
                                max_envelope=args.envelope, min_radius=args.min_radius,
                                spec=spec, executor=ex, batch=args.batch, cancel=cancel,
+                               objectives=args.objectives.split(","),
                                progress=lambda d, b, f: say(f"design {args.layout}: {d}/{b} "
                                                             f"trials, {f} feasible"))
         except (KeyboardInterrupt, Cancelled):
@@ -516,7 +518,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
           + ("" if sm["paper_feasible"] else " (infeasible under these constraints)")
           + f"; {len(sm.get('dominating_paper', []))} designs dominate them")
     for key, unit, scale in (("radius_m", " mm", 1e3), ("gci", "", 1.0),
-                             ("cycle_time_s", " ms", 1e3)):
+                             ("cycle_time_s", " ms", 1e3), ("moving_mass_kg", " kg", 1.0)):
         if f"best_{key}" in sm:
             b = sm[f"best_{key}"]
             print(f"best {key}: design {b['number']}, {b[key] * scale:.4g}{unit} (the paper's "
@@ -551,6 +553,9 @@ def _add_design(sub: Any) -> None:
                    help="a fixed height h in m instead (default 0: h/R fixed)")
     d.add_argument("--batch", type=int, default=1,
                    help="trials asked and scored together (on Dask: one task each; default 1)")
+    d.add_argument("--objectives", default="radius_m,gci,cycle_time_s",
+                   help="comma-separated objectives, of radius_m, gci, cycle_time_s, "
+                        "moving_mass_kg (default radius_m,gci,cycle_time_s)")
     d.add_argument("--dask", metavar="ADDRESS",
                    help="score the designs on a Dask cluster: a scheduler address, or 'local'")
     d.add_argument("--workers", type=int, default=None, help="processes of --dask local")

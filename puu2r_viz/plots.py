@@ -483,16 +483,24 @@ def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str,
     ax.grid(True, alpha=0.3)
 
 
+_DESIGN_PANELS = (("gci", 1.0, "GCI (mean of 1/cond(J))"),
+                  ("cycle_time_s", 1e3, "cycle time at 1 kg (ms)"),
+                  ("moving_mass_kg", 1.0, "moving mass (kg)"))
+"""The front's panels against R: key, scale, label (the moving mass when an objective)."""
+
+
 def pareto_figure(result: Any, chosen: int | None = None, size: tuple[float, float] = (12, 4.5)
                   ) -> Any:
     """The design study's front: GCI and the 1 kg cycle time against the regular
     workspace's radius, every trial, the front circled, the paper's design starred (a
-    ``design.DesignResult``); ``chosen``: a trial number marked as picked (the app's);
-    ``size``: inches."""
-    fig = figure(*size)
-    axes = fig.subplots(1, 2)
-    _design_panel(axes[0], result, "gci", 1.0, "GCI (mean of 1/cond(J))", chosen)
-    _design_panel(axes[1], result, "cycle_time_s", 1e3, "cycle time at 1 kg (ms)", chosen)
+    ``design.DesignResult``), and the moving mass when it is an objective; ``chosen``: a
+    trial number marked as picked (the app's); ``size``: inches for two panels."""
+    panels = [p for p in _DESIGN_PANELS if p[0] != "moving_mass_kg"
+              or any(k == p[0] for k, _ in result.objectives)]
+    fig = figure(size[0] * len(panels) / 2, size[1])
+    axes = fig.subplots(1, len(panels))
+    for ax, (key, scale, label) in zip(axes, panels, strict=True):
+        _design_panel(ax, result, key, scale, label, chosen)
     axes[0].legend(fontsize=7)
     fig.suptitle(f"design study, layout {result.layout}: {len(result.records)} trials, "
                  f"{len(result.pareto())} on the front (envelope <= "

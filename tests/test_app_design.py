@@ -125,6 +125,7 @@ def test_a_design_study_run_from_the_tab_replaces_the_front(app, result) -> None
     d.study_layout.value = "roof"
     d.budget.value = 3
     d.envelope.value = 1500.0  # mm: the roof's paper dimensions reach wider than the pinwheel
+    d.mass_objective.value = True
     d.start_button.value = True  # a click
     assert d.background.busy and d.start_button.disabled
     d.start_button.value = True  # a second one while it runs: refused, the study goes on
@@ -132,7 +133,9 @@ def test_a_design_study_run_from_the_tab_replaces_the_front(app, result) -> None
     assert wait_for(lambda: not d.background.busy, timeout=240)
     assert d.result is not result and d.result.layout == "roof" and len(d.result.records) == 3
     assert d.result.paper()["W"] == pytest.approx(0.25)  # trial 0: the paper's dimensions
-    want = [design_label(x) for x in d.result.pareto()]
+    assert [k for k, _ in d.result.objectives][-1] == "moving_mass_kg"
+    want = [design_label(x, d.result.objectives) for x in d.result.pareto()]
+    assert all(" kg" in w for w in want)
     assert list(d.choice.options)[1:len(want) + 1] == want
     assert "Done" in d.study_status.content and not d.start_button.disabled
     # its designs run like the loaded ones: the first of its front

@@ -124,3 +124,36 @@ def test_pareto_figure_draws_the_front_and_stars_the_paper(roof_study) -> None:
     p = res.paper()
     assert list(star.get_xdata()) == [p["radius_m"] * 1e3]
     assert list(star.get_ydata()) == [p["gci"]]
+
+
+def test_the_moving_mass_as_an_objective(tmp_path, capsys) -> None:
+    """--objectives adds the moving mass: Optuna's front over four objectives is the one
+    written, the study records its objectives and is read back with them; a study of other
+    objectives is refused, not mixed; an unknown objective is refused before anything."""
+    from puu2r_viz.design import moving_mass, read_design
+
+    out = tmp_path / "mass"
+    four = "radius_m,gci,cycle_time_s,moving_mass_kg"
+    assert main(["design", "--budget", "4", "--out", str(out), "--envelope", "0.85",
+                 "--objectives", four, "--quiet"]) == 0
+    study = optuna.load_study(study_name="puu2r-design-pinwheel",
+                              storage=f"sqlite:///{out / 'study.db'}")
+    assert len(study.directions) == 4
+    front = {int(r["number"]) for r in _rows(out / "pareto.csv")}
+    assert {t.number for t in study.best_trials} == front
+    back = read_design(out)
+    assert [k for k, _ in back.objectives] == four.split(",")
+    for r in back.records:  # the objective is the mass of the parts (an independent sum)
+        p = back.params(r)
+        assert r["moving_mass_kg"] == pytest.approx(moving_mass(p))
+        assert moving_mass(p) == pytest.approx(p.m_platform + 2 * p.m_bar + 4 * p.m_arm
+                                               + 4 * p.m_slider)
+    assert "best moving_mass_kg" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="differs in objectives"):
+        design_study("pinwheel", 5, f"sqlite:///{out / 'study.db'}", max_envelope=0.85)
+    never = tmp_path / "never"
+    assert main(["design", "--budget", "2", "--out", str(never), "--objectives",
+                 "radius_m,mass"]) == 2
+    assert "objectives: unknown 'mass'" in capsys.readouterr().err and not never.exists()
+    assert main(["design", "--budget", "2", "--out", str(never), "--objectives", "gci"]) == 2
+    assert not never.exists()

@@ -11,10 +11,12 @@ from ._indices import WorkspaceSpec as WorkspaceSpec
 from ._indices import gci as gci
 from ._indices import moving_mass as moving_mass
 from ._indices import regular_workspace as regular_workspace
+from ._score import OBJECTIVE_CHOICES as OBJECTIVE_CHOICES
 from ._score import OBJECTIVES as OBJECTIVES
 from ._score import PAYLOAD as PAYLOAD
 from ._score import DesignScore as DesignScore
 from ._score import cycle_spec as cycle_spec
+from ._score import objectives_of as objectives_of
 from ._score import score_design as score_design
 from ._space import PAPER as PAPER
 from ._space import DesignSpace as DesignSpace

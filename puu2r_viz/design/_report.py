@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..tomlio import dumps_toml
-from ._score import OBJECTIVES
 
 if TYPE_CHECKING:
     from ._study import DesignResult
@@ -95,17 +94,18 @@ def summarise(result: DesignResult) -> dict[str, Any]:
                            "storage": result.storage,
                            "paper_feasible": bool(paper and paper["feasible"]),
                            "paper_on_front": any(r["number"] == 0 for r in front)}
-    sign = {k: (1.0 if d == "maximize" else -1.0) for k, d in OBJECTIVES}
+    objectives = result.objectives
+    sign = {k: (1.0 if d == "maximize" else -1.0) for k, d in objectives}
     if paper is not None:
-        out["paper"] = {k: paper[k] for k, _ in OBJECTIVES}
+        out["paper"] = {k: paper[k] for k, _ in objectives}
 
         def dominates(r: dict[str, Any]) -> bool:
             ge = all(sign[k] * r[k] >= sign[k] * paper[k] for k in sign)
             return ge and any(sign[k] * r[k] > sign[k] * paper[k] for k in sign)
         out["dominating_paper"] = sorted(r["number"] for r in feas if dominates(r))
-    for k, _ in OBJECTIVES:
+    for k, _ in objectives:
         if feas:
             best = max(feas, key=lambda r, k=k: (sign[k] * r[k], -r["number"]))
             out[f"best_{k}"] = {"number": best["number"],
-                                **{j: best[j] for j, _ in OBJECTIVES}}
+                                **{j: best[j] for j, _ in objectives}}
     return out

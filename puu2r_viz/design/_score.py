@@ -14,14 +14,33 @@ every feasible design is timed on the same task.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..cycle import CycleSpec, PlanLimits, plan_cycle
 from ..model import MechanismParams
 from ._indices import RegularWorkspace, WorkspaceSpec, moving_mass, regular_workspace
 
+OBJECTIVE_CHOICES: dict[str, str] = {"radius_m": "maximize", "gci": "maximize",
+                                     "cycle_time_s": "minimize", "moving_mass_kg": "minimize"}
+"""The indices a design study can take as objectives: record key -> direction."""
 OBJECTIVES = (("radius_m", "maximize"), ("gci", "maximize"), ("cycle_time_s", "minimize"))
-"""The design study's objectives: record key (of a design's score) and direction."""
+"""The design study's default objectives: record key (of a design's score) and direction."""
+
+
+def objectives_of(names: Sequence[str] | None) -> tuple[tuple[str, str], ...]:
+    """The objectives (key, direction) of ``names`` (None: OBJECTIVES); a ValueError naming
+    the field for an unknown or repeated name, or fewer than two."""
+    if names is None:
+        return OBJECTIVES
+    names = [str(n).strip() for n in names]
+    bad = [n for n in names if n not in OBJECTIVE_CHOICES]
+    if bad:
+        raise ValueError(f"objectives: unknown {', '.join(map(repr, bad))}; known: "
+                         f"{', '.join(OBJECTIVE_CHOICES)}")
+    if len(set(names)) != len(names) or len(names) < 2:
+        raise ValueError(f"objectives: two or more different ones, got {', '.join(names)}")
+    return tuple((n, OBJECTIVE_CHOICES[n]) for n in names)
 
 PAYLOAD = 1.0
 """The payload carried from pick to place in the scored cycle (kg)."""

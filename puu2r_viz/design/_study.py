@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import ast
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -25,12 +25,13 @@ import numpy as np
 from ..model import MechanismParams
 from ..studies import Cancelled, StudyError, fail_unfinished, open_storage
 from ._indices import WorkspaceSpec
-from ._score import OBJECTIVES, PAYLOAD, score_design
+from ._score import OBJECTIVES, PAYLOAD, objectives_of, score_design
 from ._space import DesignSpace, design_space
 
 CYCLE_CAP = 10.0
-"""Cycle time (s) told to the sampler for a design whose cycle does not fit (the record
-keeps inf; the constraint marks it infeasible)."""
+"""Value told to the sampler for an objective that is not finite (a cycle that does not fit,
+s; the moving mass of a design that cannot be built, kg): the record keeps inf, the
+constraints mark it infeasible."""
 CONSTRAINTS = ("envelope", "min_radius", "cycle_fits")
 """The constraints' names (``Trial.set_constraint``: feasible when every value <= 0)."""
 MIN_RADIUS = 0.05
@@ -62,14 +63,14 @@ def evaluate_design(layout: str, dims: dict[str, float], spec: WorkspaceSpec,
 def _failed(rec: dict[str, Any], reason: str) -> dict[str, Any]:
     """The record of a design that cannot be scored: infeasible, with the reason."""
     rec.update({"radius_m": 0.0, "gci": 0.0, "cycle_time_s": math.inf,
-                "envelope_m": math.inf, "reason": reason})
+                "moving_mass_kg": math.inf, "envelope_m": math.inf, "reason": reason})
     rec.update(constraints=[1.0, 1.0, 1.0], feasible=False)
     return rec
 
 
-def _told(rec: dict[str, Any]) -> list[float]:
+def _told(rec: dict[str, Any], objectives: tuple[tuple[str, str], ...]) -> list[float]:
     """The objective values told to Optuna (finite)."""
-    vals = [rec[k] for k, _ in OBJECTIVES]
+    vals = [rec[k] for k, _ in objectives]
     return [v if math.isfinite(v) else CYCLE_CAP for v in vals]
 
 
@@ -90,6 +91,7 @@ class DesignResult:
         space: the layout's design space. records: one per finished trial (number first).
         max_envelope, min_radius: the constraints (m). spec: the workspace's bounds.
         storage: the storage URL. seed: the sampler's seed. budget: trials asked for.
+        objectives: (record key, direction) of each objective.
     """
 
     space: DesignSpace
@@ -100,6 +102,7 @@ class DesignResult:
     storage: str
     seed: int
     budget: int
+    objectives: tuple[tuple[str, str], ...] = OBJECTIVES
 
     @property
     def layout(self) -> str:
@@ -113,8 +116,8 @@ class DesignResult:
         feas = self.feasible()
         if not feas:
             return []
-        keep = pareto_mask(np.array([[r[k] for k, _ in OBJECTIVES] for r in feas]),
-                           tuple(d for _, d in OBJECTIVES))
+        keep = pareto_mask(np.array([[r[k] for k, _ in self.objectives] for r in feas]),
+                           tuple(d for _, d in self.objectives))
         return sorted((r for r, k in zip(feas, keep, strict=True) if k),
                       key=lambda r: (-r["radius_m"], r["number"]))
 
@@ -145,14 +148,15 @@ class DesignResult:
 
 
 def _signature(space: DesignSpace, seed: int, spec: WorkspaceSpec, max_envelope: float,
-               min_radius: float) -> dict[str, Any]:
+               min_radius: float, objectives: tuple[tuple[str, str], ...]) -> dict[str, Any]:
     return {"layout": space.layout, "seed": seed, "space": space.describe(),
             "spec": str(asdict(spec)), "max_envelope": max_envelope,
             "min_radius": min_radius, "payload": PAYLOAD,
-            "objectives": ",".join(f"{k} {d}" for k, d in OBJECTIVES)}
+            "objectives": ",".join(f"{k} {d}" for k, d in objectives)}
 
 
-def _open_study(storage: Any, space: DesignSpace, sig: dict[str, Any], seed: int) -> Any:
+def _open_study(storage: Any, space: DesignSpace, sig: dict[str, Any], seed: int,
+                directions: list[str]) -> Any:
     """The layout's study in ``storage``, created or continued when its signature matches."""
     import optuna
 
@@ -168,7 +172,7 @@ def _open_study(storage: Any, space: DesignSpace, sig: dict[str, Any], seed: int
                              "--out or --storage")
     sampler = optuna.samplers.TPESampler(multivariate=True, seed=seed)
     study = optuna.create_study(study_name=name, storage=store, sampler=sampler,
-                                directions=[d for _, d in OBJECTIVES], load_if_exists=True)
+                                directions=directions, load_if_exists=True)
     for k, v in sig.items():
         if study.user_attrs.get(k) != v:
             study.set_user_attr(k, v)
@@ -188,20 +192,25 @@ def design_study(layout: str, budget: int, storage: Any, *, seed: int = 0,
                  max_envelope: float | None = None, min_radius: float = MIN_RADIUS,
                  spec: WorkspaceSpec = WorkspaceSpec(), executor: Any = None,  # noqa: B008
                  batch: int = 1, progress: DesignProgress | None = None,
-                 cancel: Callable[[], bool] | None = None) -> DesignResult:
+                 cancel: Callable[[], bool] | None = None,
+                 objectives: Sequence[str] | None = None) -> DesignResult:
     """Run ``layout``'s design study until ``budget`` trials are finished in ``storage``.
 
     max_envelope: the envelope bound (m; default the paper's pinwheel's); batch: trials
-    asked and scored together (on Dask: one task each). Raises StudyError (another study
-    in the storage), Cancelled / KeyboardInterrupt (after marking unfinished trials failed).
+    asked and scored together (on Dask: one task each); objectives: names of
+    ``OBJECTIVE_CHOICES`` (default OBJECTIVES). Raises ValueError (bad objectives),
+    StudyError (another study in the storage), Cancelled / KeyboardInterrupt (after
+    marking unfinished trials failed).
     """
     from optuna.trial import TrialState
 
     if not isinstance(budget, int) or isinstance(budget, bool) or budget < 1:
         raise ValueError(f"budget: must be a whole number >= 1, got {budget!r}")
     space = design_space(layout)
+    objs = objectives_of(objectives)
     env = paper_envelope(spec) if max_envelope is None else float(max_envelope)
-    study = _open_study(storage, space, _signature(space, seed, spec, env, min_radius), seed)
+    study = _open_study(storage, space, _signature(space, seed, spec, env, min_radius, objs),
+                        seed, [d for _, d in objs])
     dists = space.distributions()
     recs_done = _records(study)
     done, feasible = len(recs_done), sum(r["feasible"] for r in recs_done)
@@ -220,7 +229,7 @@ def design_study(layout: str, budget: int, storage: Any, *, seed: int = 0,
                 t.set_user_attr("record", rec)
                 for key, value in zip(CONSTRAINTS, rec["constraints"], strict=True):
                     t.set_constraint(key, value)
-                study.tell(t, _told(rec))
+                study.tell(t, _told(rec, objs))
         except BaseException:
             fail_unfinished(study)
             raise
@@ -229,7 +238,7 @@ def design_study(layout: str, budget: int, storage: Any, *, seed: int = 0,
         if progress is not None:
             progress(done, budget, feasible)
     return DesignResult(space, _records(study), env, min_radius, spec,
-                        storage if isinstance(storage, str) else "", seed, budget)
+                        storage if isinstance(storage, str) else "", seed, budget, objs)
 
 
 def _records(study: Any) -> list[dict[str, Any]]:
@@ -276,11 +285,12 @@ def load_design(storage: Any, layout: str | None = None) -> DesignResult:
     try:
         spec = WorkspaceSpec(**ast.literal_eval(attrs["spec"]))
         env, rmin, seed = float(attrs["max_envelope"]), float(attrs["min_radius"]), attrs["seed"]
-    except (KeyError, ValueError, SyntaxError, TypeError) as exc:
+        objs = objectives_of([kd.split()[0] for kd in attrs["objectives"].split(",")])
+    except (KeyError, ValueError, SyntaxError, TypeError, IndexError) as exc:
         raise StudyError(f"design: the study of {layout} lacks its settings ({exc})") from None
     recs = _records(study)
     return DesignResult(design_space(layout), recs, env, rmin, spec,
-                        storage if isinstance(storage, str) else "", int(seed), len(recs))
+                        storage if isinstance(storage, str) else "", int(seed), len(recs), objs)
 
 
 def read_design(out: str | Path) -> DesignResult:

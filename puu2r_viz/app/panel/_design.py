@@ -20,7 +20,7 @@ import numpy as np
 import viser
 
 from ...design import MIN_RADIUS as DESIGN_MIN_RADIUS
-from ...design import DesignResult, DesignStudy, paper_envelope
+from ...design import OBJECTIVES, DesignResult, DesignStudy, paper_envelope
 from ...model import LAYOUTS, MechanismParams
 from ...plots import pareto_figure, rgb
 from ...studies import BackgroundStudies, StudyEvent
@@ -51,13 +51,17 @@ MIN_RADIUS = Field("min_radius", "Workspace R at least", "mm", 0.0, 300.0, 1.0, 
 """The smallest regular-workspace radius (``design --min-radius``)."""
 
 
-def design_label(rec: dict[str, Any]) -> str:
-    """A design's entry in the dropdown: its number and its three objectives."""
+def design_label(rec: dict[str, Any], objectives: tuple[tuple[str, str], ...] = OBJECTIVES
+                 ) -> str:
+    """A design's entry in the dropdown: its number, R, GCI, T (and its moving mass when
+    it is one of the study's ``objectives``)."""
     paper = " (the paper's)" if rec["number"] == 0 else ""
     T = rec["cycle_time_s"]
     t = f"{T * 1e3:.0f} ms" if math.isfinite(T) else "no cycle"
+    mass = (f", m {rec['moving_mass_kg']:.2f} kg"
+            if any(k == "moving_mass_kg" for k, _ in objectives) else "")
     return (f"design {rec['number']}{paper}: R {rec['radius_m'] * 1e3:.0f} mm, "
-            f"GCI {rec['gci']:.3f}, T {t}")
+            f"GCI {rec['gci']:.3f}, T {t}{mass}")
 
 
 def design_choices(result: DesignResult) -> list[dict[str, Any]]:
@@ -106,9 +110,10 @@ class DesignTab(Component):
         result: the study shown (or None). summary (markdown), image (the front), choice
         (dropdown), info (markdown: the running design, or why a pick was refused), shown
         (the trial number marked in the image, or None); study_layout (dropdown), budget,
-        envelope, min_radius (sliders), start_button, cancel_button, progress, study_status:
-        the background study's widgets. background: its ``BackgroundStudies`` (a worker
-        process, started by the first study).
+        envelope, min_radius (sliders), mass_objective (checkbox), start_button,
+        cancel_button, progress, study_status: the background study's widgets.
+        background: its ``BackgroundStudies`` (a worker process, started by the first
+        study).
     """
 
     name = "design"
@@ -147,6 +152,9 @@ class DesignTab(Component):
                                          hint="The largest half-width of the mechanism's "
                                               "footprint (default: the paper's design's).")
             self.min_radius = MIN_RADIUS.add(gui, DESIGN_MIN_RADIUS)
+            self.mass_objective = gui.add_checkbox(
+                "Moving mass too", False,
+                hint="Minimise the moving mass as a fourth objective (design --objectives).")
             self.start_button = gui.add_button("Run the design study", icon=viser.Icon.FLASK)
             self.start_button.on_click(self.callback(self._on_start))
             self.cancel_button = gui.add_button("Cancel", icon=viser.Icon.X, disabled=True)
@@ -161,7 +169,8 @@ class DesignTab(Component):
         """Show ``result``'s front and offer its designs (the running one marked)."""
         with self._lock:
             self.result = result
-            self._by_label = {design_label(r): r for r in design_choices(result)}
+            self._by_label = {design_label(r, result.objectives): r
+                              for r in design_choices(result)}
             self._keys = {int(r["number"]): _key(result.params(r))
                           for r in self._by_label.values()}
             self.summary.content = summary_md(result)
@@ -243,9 +252,12 @@ class DesignTab(Component):
             raise ValueError(f"layout: unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
         with self._lock:
             cold = self.background.worker_pid is None
+            objectives = [k for k, _ in OBJECTIVES] + (["moving_mass_kg"]
+                                                       if self.mass_objective.value else [])
             self.background.submit(DesignStudy.name, layout=layout, budget=int(budget),
                                    max_envelope=self.read(self.envelope, ENVELOPE),
-                                   min_radius=self.read(self.min_radius, MIN_RADIUS))
+                                   min_radius=self.read(self.min_radius, MIN_RADIUS),
+                                   objectives=objectives)
             self._t0 = time.monotonic()
             self.progress.value = 0.0
             self.progress.animated = True
