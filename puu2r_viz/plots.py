@@ -489,20 +489,24 @@ _DESIGN_PANELS = (("gci", 1.0, "GCI (mean of 1/cond(J))"),
 """The front's panels against R: key, scale, label (the moving mass when an objective)."""
 
 
-def pareto_figure(result: Any, chosen: int | None = None, size: tuple[float, float] = (12, 4.5)
-                  ) -> Any:
+def pareto_figure(result: Any, chosen: int | None = None, panel: tuple[float, float] = (6, 4.5),
+                  stacked: bool = False) -> Any:
     """The design study's front: GCI and the 1 kg cycle time against the regular
     workspace's radius, every trial, the front circled, the paper's design starred (a
     ``design.DesignResult``), and the moving mass when it is an objective; ``chosen``: a
-    trial number marked as picked (the app's); ``size``: inches for two panels."""
+    trial number marked as picked (the app's); ``panel``: inches of one panel; ``stacked``:
+    the panels one above the other (a narrow side panel) instead of side by side."""
     panels = [p for p in _DESIGN_PANELS if p[0] != "moving_mass_kg"
               or any(k == p[0] for k, _ in result.objectives)]
-    fig = figure(size[0] * len(panels) / 2, size[1])
-    axes = fig.subplots(1, len(panels))
+    n = len(panels)
+    fig = figure(panel[0], panel[1] * n) if stacked else figure(panel[0] * n, panel[1])
+    axes = fig.subplots(n, 1) if stacked else fig.subplots(1, n)
     for ax, (key, scale, label) in zip(axes, panels, strict=True):
         _design_panel(ax, result, key, scale, label, chosen)
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"design study, layout {result.layout}: {len(result.records)} trials, "
-                 f"{len(result.pareto())} on the front (envelope <= "
-                 f"{result.max_envelope * 1e3:.0f} mm, R >= {result.min_radius * 1e3:.0f} mm)")
+    if not stacked:  # the app says it beside the figure
+        fig.suptitle(f"design study, layout {result.layout}: {len(result.records)} trials, "
+                     f"{len(result.pareto())} on the front (envelope <= "
+                     f"{result.max_envelope * 1e3:.0f} mm, R >= "
+                     f"{result.min_radius * 1e3:.0f} mm)")
     return fig

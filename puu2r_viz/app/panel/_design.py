@@ -29,7 +29,8 @@ from ._base import Component, Field, PanelContext, md_text
 
 NONE = "(the running geometry: none of these)"
 """The dropdown's entry when the running mechanism is no design of the study."""
-FIGURE_INCHES = (8.0, 3.4)
+FIGURE_INCHES = (4.4, 2.5)
+"""One panel of the front's figure, stacked (inches at 100 dpi: about the tab's width)."""
 
 INTRO = ("<small>The Pareto front of a design study (regular-workspace radius R, GCI, cycle "
          "time T of the 1 kg pick-and-place cycle); the star is the paper's design, the "
@@ -136,13 +137,13 @@ class DesignTab(Component):
         gui = self.ctx.server.gui
         gui.add_markdown(INTRO)
         self.summary = gui.add_markdown(NO_STUDY)
-        self.image = gui.add_image(np.full((2, 2, 3), 255, np.uint8), format="png",
-                                   visible=False)
         self.choice = gui.add_dropdown("Design", (NONE,), initial_value=NONE, visible=False,
                                        hint="Runs the design picked: the mechanism is "
                                             "rebuilt and the run restarts at t = 0.")
         self.choice.on_update(self.callback(self._on_choice))
         self.info = gui.add_markdown("")
+        self.image = gui.add_image(np.full((2, 2, 3), 255, np.uint8), format="png",
+                                   visible=False)
         with gui.add_folder("Run a design study", expand_by_default=self._initial is None):
             gui.add_markdown(STUDY_INTRO)
             self.study_layout = gui.add_dropdown("Layout", tuple(LAYOUTS),
@@ -183,7 +184,7 @@ class DesignTab(Component):
 
     def _figure(self, chosen: int | None) -> np.ndarray:
         assert self.result is not None
-        return rgb(pareto_figure(self.result, chosen, FIGURE_INCHES))
+        return rgb(pareto_figure(self.result, chosen, FIGURE_INCHES, stacked=True))
 
     def params_of(self, rec: dict[str, Any]) -> MechanismParams:
         """The mechanism of a design, with the run's payload (the Plant tab's)."""
