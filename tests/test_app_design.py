@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 from app_support import DESIGN_DIMS as DIMS
-from app_support import three_designs, wait_for
+from app_support import primary_sim, three_designs, wait_for
 
 from puu2r_viz.app import _app_options, build_parser, main
 from puu2r_viz.app.panel._design import NONE, design_label
@@ -48,7 +48,7 @@ def test_picking_a_design_runs_it_in_the_plant_the_controllers_and_the_scene(app
     assert r.params.home[2] == pytest.approx(-0.6 * DIMS[1]["L"])  # the design rule's home
     assert p.params is r.params  # the scene was rebuilt on it
     np.testing.assert_allclose(p.view.rails.batched_positions, r.params.chains.c, atol=1e-6)
-    sim = r.call_locked(lambda: r._primary.sim)
+    sim = primary_sim(r)
     assert sim.nominal.L == pytest.approx(0.55) and sim.controller.nominal.L == pytest.approx(0.55)
     assert d.running() == 1 and not np.array_equal(d.image.image, first)  # the pick marked
     assert "Design 1" in d.info.content
@@ -84,7 +84,7 @@ def test_a_design_the_reference_cannot_run_is_refused_and_changes_nothing(app, r
     p, r, d = app.panel, app.runner, app.panel["design"]
     d.choice.value = design_label(result.record(0))
     before = r.params
-    assert r.trajectory_name == "experiment1"  # around the paper's home, z = -0.30 m
+    assert r.snapshot().trajectory == "experiment1"  # around the paper's home, z = -0.30 m
     d.choice.value = design_label(result.record(2))
     assert r.params is before and p.params is before
     assert d.choice.value == design_label(result.record(0))  # put back

@@ -8,7 +8,7 @@ from __future__ import annotations
 import browser_support as ui
 import numpy as np
 import pytest
-from app_support import DESIGN_DIMS, three_designs, wait_for
+from app_support import DESIGN_DIMS, primary_sim, three_designs, wait_for
 from browser_support import app_page  # noqa: F401  (the page fixture)
 
 from puu2r_viz.app.panel._design import design_label
@@ -45,7 +45,7 @@ def test_a_design_picked_on_the_front_runs_and_a_refused_one_says_why(page, app,
     ui.select(page, d.choice, design_label(result.record(1)))
     assert wait_for(lambda: r.params.W == pytest.approx(DESIGN_DIMS[1]["W"]), timeout=60)
     assert wait_for(lambda: app.panel.params is r.params)  # the scene rebuilt on it
-    sim = r.call_locked(lambda: r._primary.sim)
+    sim = primary_sim(r)
     assert sim.controller.nominal.L == pytest.approx(DESIGN_DIMS[1]["L"])
     page.get_by_text("Running Design 1").first.wait_for(timeout=30_000)
     t0 = r.snapshot().t

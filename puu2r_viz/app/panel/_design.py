@@ -146,8 +146,8 @@ class DesignTab(Component):
                                    visible=False)
         with gui.add_folder("Run a design study", expand_by_default=self._initial is None):
             gui.add_markdown(STUDY_INTRO)
-            self.study_layout = gui.add_dropdown("Layout", tuple(LAYOUTS),
-                                                 initial_value=self.runner.params.layout)
+            self.study_layout = gui.add_dropdown(
+                "Layout", tuple(LAYOUTS), initial_value=self.runner.snapshot().params.layout)
             self.budget = BUDGET.add(gui, DEFAULT_BUDGET)
             self.envelope = ENVELOPE.add(gui, paper_envelope(),
                                          hint="The largest half-width of the mechanism's "
@@ -189,11 +189,13 @@ class DesignTab(Component):
     def params_of(self, rec: dict[str, Any]) -> MechanismParams:
         """The mechanism of a design, with the run's payload (the Plant tab's)."""
         assert self.result is not None
-        return dataclasses.replace(self.result.params(rec), payload=self.runner.params.payload)
+        payload = self.runner.snapshot().params.payload
+        return dataclasses.replace(self.result.params(rec), payload=payload)
 
-    def running(self) -> int | None:
-        """The trial number of the design the runner runs (whatever its payload), or None."""
-        key = _key(self.runner.params)
+    def running(self, params: MechanismParams | None = None) -> int | None:
+        """The trial number of the design ``params`` (default: the runner's) are, whatever
+        their payload, or None."""
+        key = _key(params if params is not None else self.runner.snapshot().params)
         return next((n for n, k in self._keys.items() if k == key), None)
 
     def _label_of(self, number: int | None) -> str:
@@ -215,7 +217,7 @@ class DesignTab(Component):
                 return
             try:
                 params = self.params_of(rec)
-                if params != self.runner.params:
+                if params != self.runner.snapshot().params:
                     self.runner.set_params(params)
                     self.ctx.rebuild_scene()
             except ValueError as exc:
@@ -231,17 +233,22 @@ class DesignTab(Component):
 
     def sync(self, snap: Snapshot) -> None:
         if self.result is not None:
-            self.put(self.choice, self._label_of(self.running()))
+            self.put(self.choice, self._label_of(self.running(snap.params)))
 
     def follow(self, snap: Snapshot) -> None:
-        """Another tab changed the geometry: show which design runs (or none)."""
-        with self._lock:
+        """Another tab changed the geometry: show which design runs (or none). Skipped
+        while a pick or a new front holds the tab (the render thread does not wait)."""
+        if not self._lock.acquire(blocking=False):
+            return
+        try:
             if self.result is None:
                 return
-            number = self.running()
+            number = self.running(snap.params)
             if number != self.shown:
                 self.sync(snap)
                 self._show(number)
+        finally:
+            self._lock.release()
 
     # ------------------------------------------------------------------ the study
     def _on_start(self, event: Any) -> None:

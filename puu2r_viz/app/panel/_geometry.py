@@ -43,7 +43,7 @@ class GeometryTab(Component):
     icon = viser.Icon.RULER_MEASURE
 
     def build(self) -> None:
-        gui, p = self.ctx.server.gui, self.runner.params
+        gui, p = self.ctx.server.gui, self.runner.snapshot().params
         gui.add_markdown("<small>The plant and the controllers' model both take the new "
                          "mechanism; the run restarts at t = 0. A geometry whose home pose "
                          "is outside its workspace is refused.</small>")
@@ -67,7 +67,7 @@ class GeometryTab(Component):
         self.info = gui.add_markdown("")
 
     def _on_field(self, event: Any) -> None:
-        p = self.runner.params
+        p = self.runner.snapshot().params
         values = {n: self.read_if(event, h, FIELDS[n], getattr(p, n))
                   for n, h in self.inputs.items()}
         self._apply(dataclasses.replace(p, **values))
@@ -76,20 +76,21 @@ class GeometryTab(Component):
         name = self.layout.value
         if name not in LAYOUTS:
             raise ValueError(f"layout: unknown layout {name!r}; known: {', '.join(LAYOUTS)}")
-        self._apply(dataclasses.replace(self.runner.params, layout=name))
+        self._apply(dataclasses.replace(self.runner.snapshot().params, layout=name))
 
     def _on_tilt(self, event: Any) -> None:
-        self._apply(dataclasses.replace(self.runner.params, rail_tilt=self.read(self.tilt, TILT)))
+        tilt = self.read(self.tilt, TILT)
+        self._apply(dataclasses.replace(self.runner.snapshot().params, rail_tilt=tilt))
 
     def _on_reset(self, event: Any) -> None:
         spec = MechanismParams()
         values = {n: getattr(spec, n) for n in (*FIELDS, "layout", "rail_tilt")}
-        self._apply(dataclasses.replace(self.runner.params, **values))
+        self._apply(dataclasses.replace(self.runner.snapshot().params, **values))
         self.restore()
 
     def _apply(self, params: MechanismParams) -> None:
         """Run on ``params`` (already checked by MechanismParams); ValueError otherwise."""
-        if params == self.runner.params:
+        if params == self.runner.snapshot().params:
             return
         self.runner.set_params(params)
         self.ctx.rebuild_scene()
@@ -101,7 +102,7 @@ class GeometryTab(Component):
                 *(getattr(params, n) * 1e3 for n in FIELDS), params.layout, tilt)
 
     def sync(self, snap: Snapshot) -> None:
-        p = self.runner.params
+        p = snap.params
         for n, h in self.inputs.items():
             self.put(h, FIELDS[n].to_gui(getattr(p, n)))
         self.put(self.layout, p.layout)
@@ -115,7 +116,7 @@ class GeometryTab(Component):
 
     def follow(self, snap: Snapshot) -> None:
         """Another tab (the Design tab) changed the mechanism: show it."""
-        if self.runner.params is not self._shown:
+        if snap.params is not self._shown:
             self.sync(snap)
 
 
