@@ -91,7 +91,7 @@ def test_a_design_the_reference_cannot_run_is_refused_and_changes_nothing(app, r
     assert "Refused" in d.info.content and "stroke" in d.info.content
 
 
-def test_read_design_gives_back_what_the_study_wrote(tmp_path) -> None:
+def test_read_design_gives_back_what_the_study_wrote(tmp_path, app_server) -> None:
     out = tmp_path / "study"
     out.mkdir()
     url = f"sqlite:///{out / 'study.db'}"
@@ -110,6 +110,9 @@ def test_read_design_gives_back_what_the_study_wrote(tmp_path) -> None:
                    for n in back.space.names)
         toml = out / "designs" / f"design_{int(row['number']):04d}.toml"
         assert dataclasses.replace(load_config(toml).mechanism, payload=0.0) == params
+    # app.py --config of a design's TOML with --design of its study: the tab marks it
+    a = app_server(design=out, config=toml, playing=False)
+    assert a.panel["design"].running() == int(rows[-1]["number"])
 
 
 def test_design_option_refuses_a_folder_that_is_no_study(tmp_path, capsys) -> None:

@@ -79,11 +79,12 @@ def design_text(result: DesignResult, rec: dict[str, Any]) -> str:
     dims = ", ".join(f"{n} = {math.degrees(rec[n]):.1f} deg" if n == "rail_tilt"
                      else f"{n} = {rec[n] * 1e3:.1f} mm" for n in result.space.names)
     fit = "feasible" if rec["feasible"] else f"infeasible: {rec.get('reason') or 'constraints'}"
+    T = rec["cycle_time_s"]
+    cycle = f"cycle {T * 1e3:.0f} ms" if math.isfinite(T) else "no cycle"
     return (f"Design {rec['number']} ({result.layout}; {fit}): {dims}. Regular workspace "
             f"R = {rec['radius_m'] * 1e3:.1f} mm, h = {rec['height_m'] * 1e3:.1f} mm at "
-            f"z = {rec['z_centre_m'] * 1e3:.0f} mm; GCI {rec['gci']:.3f}; cycle "
-            f"{rec['cycle_time_s'] * 1e3:.0f} ms; moving mass "
-            f"{rec.get('moving_mass_kg', math.nan):.2f} kg.")
+            f"z = {rec['z_centre_m'] * 1e3:.0f} mm; GCI {rec['gci']:.3f}; {cycle}; moving "
+            f"mass {rec['moving_mass_kg']:.2f} kg.")
 
 
 def summary_md(result: DesignResult) -> str:
