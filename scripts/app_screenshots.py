@@ -1,7 +1,7 @@
 """Screenshots of the app for the README (headless Chromium): the default view, the View
-tab's legend and the workspace overlay, into docs/.
+tab's legend and the workspace overlay, the Design tab on a small design study, into docs/.
 
-    PYTHONPATH=. python scripts/app_screenshots.py [--out docs]
+    PYTHONPATH=. python scripts/app_screenshots.py [--out docs] [--only-design]
 """
 
 from __future__ import annotations
@@ -27,25 +27,62 @@ def _wait(cond, timeout: float = 60.0) -> None:
         time.sleep(0.2)
 
 
+def _page(pw, app):  # noqa: ANN001, ANN202
+    """A page on ``app``, its run going, the software-WebGL notice closed."""
+    browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+    page = browser.new_page(viewport={"width": 1280, "height": 760})
+    page.goto(app.url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    page.get_by_text("RUNNING").first.wait_for(timeout=60_000)
+    _wait(lambda: app.runner.snapshot().t > 2.0)
+    close = page.locator(".mantine-Notification-closeButton")
+    if close.count():
+        close.first.click()
+    return browser, page
+
+
+def design_shot(out: Path) -> None:
+    """docs/app_design.png: the Design tab on a 40-trial pinwheel study (seed 0, envelope
+    up to 0.85 m), its design of the largest GCI picked and running."""
+    from playwright.sync_api import sync_playwright
+
+    from puu2r_viz.app.panel._design import design_label
+    from puu2r_viz.design import design_study
+
+    res = design_study("pinwheel", 40, "sqlite://", max_envelope=0.85)
+    app = start_app("127.0.0.1", 0, fps=20, export_dir=out / ".exports", design=res,
+                    trajectory="pick_and_place")
+    try:
+        with sync_playwright() as pw:
+            browser, page = _page(pw, app)
+            page.get_by_role("tab", name="Design").click()
+            d = app.panel["design"]
+            best = max(res.pareto(), key=lambda r: r["gci"])
+            d.choice.value = design_label(best, res.objectives)  # as a pick from the menu
+            _wait(lambda: app.runner.snapshot().t > 2.0)
+            page.wait_for_timeout(4000)
+            page.screenshot(path=str(out / "app_design.png"), timeout=120_000)
+            browser.close()
+    finally:
+        app.close()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "docs"), help="folder for the PNGs")
-    out = Path(ap.parse_args().out)
+    ap.add_argument("--only-design", action="store_true", help="remake app_design.png only")
+    args = ap.parse_args()
+    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    design_shot(out)
+    if args.only_design:
+        return 0
     from playwright.sync_api import sync_playwright
 
     app = start_app("127.0.0.1", 0, fps=20, export_dir=out / ".exports")
     try:
         with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 760})
-            page.goto(app.url)
-            page.wait_for_selector("canvas", timeout=60_000)
-            page.get_by_text("RUNNING").first.wait_for(timeout=60_000)
-            _wait(lambda: app.runner.snapshot().t > 2.0)
-            close = page.locator(".mantine-Notification-closeButton")  # software-WebGL notice
-            if close.count():
-                close.first.click()
+            browser, page = _page(pw, app)
             page.wait_for_timeout(3000)  # let software WebGL draw a few frames
             page.screenshot(path=str(out / "app_default.png"), timeout=120_000)
             page.get_by_role("tab", name="View").click()
