@@ -145,3 +145,34 @@ def test_a_design_study_run_from_the_tab_replaces_the_front(app, result) -> None
     d.choice.value = want[0]
     assert r.params.layout == "roof" and d.running() == d.result.pareto()[0]["number"]
     assert app.panel["geometry"].layout.value == "roof"  # the Geometry tab follows
+
+
+@pytest.mark.parametrize("bad", ["", "design 99: R 1 mm", "roof; rm -rf", "\u00e9", "0"])
+def test_odd_input_from_the_wire_is_refused_and_changes_nothing(app, bad) -> None:
+    """What a page (or a forged message) may send to the Design and Geometry tabs' controls:
+    unknown menu entries, out-of-range and non-finite numbers. Each is refused (or ignored)
+    whole: the mechanism, the study and the controls stay as they were."""
+    p, r, d, g = app.panel, app.runner, app.panel["design"], app.panel["geometry"]
+    g.layout.value = "pinwheel"
+    before, shown = r.params, d.choice.value
+    d.choice.value = bad  # not an entry: nothing runs, the menu shows the running design
+    assert r.params is before and d.choice.value == shown
+    g.layout.value = bad  # not a layout: refused, put back
+    assert r.params is before and g.layout.value == "pinwheel"
+    d.study_layout.value = bad
+    d.start_button.value = True  # refused (unknown layout): no study starts
+    assert not d.background.busy
+    d.study_layout.value = "pinwheel"
+    for v in (float("nan"), float("inf"), -5.0, 2.5, 1e9):
+        d.budget.value = v
+        d.start_button.value = True  # refused: not a whole number of trials in range
+        assert not d.background.busy
+        g.tilt.value = v  # hidden on the pinwheel: refused, whatever the value
+        assert r.params is before
+    g.layout.value = "roof"
+    roof = r.params
+    for v in (float("nan"), float("inf"), -5.0, 1e9):
+        g.tilt.value = v  # outside 0-45 deg or not finite: refused
+        assert r.params is roof and g.tilt.value == pytest.approx(np.degrees(roof.rail_tilt))
+    g.layout.value = "pinwheel"
+    assert p.params is r.params and r.params.layout == "pinwheel"

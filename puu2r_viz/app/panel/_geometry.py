@@ -79,8 +79,11 @@ class GeometryTab(Component):
         self._apply(dataclasses.replace(self.runner.snapshot().params, layout=name))
 
     def _on_tilt(self, event: Any) -> None:
-        tilt = self.read(self.tilt, TILT)
-        self._apply(dataclasses.replace(self.runner.snapshot().params, rail_tilt=tilt))
+        p = self.runner.snapshot().params
+        if p.layout != TILTED:  # the slider is hidden then; a stale page may still send it
+            raise ValueError(f"rail_tilt: only the {TILTED} layout tilts its rails (running "
+                             f"{p.layout}); nothing changed")
+        self._apply(dataclasses.replace(p, rail_tilt=self.read(self.tilt, TILT)))
 
     def _on_reset(self, event: Any) -> None:
         spec = MechanismParams()
