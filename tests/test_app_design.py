@@ -75,7 +75,7 @@ def test_picking_a_design_runs_it_in_the_plant_the_controllers_and_the_scene(app
     r.pause()
     # The Geometry tab takes another geometry: the Design tab says none of its designs runs.
     p["geometry"].inputs["e"].value = 90.0
-    assert d.running() is None and d.choice.value == NONE
+    assert d.running() is None and wait_for(lambda: d.choice.value == NONE)
     d.choice.value = design_label(result.record(0))
     assert d.running() == 0 and r.params.L == pytest.approx(0.5)
 
@@ -153,8 +153,12 @@ def test_odd_input_from_the_wire_is_refused_and_changes_nothing(app, bad) -> Non
     unknown menu entries, out-of-range and non-finite numbers. Each is refused (or ignored)
     whole: the mechanism, the study and the controls stay as they were."""
     p, r, d, g = app.panel, app.runner, app.panel["design"], app.panel["geometry"]
-    g.layout.value = "pinwheel"
-    before, shown = r.params, d.choice.value
+    g.reset.value = True  # the spec's geometry (the paper's pinwheel), whatever ran before
+    assert r.params.layout == "pinwheel"
+    n = d.running()
+    shown = NONE if n is None else design_label(d.result.record(n), d.result.objectives)
+    assert wait_for(lambda: d.choice.value == shown)  # the tab follows (at 5 Hz at most)
+    before = r.params
     d.choice.value = bad  # not an entry: nothing runs, the menu shows the running design
     assert r.params is before and d.choice.value == shown
     g.layout.value = bad  # not a layout: refused, put back
