@@ -180,3 +180,20 @@ def test_odd_input_from_the_wire_is_refused_and_changes_nothing(app, bad) -> Non
         assert r.params is roof and g.tilt.value == pytest.approx(np.degrees(roof.rail_tilt))
     g.layout.value = "pinwheel"
     assert p.params is r.params and r.params.layout == "pinwheel"
+
+
+def test_read_design_finds_a_storage_elsewhere_and_no_password_is_written(tmp_path) -> None:
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    url = f"sqlite:///{other / 's.db'}"
+    res = design_study("pinwheel", 2, open_storage(url), max_envelope=2.0)
+    res.storage = url
+    out = tmp_path / "out"
+    res.write(out)
+    assert not (out / "study.db").exists()
+    assert [r["number"] for r in read_design(out).records] == [0, 1]  # via summary.json
+    res.storage = "postgresql://user:secret@db.example/designs"
+    assert res.summary()["storage"] == ""  # a server's URL may hold a password
+    (other / "s.db").unlink()
+    with pytest.raises(ValueError, match="missing"):
+        read_design(out)

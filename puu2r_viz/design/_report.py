@@ -91,7 +91,9 @@ def summarise(result: DesignResult) -> dict[str, Any]:
     out: dict[str, Any] = {"layout": result.layout, "trials": len(result.records),
                            "feasible": len(feas), "front": len(front),
                            "max_envelope_m": result.max_envelope,
-                           "storage": result.storage,
+                           # a file's URL only: another may hold a password
+                           "storage": result.storage if result.storage.startswith("sqlite:")
+                           else "",
                            "paper_feasible": bool(paper and paper["feasible"]),
                            "paper_on_front": any(r["number"] == 0 for r in front)}
     objectives = result.objectives

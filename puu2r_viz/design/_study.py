@@ -294,8 +294,8 @@ def load_design(storage: Any, layout: str | None = None) -> DesignResult:
 
 
 def read_design(out: str | Path) -> DesignResult:
-    """The design study of a ``design --out`` folder: the storage its summary.json names,
-    else ``out/study.db``. ValueError saying what is missing."""
+    """The design study of a ``design --out`` folder: its ``study.db``, else the SQLite
+    storage its summary.json names. ValueError saying what is missing."""
     import json
 
     out = Path(out)
@@ -307,7 +307,11 @@ def read_design(out: str | Path) -> DesignResult:
         info = json.loads(summary.read_text())
     except (OSError, ValueError) as exc:
         raise StudyError(f"design: {summary} cannot be read ({exc})") from None
-    url = info.get("storage") or f"sqlite:///{(out / 'study.db').resolve()}"
+    local = out / "study.db"
+    url = f"sqlite:///{local.resolve()}" if local.is_file() else info.get("storage") or ""
+    if not url:
+        raise StudyError(f"design: {out} holds no study.db and its summary names no SQLite "
+                         "storage (a --storage URL of a server is not recorded)")
     if url.startswith("sqlite:///") and not Path(url[len("sqlite:///"):]).is_file():
         raise StudyError(f"design: the study's storage {url} is missing")
     return load_design(url, info.get("layout"))
