@@ -145,6 +145,14 @@ def test_a_design_study_run_from_the_tab_replaces_the_front(app, result) -> None
     d.choice.value = want[0]
     assert r.params.layout == "roof" and d.running() == d.result.pareto()[0]["number"]
     assert app.panel["geometry"].layout.value == "roof"  # the Geometry tab follows
+    # a long one cancelled: the front shown stays
+    shown = d.result
+    d.budget.value = 300
+    d.start_button.value = True
+    assert wait_for(lambda: d.progress.value > 0, timeout=120)  # trials are finishing
+    d.cancel_button.value = True
+    assert wait_for(lambda: not d.background.busy, timeout=120)
+    assert "Cancelled" in d.study_status.content and d.result is shown
 
 
 @pytest.mark.parametrize("bad", ["", "design 99: R 1 mm", "roof; rm -rf", "\u00e9", "0"])
