@@ -76,3 +76,18 @@ def test_the_layout_switches_to_the_roof_and_its_tilt_is_typed(page, app) -> Non
     ui.select(page, g.layout, "parallel")
     assert wait_for(lambda: r.params.layout == "parallel", timeout=60)
     assert wait_for(lambda: not tilt.is_visible(), timeout=30)
+
+
+def test_a_small_design_study_run_from_the_page(page, app) -> None:
+    d = app.panel["design"]
+    ui.open_tab(page, "Design")
+    folder = page.get_by_text("Run a design study").first
+    box = ui.slider_box(page, d.budget)
+    if not box.is_visible():
+        folder.click()  # collapsed when a study was loaded at start
+    ui.type_slowly(page, box, "4")
+    assert wait_for(lambda: d.budget.value == 4, timeout=60)
+    page.get_by_role("button", name="Run the design study").click()
+    page.get_by_text("Done in").first.wait_for(timeout=240_000)
+    assert len(d.result.records) == 4 and d.result.layout == d.study_layout.value
+    page.get_by_text("4 trials").first.wait_for(timeout=30_000)  # the new front's summary
