@@ -14,7 +14,7 @@ from app_support import primary_sim, three_designs, wait_for
 from puu2r_viz.app import _app_options, build_parser, main
 from puu2r_viz.app.panel._design import NONE, design_label
 from puu2r_viz.config import load_config
-from puu2r_viz.design import DesignResult, design_study, read_design
+from puu2r_viz.design import DesignResult, WorkspaceSpec, design_study, read_design
 from puu2r_viz.studies import open_storage
 
 
@@ -194,12 +194,14 @@ def test_read_design_finds_a_storage_elsewhere_and_no_password_is_written(tmp_pa
     other = tmp_path / "elsewhere"
     other.mkdir()
     url = f"sqlite:///{other / 's.db'}"
-    res = design_study("pinwheel", 2, open_storage(url), max_envelope=2.0)
+    spec = WorkspaceSpec(max_cond=18.5, heights=7)  # read back as numbers, not evaluated
+    res = design_study("pinwheel", 2, open_storage(url), max_envelope=2.0, spec=spec)
     res.storage = url
     out = tmp_path / "out"
     res.write(out)
     assert not (out / "study.db").exists()
-    assert [r["number"] for r in read_design(out).records] == [0, 1]  # via summary.json
+    back = read_design(out)  # via summary.json
+    assert [r["number"] for r in back.records] == [0, 1] and back.spec == spec
     res.storage = "postgresql://user:secret@db.example/designs"
     assert res.summary()["storage"] == ""  # a server's URL may hold a password
     (other / "s.db").unlink()

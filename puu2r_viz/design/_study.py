@@ -13,8 +13,8 @@ is asked, scored (in this process, or as one Dask task per design) and told.
 
 from __future__ import annotations
 
-import ast
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -283,14 +283,24 @@ def load_design(storage: Any, layout: str | None = None) -> DesignResult:
     study = optuna.load_study(study_name=STUDY_PREFIX + layout, storage=store)
     attrs = study.user_attrs
     try:
-        spec = WorkspaceSpec(**ast.literal_eval(attrs["spec"]))
+        spec = _spec_of(attrs["spec"])
         env, rmin, seed = float(attrs["max_envelope"]), float(attrs["min_radius"]), attrs["seed"]
         objs = objectives_of([kd.split()[0] for kd in attrs["objectives"].split(",")])
-    except (KeyError, ValueError, SyntaxError, TypeError, IndexError) as exc:
+    except (KeyError, ValueError, TypeError, IndexError) as exc:
         raise StudyError(f"design: the study of {layout} lacks its settings ({exc})") from None
     recs = _records(study)
     return DesignResult(design_space(layout), recs, env, rmin, spec,
                         storage if isinstance(storage, str) else "", int(seed), len(recs), objs)
+
+
+def _spec_of(text: str) -> WorkspaceSpec:
+    """The WorkspaceSpec of a signature's ``spec`` (the repr of its dict of numbers), read
+    as numbers only (no evaluation of stored text)."""
+    pairs = re.findall(r"'(\w+)': ([-+0-9.eE]+|inf)", text)
+    if not pairs:
+        raise ValueError(f"spec: no settings in {text!r}")
+    return WorkspaceSpec(**{k: (int(v) if re.fullmatch(r"[-+]?\d+", v) else float(v))
+                            for k, v in pairs})
 
 
 def read_design(out: str | Path) -> DesignResult:
