@@ -151,11 +151,24 @@ def errors_figure(runs: Runs, axes: Sequence[int] = (0, 1, 2, 3),
     return fig
 
 
-def forces_figure(runs: Runs, title: str = "Actuator forces") -> Any:
+def forces_figure(runs: Runs, title: str = "Actuator forces",
+                  limit: float | None = None, budget: float | None = None) -> Any:
+    """``draw_forces``, with the force limit and a cycle's budget (N) drawn when given."""
     fig = figure(8, 8)
-    draw_forces(fig.subplots(4, 1, sharex=True), runs)
+    axs = fig.subplots(4, 1, sharex=True)
+    draw_forces(axs, runs)
+    for ax in axs:
+        _force_levels(ax, limit, budget)
     fig.suptitle(title)
     return fig
+
+
+def _force_levels(ax: Any, limit: float | None, budget: float | None) -> None:
+    """+-limit (solid) and +-budget (dashed) lines (N), those given."""
+    for v, key, ls in ((limit, "limit", "-"), (budget, "budget", "--")):
+        for sgn in (1, -1):
+            if v is not None:
+                ax.axhline(sgn * v, color=hex_color(CYCLE_COLORS[key]), ls=ls, lw=0.8)
 
 
 def path_figure(runs: Runs, planes: Sequence[str] = ("xy",),
@@ -407,14 +420,44 @@ def cycle_forces_figure(plans: Mapping[float, Any]) -> Any:
     any_plan = next(iter(plans.values()))
     lim, budget = any_plan.params.force_limit, any_plan.params.force_limit * any_plan.limits.margin
     for i, ax in enumerate(axs):
-        for v, key, ls in ((lim, "limit", "-"), (budget, "budget", "--")):
-            for sgn in (1, -1):
-                ax.axhline(sgn * v, color=hex_color(CYCLE_COLORS[key]), ls=ls, lw=0.8)
+        _force_levels(ax, lim, budget)
         ax.set_ylabel(f"tau_{i + 1} (N)")
         ax.grid(alpha=0.3)
     axs[-1].set_xlabel("t (ms)")
     axs[0].legend(fontsize=8, ncol=len(plans))
     fig.suptitle(f"planned forces: budget {budget:.0f} N dashed, limit {lim:.0f} N solid")
+    return fig
+
+
+def _arrival_axes(ax: Any, dwell: float, band: float, title: str) -> None:
+    """An arrival's panel: the dwell (s) shaded from the arrival, the settling band (m)."""
+    ax.axvspan(0.0, dwell * 1e3, color=hex_color(CYCLE_COLORS["dwell"]), lw=0)
+    ax.axhline(band * 1e3, color=hex_color(CYCLE_COLORS["band"]), ls="--", lw=0.8)
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("t from arrival (ms)")
+    ax.grid(alpha=0.3, which="both")
+
+
+def place_errors_figure(runs: Runs, arrivals: Sequence[Sequence[Any]],
+                        band: float = 1e-4) -> Any:
+    """|e_xyz| around each arrival of a pick-and-place run (the app's export): a panel per
+    arrival (end, arrival time, end of its dwell in s; ``PickPlaceCycle.arrivals``), a
+    line per run; the dwell shaded, the settling band (m) dashed."""
+    n = max(len(arrivals), 1)
+    fig = figure(2.8 * n + 1.0, 3.6)
+    axs = fig.subplots(1, n, squeeze=False, sharey=True)[0]
+    for ax, (end, ta, td) in zip(axs, arrivals, strict=False):
+        for name, r in runs.items():
+            e = np.linalg.norm(r["error"][:, 0, :3], axis=1) * 1e3
+            k = (r.t >= ta - 0.05) & (r.t <= td + 0.05)
+            if k.any():
+                ax.semilogy((r.t[k] - ta) * 1e3, np.maximum(e[k], 1e-6), color=_color(name),
+                            lw=0.9, label=name)
+        _arrival_axes(ax, td - ta, band, f"{end} at {ta:.3f} s")
+    axs[0].set_ylabel("|e_xyz| (mm)")
+    if any(ax.get_legend_handles_labels()[0] for ax in axs):
+        axs[0].legend(fontsize=8)
+    fig.suptitle("error around each end of the cycle (grey: the dwell; green: 0.1 mm)")
     return fig
 
 
@@ -436,12 +479,7 @@ def cycle_errors_figure(study: Any, band: float = 1e-4) -> Any:
                 axs[row, c].semilogy((r.result.t[k] - a.t) * 1e3, np.maximum(e[k], 1e-6),
                                      color=_color(r.controller), lw=0.9, label=r.controller)
         for row, end in enumerate(("place", "pick")):
-            ax = axs[row, c]
-            ax.axvspan(0.0, d * 1e3, color=hex_color(CYCLE_COLORS["dwell"]), lw=0)
-            ax.axhline(band * 1e3, color=hex_color(CYCLE_COLORS["band"]), ls="--", lw=0.8)
-            ax.set_title(f"{end}, {m:g} kg", fontsize=9)
-            ax.set_xlabel("t from arrival (ms)")
-            ax.grid(alpha=0.3, which="both")
+            _arrival_axes(axs[row, c], d, band, f"{end}, {m:g} kg")
     for row in (0, 1):
         axs[row, 0].set_ylabel("|e_xyz| (mm)")
     axs[0, 0].legend(fontsize=8)
@@ -452,8 +490,8 @@ def cycle_errors_figure(study: Any, band: float = 1e-4) -> Any:
 __all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "cycle_errors_figure",
            "cycle_forces_figure", "cycle_timing_figure", "draw_errors",
            "draw_forces", "draw_path", "encode_png", "errors_figure", "figure", "forces_figure",
-           "legend_entries", "map_figure", "path_figure", "png", "save", "side_planes",
-           "sweep_figure", "with_legend"]
+           "legend_entries", "map_figure", "path_figure", "place_errors_figure", "png", "save",
+           "side_planes", "sweep_figure", "with_legend"]
 
 
 def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str,

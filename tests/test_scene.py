@@ -190,3 +190,25 @@ def test_the_frame_mesh_is_drawn_from_the_members(server: viser.ViserServer) -> 
     np.testing.assert_allclose(view.base.batched_positions + Rm[:, :, 0] * sc[:, :1], end,
                                atol=1e-5)  # the unit beam's far end lands on the member's
     np.testing.assert_allclose(sc[:, 1:], np.tile(FRAME_SECTION, (len(start), 1)), atol=1e-6)
+
+
+def test_payload_cube_hangs_under_the_tool_while_carried(server: viser.ViserServer) -> None:
+    from puu2r_viz.app._scene import PAYLOAD_BELOW, PayloadView, payload_side
+
+    view = PayloadView(server.scene, "/test_payload")
+    p = np.array([0.01, -0.15, -0.3])
+    view.update(p, 0.4, 0.0)
+    assert not view.box.visible and view.carried == 0.0
+    view.update(p, 0.4, 1.0)
+    side = payload_side(1.0)
+    assert view.box.visible and view.carried == 1.0 and view.box.scale == pytest.approx(side)
+    # its top face touches the tool's tip, PAYLOAD_BELOW under p; turned with the platform
+    top = np.asarray(view.box.position) + [0.0, 0.0, side / 2]
+    np.testing.assert_allclose(top, p - [0.0, 0.0, PAYLOAD_BELOW], atol=1e-12)
+    assert vtf.SO3(np.asarray(view.box.wxyz)).as_rpy_radians().yaw == pytest.approx(0.4)
+    # a constant density: the edge goes with the cube root of the mass (within 25-90 mm)
+    assert payload_side(0.5) / payload_side(1.0) == pytest.approx(0.5 ** (1 / 3))
+    assert payload_side(1e-6) == 0.025 and payload_side(100.0) == 0.09
+    view.update(p, 0.0, 0.0)
+    assert not view.box.visible
+    view.remove()

@@ -9,10 +9,12 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cycle import CyclePlan
 from ..model import MechanismParams
 from ..sim import (
     TRAJECTORIES,
     Hold,
+    PickPlaceCycle,
     Trajectory,
     Waypoints,
     check_trajectory,
@@ -25,6 +27,9 @@ Array = NDArray[np.float64]
 TARGET = "target"
 """The app's own trajectory id: hold a target dragged in the 3-D view (a move to it)."""
 TARGET_LABEL = "Drag a target"
+CYCLE = "pick_and_place_cycle"
+"""The id of the pick-and-place cycle (the Cycle tab plans it: ``set_trajectory(CYCLE,
+planned)``)."""
 
 
 def trajectory_label(name: str) -> str:
@@ -47,6 +52,13 @@ def _trajectory(name: str, params: MechanismParams) -> Trajectory:
     return _hold(params.home_pose) if name == TARGET else named_trajectory(name, params)
 
 
+def _own_plan(name: str, planned: Trajectory) -> Trajectory:
+    """``planned`` if it is a cycle planned for ``name``; ValueError if not."""
+    if name != CYCLE or not isinstance(planned, PickPlaceCycle):
+        raise ValueError(f"a planned trajectory is the cycle {CYCLE!r}, got {name!r}")
+    return planned
+
+
 class ActiveTrajectory:
     """The trajectory every scenario follows (not thread-safe: the runner holds its lock).
 
@@ -54,6 +66,8 @@ class ActiveTrajectory:
         traj: the trajectory. name: its id (``sim.TRAJECTORIES`` or ``TARGET``).
             target: the last dragged target (4,) (m, rad) or None. id: changes with every
             new trajectory. info: its ``info()``, the line the app shows under its menu.
+        cycle: the cycle last planned in the app (``select``'s ``planned``), which the menu's cycle
+            runs; None: the registered one (also on another mechanism: ``on`` drops it).
     """
 
     def __init__(self, params: MechanismParams, name: str):
@@ -61,6 +75,7 @@ class ActiveTrajectory:
         self.name = name
         self.target: Array | None = None
         self.id = 0
+        self.cycle: Trajectory | None = None
         self.traj = _trajectory(name, params)
         self.info = self.traj.info()
 
@@ -74,16 +89,29 @@ class ActiveTrajectory:
     def set(self, traj: Trajectory, name: str) -> None:
         self.traj, self.name, self.info = traj, name, traj.info()
         self.id += 1
+        if name == CYCLE:
+            self.cycle = traj
 
     def pose(self, t: float) -> Array:
         """X_d (4,) at time t (s)."""
         return self.traj.sample(t)[0]
 
-    def select(self, name: str, t: float) -> tuple[Trajectory, bool]:
+    @property
+    def plan(self) -> CyclePlan | None:
+        """The plan of the cycle followed (None: no cycle)."""
+        return self.traj.plan if isinstance(self.traj, PickPlaceCycle) else None
+
+    def select(self, name: str, t: float,
+               planned: Trajectory | None = None) -> tuple[Trajectory, bool]:
         """The checked trajectory of id ``name`` selected at time ``t`` and whether the run
-        restarts: 'hold' and 'target' hold the pose at ``t``, the others start at 0."""
-        if name in ("hold", TARGET):
+        restarts: 'hold' and 'target' hold the pose at ``t``, the others start at 0; the
+        cycle is the one planned last (``planned``, else ``cycle``, else the registered)."""
+        if planned is not None:
+            traj, restart = _own_plan(name, planned), True
+        elif name in ("hold", TARGET):
             traj, restart = _hold(self.pose(t)), False
+        elif name == CYCLE and self.cycle is not None:
+            traj, restart = self.cycle, True
         else:
             traj, restart = named_trajectory(name, self.params), True
         check_trajectory(self.params, traj)
@@ -114,4 +142,5 @@ class ActiveTrajectory:
         return traj.sample_many(np.linspace(t0, t1, n if t1 > t0 else 1))[0][:, :3].copy()
 
 
-__all__ = ["TARGET", "TARGET_LABEL", "ActiveTrajectory", "trajectory_label", "trajectory_menu"]
+__all__ = ["CYCLE", "TARGET", "TARGET_LABEL", "ActiveTrajectory", "trajectory_label",
+           "trajectory_menu"]

@@ -13,11 +13,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import CONTROLLERS, Controller, Gains
-from ..metrics import RunningMetrics
+from ..metrics import Arrival, RunningMetrics, arrival_figures
 from ..model import MechanismParams
 from ..sim import (
     DisturbanceConfig,
     Hold,
+    PickPlaceCycle,
     PlantConfig,
     RunResult,
     SimConfig,
@@ -25,6 +26,7 @@ from ..sim import (
     Trajectory,
     check_trajectory,
 )
+from ._cycle import check_planned, cycle_settings
 from ._following import TARGET, ActiveTrajectory
 from ._snapshot import ScenarioState
 
@@ -39,6 +41,8 @@ class Scenario:
     sim: Simulator
     metrics: RunningMetrics = field(default_factory=RunningMetrics)
     counted: int = 0
+    _arrivals: tuple[Any, tuple[Arrival, ...]] = (None, ())
+    """(key, figures) of the last ``arrivals`` call: they change only with a new arrival."""
 
     def update_metrics(self) -> None:
         """Add the steps since the last call (before the ring buffer wraps over them)."""
@@ -53,6 +57,27 @@ class Scenario:
         self.sim.reset()
         self.metrics = RunningMetrics()
         self.counted = 0
+        self._arrivals = (None, ())
+
+    def arrivals(self, traj: Trajectory) -> tuple[Arrival, ...]:
+        """The place-point figures (``metrics.arrival_figures``) of every arrival of a
+        cycle reference whose dwell has ended in this run (its last sample is the step
+        before the dwell's end); () for other references."""
+        if not isinstance(traj, PickPlaceCycle):
+            return ()
+        h = self.sim.history
+        done = [w for w in traj.arrivals() if w[2] <= self.sim.t + 1e-9]
+        key = (id(traj), len(done))
+        if key != self._arrivals[0]:
+            n = min(len(h), self.sim.step_count)  # this run's steps (history of one run)
+            figs = arrival_figures(h.times(n), h.get("error", n)[:, 0], done) if done else []
+            self._arrivals = (key, tuple(figs))
+        return self._arrivals[1]
+
+    def carried(self, traj: Trajectory) -> float:
+        """The payload (kg) the reference has the platform carry now (0: none)."""
+        m = traj.carried_mass(np.array([self.sim.t]))
+        return 0.0 if m is None else float(m[0])
 
     def state(self, traj: Trajectory) -> ScenarioState:
         """A copy of the current instant (the reference sampled from ``traj``)."""
@@ -62,7 +87,8 @@ class Scenario:
         return ScenarioState(
             self.name, CONTROLLERS[self.name].label, sim.t, sim.X[0].copy(),
             traj.sample(sim.t)[0], sim.tau[0].copy(), sim.saturated[0].copy(),
-            bool(sim.alive[0]), sim.stops[0], self.metrics.figures(), X_meas)
+            bool(sim.alive[0]), sim.stops[0], self.metrics.figures(), X_meas,
+            carried=self.carried(traj), arrivals=self.arrivals(traj))
 
 
 class Scenarios:
@@ -138,10 +164,12 @@ class Scenarios:
             sc.update_metrics()
 
     # ------------------------------------------------------------------ settings for all
-    def follow(self, name: str) -> bool:
+    def follow(self, name: str, planned: Trajectory | None = None) -> bool:
         """Follow trajectory ``name`` (see ``SimulationRunner.set_trajectory``); returns
         whether the run restarts (WorkspaceError, ValueError: nothing changed)."""
-        traj, restart = self.following.select(name, self.primary.sim.t)
+        traj, restart = self.following.select(name, self.primary.sim.t, planned)
+        if planned is not None:
+            check_planned(traj, self.params, self.plant)  # type: ignore[arg-type]
         self._set_trajectory(traj, restart)
         self.following.set(traj, name)
         return restart
@@ -199,6 +227,12 @@ class Scenarios:
     # ------------------------------------------------------------------ reads
     def states(self) -> list[ScenarioState]:
         return [sc.state(self.following.traj) for sc in self.items]
+
+    def figures(self) -> dict[str, Any]:
+        """For ``settings()``: 'figures' (every scenario's running metrics) and, on a cycle,
+        'cycle' and 'arrivals' (``cycle_settings``)."""
+        return {"figures": {sc.name: sc.metrics.figures() for sc in self.items},
+                **cycle_settings(self.following.traj, self.items)}
 
     def results(self) -> list[RunResult]:
         return [sc.sim.result() for sc in self.items]

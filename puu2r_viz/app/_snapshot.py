@@ -11,6 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import Gains, Preset
+from ..cycle import CyclePlan
+from ..metrics import Arrival
 from ..model import MechanismParams, workspace_margins
 from ..sim import DisturbanceConfig, PlantConfig, StopReason
 
@@ -29,7 +31,9 @@ STOP_KINDS = {"diverged": "diverged", "nonfinite": "diverged", "workspace": "out
 @dataclass(frozen=True)
 class ScenarioState:
     """One scenario at one instant (copies). X, ref (4,) (m, rad); tau (4,) (N); X_meas
-    (4,) the pose its controller read last (m, rad: noise, encoders; X on an ideal plant)."""
+    (4,) the pose its controller read last (m, rad: noise, encoders; X on an ideal plant);
+    carried: the payload the reference has picked, on the platform now (kg); arrivals: the
+    place-point figures of every arrival of a cycle whose dwell has ended."""
 
     name: str
     label: str
@@ -42,6 +46,8 @@ class ScenarioState:
     stop: StopReason | None
     figures: dict[str, Any]
     X_meas: Array
+    carried: float = 0.0
+    arrivals: tuple[Arrival, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -65,6 +71,7 @@ class Snapshot:
             the ids it runs beside the primary one.
         params: the mechanism. loop, plant, disturbance: the settings in use; gains: of
             the primary controller (the frozen objects the runner holds, not copies).
+        cycle: the plan of the pick-and-place cycle that runs (None: no cycle).
     """
 
     t: float
@@ -94,6 +101,7 @@ class Snapshot:
     plant: PlantConfig
     disturbance: DisturbanceConfig
     gains: Gains
+    cycle: CyclePlan | None = None
 
     @property
     def status(self) -> str:
@@ -143,7 +151,7 @@ def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunF
                   menu: tuple[str, ...], trajectory: str, trajectory_info: str, compare: bool,
                   compare_controllers: tuple[str, ...], run_id: int, traj_id: int, steps: int,
                   loop: bool, plant: PlantConfig, disturbance: DisturbanceConfig,
-                  gains: Gains) -> Snapshot:
+                  gains: Gains, cycle: CyclePlan | None = None) -> Snapshot:
     """The snapshot of copied scenario states: margins and warnings of the primary pose,
     the state and its headline; the other arguments are the ``Snapshot`` fields of their
     names."""
@@ -167,7 +175,7 @@ def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunF
                     trajectory_info=trajectory_info, compare=compare,
                     compare_controllers=compare_controllers, run_id=run_id,
                     traj_id=traj_id, steps=steps, params=params, loop=loop, plant=plant,
-                    disturbance=disturbance, gains=gains)
+                    disturbance=disturbance, gains=gains, cycle=cycle)
 
 
 __all__ = ["COND_WARN", "CONSTRAINT_WARN", "STOP_KINDS", "STROKE_WARN", "RunFlags",

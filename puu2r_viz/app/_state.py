@@ -243,17 +243,17 @@ class SimulationRunner:
             self._run.attach(sc)
 
     # ------------------------------------------------------------------ trajectory, plant
-    def set_trajectory(self, name: str) -> None:
-        """Select a trajectory by id. The experiments and pick-and-place restart the run at
-        t = 0; 'hold' holds the current reference pose and 'target' starts holding it too
-        (then ``set_target`` moves it), without a restart.
+    def set_trajectory(self, name: str, planned: Trajectory | None = None) -> None:
+        """Select a trajectory by id (``planned``: made for it outside the lock, the Cycle
+        tab's cycle). The experiments and pick-and-place restart the run at t = 0; 'hold'
+        holds the current reference pose, 'target' too (then ``set_target`` moves it).
 
         Raises:
             WorkspaceError: the reference is not reachable (nothing changed).
-            ValueError: unknown id.
+            ValueError: unknown id, a plan for another mechanism (nothing changed).
         """
         with self._lock:
-            if self._sc.follow(name):
+            if self._sc.follow(name, planned):
                 self._run.reset()
             else:
                 self._run.finished = False
@@ -325,7 +325,7 @@ class SimulationRunner:
                 self.params, sc.states(), flags, controller=choice.controller,
                 preset=choice.preset, presets=dict(choice.book.presets), menu=choice.menu(),
                 trajectory=sc.following.name, trajectory_info=sc.following.info,
-                compare=choice.compare,
+                compare=choice.compare, cycle=sc.following.plan,
                 compare_controllers=choice.compare_set, run_id=run.run_id,
                 traj_id=sc.following.id, steps=sc.steps(), loop=run.loop, plant=sc.plant,
                 disturbance=sc.disturbance, gains=choice.book[choice.controller])
@@ -352,7 +352,7 @@ class SimulationRunner:
                         "target": None if target is None else target.tolist()},
                 "gains": self._choice.book.to_dict(),
                 "scenarios": [sc.sim.settings() for sc in self._sc.items],
-                "figures": {sc.name: sc.metrics.figures() for sc in self._sc.items},
+                **self._sc.figures(),
             }
 
     def history_span(self) -> tuple[float, float]:

@@ -14,6 +14,7 @@ from ...control import CONTROLLERS
 from .._following import TARGET, trajectory_label, trajectory_menu
 from .._state import Snapshot
 from ._base import AXES, Component, Field, PanelContext, swatch
+from ._cycle import arrivals_md
 from ._plot import AXIS_STROKES, LivePlot, PlotData
 
 SPEED = Field("speed", "Speed", "x", 0.1, 4.0, 0.1,
@@ -230,7 +231,7 @@ class RunTab(Component):
     def refresh(self, snap: Snapshot) -> None:
         if self.traj_info.content != snap.trajectory_info:  # e.g. the cycle's planned time
             self.traj_info.content = snap.trajectory_info
-        text = figures_md(snap)
+        text = figures_md(snap) + arrivals_md(snap)
         if text != self._last_figures:
             self.figures.content = text
             self._last_figures = text

@@ -1,0 +1,67 @@
+"""The pick-and-place cycle of the app: planned from the Cycle tab's parameters
+(``planned_cycle``, then ``SimulationRunner.set_trajectory(CYCLE, planned)``) and written
+into the export's settings."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from ..cycle import CycleSpec, PlanLimits
+from ..model import MechanismParams
+from ..sim import PickPlaceCycle, PlantConfig, check_trajectory, pick_place_cycle
+
+
+def plan_limits(limits: PlanLimits, plant: PlantConfig, dt: float) -> PlanLimits:
+    """``limits`` with the plant's rail friction reserved, checked at the control period
+    ``dt`` (s): as the registered cycle is planned for a run (``sim.CyclePlanner``)."""
+    return dataclasses.replace(limits, viscous=float(plant.viscous),
+                               coulomb=float(plant.coulomb), dt=float(dt))
+
+
+def cycle_params(params: MechanismParams, plant: PlantConfig) -> MechanismParams:
+    """The masses a cycle is planned for: the plant's (mass mismatch, reflected mass) on
+    ``params``, without its payload (a cycle picks its own)."""
+    return dataclasses.replace(plant, payload=0.0).true_params(params)
+
+
+def planned_cycle(params: MechanismParams, plant: PlantConfig, dt: float, spec: CycleSpec,
+                  payload: float, limits: PlanLimits) -> PickPlaceCycle:
+    """The cycle picking ``payload`` (kg), planned for ``plant`` on ``params`` at the control
+    period ``dt`` (s), as a checked reference (0.1-0.5 s: call it outside the runner's lock).
+
+    Raises:
+        ValueError, WorkspaceError: the cycle leaves the workspace, nears a singularity
+            or cannot meet the limits (the message gives the point and the limit).
+    """
+    traj = pick_place_cycle(cycle_params(params, plant), payload=payload, spec=spec,
+                            limits=plan_limits(limits, plant, dt))
+    check_trajectory(params, traj)
+    return traj
+
+
+def check_planned(traj: PickPlaceCycle, params: MechanismParams, plant: PlantConfig) -> None:
+    """ValueError unless ``traj`` was planned for ``plant`` on ``params`` (the geometry or
+    the plant changed while it was planned)."""
+    if traj.plan.params != cycle_params(params, plant) or traj.plan.limits != plan_limits(
+            traj.plan.limits, plant, traj.plan.limits.dt):
+        raise ValueError("the cycle was planned for another mechanism or plant (it changed "
+                         "meanwhile); nothing changed, try again")
+
+
+def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
+    """For ``settings()`` (the export's settings.json): the running cycle (its spec, limits,
+    payload, figures, arrival windows) and per scenario its place-point figures; {} for
+    another reference."""
+    if not isinstance(traj, PickPlaceCycle):
+        return {}
+    plan = traj.plan
+    return {"cycle": {"spec": plan.spec.to_dict(), "limits": plan.limits.to_dict(),
+                      "payload_kg": plan.payload, "summary": plan.summary(),
+                      "force_limit_N": plan.params.force_limit,
+                      "arrivals": [list(w) for w in traj.arrivals()]},
+            "arrivals": {sc.name: [dataclasses.asdict(a) for a in sc.arrivals(traj)]
+                         for sc in scenarios}}
+
+
+__all__ = ["check_planned", "cycle_params", "cycle_settings", "plan_limits", "planned_cycle"]
