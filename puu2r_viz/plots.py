@@ -494,7 +494,8 @@ __all__ = ["AXES", "PLANES", "STOP_MARK", "Runs", "convergence_figure", "cycle_e
            "side_planes", "sweep_figure", "with_legend"]
 
 
-def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str) -> None:
+def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str,
+                  chosen: int | None = None) -> None:
     """One panel of ``pareto_figure``: ``ykey`` against the workspace radius."""
     feas, front, paper = result.feasible(), result.pareto(), result.paper()
     bad = [r for r in result.records if not r["feasible"] and math.isfinite(r[ykey])]
@@ -511,21 +512,39 @@ def _design_panel(ax: Any, result: Any, ykey: str, yscale: float, ylabel: str) -
                 label=("the paper's design" if result.layout == "pinwheel" else
                        f"the paper's dimensions on {result.layout}")
                 + ("" if paper["feasible"] else " (infeasible)"))
+    pick = [r for r in result.records if r["number"] == chosen and math.isfinite(r[ykey])]
+    if pick:
+        ax.plot(*xy(pick), "D", mfc="none", mew=2.0, color=_study("chosen"), ms=12,
+                label=f"picked: design {chosen}")
     ax.set_xlabel("regular workspace radius R (mm)")
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
 
 
-def pareto_figure(result: Any) -> Any:
+_DESIGN_PANELS = (("gci", 1.0, "GCI (mean of 1/cond(J))"),
+                  ("cycle_time_s", 1e3, "cycle time at 1 kg (ms)"),
+                  ("moving_mass_kg", 1.0, "moving mass (kg)"))
+"""The front's panels against R: key, scale, label (the moving mass when an objective)."""
+
+
+def pareto_figure(result: Any, chosen: int | None = None, panel: tuple[float, float] = (6, 4.5),
+                  stacked: bool = False) -> Any:
     """The design study's front: GCI and the 1 kg cycle time against the regular
     workspace's radius, every trial, the front circled, the paper's design starred (a
-    ``design.DesignResult``)."""
-    fig = figure(12, 4.5)
-    axes = fig.subplots(1, 2)
-    _design_panel(axes[0], result, "gci", 1.0, "GCI (mean of 1/cond(J))")
-    _design_panel(axes[1], result, "cycle_time_s", 1e3, "cycle time at 1 kg (ms)")
+    ``design.DesignResult``), and the moving mass when it is an objective; ``chosen``: a
+    trial number marked as picked (the app's); ``panel``: inches of one panel; ``stacked``:
+    the panels one above the other (a narrow side panel) instead of side by side."""
+    panels = [p for p in _DESIGN_PANELS if p[0] != "moving_mass_kg"
+              or any(k == p[0] for k, _ in result.objectives)]
+    n = len(panels)
+    fig = figure(panel[0], panel[1] * n) if stacked else figure(panel[0] * n, panel[1])
+    axes = fig.subplots(n, 1) if stacked else fig.subplots(1, n)
+    for ax, (key, scale, label) in zip(axes, panels, strict=True):
+        _design_panel(ax, result, key, scale, label, chosen)
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"design study, layout {result.layout}: {len(result.records)} trials, "
-                 f"{len(result.pareto())} on the front (envelope <= "
-                 f"{result.max_envelope * 1e3:.0f} mm, R >= {result.min_radius * 1e3:.0f} mm)")
+    if not stacked:  # the app says it beside the figure
+        fig.suptitle(f"design study, layout {result.layout}: {len(result.records)} trials, "
+                     f"{len(result.pareto())} on the front (envelope <= "
+                     f"{result.max_envelope * 1e3:.0f} mm, R >= "
+                     f"{result.min_radius * 1e3:.0f} mm)")
     return fig

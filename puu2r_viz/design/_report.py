@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..tomlio import dumps_toml
-from ._score import OBJECTIVES
 
 if TYPE_CHECKING:
     from ._study import DesignResult
@@ -44,7 +43,7 @@ def _write_csv(path: Path, result: DesignResult, rows: list[dict[str, Any]],
 
 def design_toml(result: DesignResult, rec: dict[str, Any]) -> str:
     """The TOML config of a design: comment lines with its indices, then ``[mechanism]``."""
-    params = result.space.params({n: rec[n] for n in result.space.names})
+    params = result.params(rec)
     mech = {k: v for k, v in params.to_dict().items() if k != "payload"}
     head = (f"# design {rec['number']} of the {result.layout} design study (seed "
             f"{result.seed}): regular workspace R = {rec['radius_m'] * 1e3:.1f} mm, "
@@ -92,19 +91,23 @@ def summarise(result: DesignResult) -> dict[str, Any]:
     out: dict[str, Any] = {"layout": result.layout, "trials": len(result.records),
                            "feasible": len(feas), "front": len(front),
                            "max_envelope_m": result.max_envelope,
+                           # a file's URL only: another may hold a password
+                           "storage": result.storage if result.storage.startswith("sqlite:")
+                           else "",
                            "paper_feasible": bool(paper and paper["feasible"]),
                            "paper_on_front": any(r["number"] == 0 for r in front)}
-    sign = {k: (1.0 if d == "maximize" else -1.0) for k, d in OBJECTIVES}
+    objectives = result.objectives
+    sign = {k: (1.0 if d == "maximize" else -1.0) for k, d in objectives}
     if paper is not None:
-        out["paper"] = {k: paper[k] for k, _ in OBJECTIVES}
+        out["paper"] = {k: paper[k] for k, _ in objectives}
 
         def dominates(r: dict[str, Any]) -> bool:
             ge = all(sign[k] * r[k] >= sign[k] * paper[k] for k in sign)
             return ge and any(sign[k] * r[k] > sign[k] * paper[k] for k in sign)
         out["dominating_paper"] = sorted(r["number"] for r in feas if dominates(r))
-    for k, _ in OBJECTIVES:
+    for k, _ in objectives:
         if feas:
             best = max(feas, key=lambda r, k=k: (sign[k] * r[k], -r["number"]))
             out[f"best_{k}"] = {"number": best["number"],
-                                **{j: best[j] for j, _ in OBJECTIVES}}
+                                **{j: best[j] for j, _ in objectives}}
     return out
