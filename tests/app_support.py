@@ -93,15 +93,15 @@ def running_gains(runner, name: str | None = None):
     from puu2r_viz.control import CONTROLLERS
 
     name = name or runner.controller
-    for s in runner.settings()["scenarios"]:
+    for s in runner.settings()["lanes"]:
         if s["controller"] == name:
             return CONTROLLERS[name].gains_type.from_dict(s["gains"])
     raise KeyError(f"no scenario runs {name}")
 
 
-def scenario_names(runner) -> list[str]:
-    """The controller ids of the running scenarios, the primary one first."""
-    return [s.name for s in runner.snapshot().scenarios]
+def lane_names(runner) -> list[str]:
+    """The controller ids of the running lanes, the primary one first."""
+    return [s.name for s in runner.snapshot().lanes]
 
 
 def playing(runner) -> bool:

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from app_support import scenario_names, wait_for
+from app_support import lane_names, wait_for
 from cycle_support import sampled_forces
 
 from puu2r_viz import plots
@@ -61,7 +61,7 @@ def test_set_cycle_runs_the_plan_and_the_menu_keeps_it(paused) -> None:
     plan = snap.cycle
     assert plan is traj.plan and plan.spec == spec and plan.payload == 0.5
     assert plan.limits.margin == 0.9 and plan.limits.smoothing == 0.01
-    np.testing.assert_allclose(snap.scenarios[0].ref, spec.pick, atol=1e-12)  # starts there
+    np.testing.assert_allclose(snap.lanes[0].ref, spec.pick, atol=1e-12)  # starts there
     r.set_trajectory("experiment1")
     assert r.snapshot().cycle is None
     r.set_trajectory(CYCLE)  # the menu's cycle: the plan made in the app
@@ -143,7 +143,7 @@ def test_the_payload_appears_at_the_pick_and_leaves_at_the_place(paused) -> None
     plan = _set_cycle(r, spec, m, PlanLimits()).plan
     carried, at_place, at_pick = [], [], []
     while r.snapshot().t < plan.cycle_time + 0.02:
-        s = r.snapshot().scenarios[0]
+        s = r.snapshot().lanes[0]
         carried.append(s.carried)
         at_place.append(np.allclose(s.ref, spec.place, atol=1e-12))
         at_pick.append(np.allclose(s.ref, spec.pick, atol=1e-12))
@@ -163,7 +163,7 @@ def test_place_point_errors_match_the_recorded_history(paused) -> None:
     plan = _set_cycle(r, CycleSpec(), 1.0, PlanLimits()).plan
     _run_to_end(r)
     snap = r.snapshot()
-    arrivals = snap.scenarios[0].arrivals
+    arrivals = snap.lanes[0].arrivals
     res = r.results()[0]
     e = np.linalg.norm(res["error"][:, 0, :3], axis=1) * 1e3
     T, st = plan.cycle_time, plan.phase_starts()
@@ -179,13 +179,13 @@ def test_place_point_errors_match_the_recorded_history(paused) -> None:
     settings = r.settings()
     assert settings["arrivals"]["pid"] == [dataclasses.asdict(a) for a in arrivals]
     assert settings["cycle"]["summary"]["cycle_time_s"] == plan.cycle_time
-    files = plot_files(r.results(), scenario_names(r), settings["cycle"])
+    files = plot_files(r.results(), lane_names(r), settings["cycle"])
     assert files["place_errors.png"].startswith(b"\x89PNG")
     fig = plots.forces_figure({"pid": res}, limit=150.0, budget=120.0)
     levels = [ln.get_ydata()[0] for ln in fig.axes[0].lines[1:]]  # after the run's line
     assert sorted(levels) == [-150.0, -120.0, 120.0, 150.0]
     r.set_trajectory("experiment1")
-    assert "cycle" not in r.settings() and r.snapshot().scenarios[0].arrivals == ()
+    assert "cycle" not in r.settings() and r.snapshot().lanes[0].arrivals == ()
 
 
 def test_the_apps_cycle_measures_what_the_cycle_study_measures() -> None:
@@ -199,7 +199,7 @@ def test_the_apps_cycle_measures_what_the_cycle_study_measures() -> None:
                          sim_config=SimConfig(initial_offset=(0.0, 0.0, 0.0, 0.0)))
     traj = _set_cycle(r, CycleSpec(), 1.0, PlanLimits())
     _run_to_end(r)
-    app = r.snapshot().scenarios[0].arrivals
+    app = r.snapshot().lanes[0].arrivals
     study = run_cycle(traj.plan, "aftsmco", cycles=traj.cycles).arrivals
     assert len(app) == len(study) == 2 * traj.cycles
     for a, b in zip(app, study, strict=True):

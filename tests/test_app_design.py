@@ -58,7 +58,7 @@ def test_picking_a_design_runs_it_in_the_plant_the_controllers_and_the_scene(app
 
     v = p["view"]
     v.workspace.value = True
-    X = np.asarray(r.snapshot().scenarios[0].X)  # paused at the design's home
+    X = np.asarray(r.snapshot().lanes[0].X)  # paused at the design's home
     grid = workspace_grid(X)
 
     def reachable(params: MechanismParams) -> np.ndarray:

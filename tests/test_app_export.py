@@ -7,7 +7,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from app_support import scenario_names
+from app_support import lane_names
 from browser_support import png_to_array
 
 from puu2r_viz.app._export import write_bundle
@@ -24,7 +24,7 @@ def compare_run():
 
 def test_bundle_files_and_content(compare_run, tmp_path) -> None:
     r = compare_run
-    b = write_bundle(tmp_path, r.results(), scenario_names(r), r.settings(), r.params,
+    b = write_bundle(tmp_path, r.results(), lane_names(r), r.settings(), r.params,
                      view_png=b"\x89PNG fake", stamp="snap")
     assert b.folder == tmp_path / "snap" and b.zip_path == tmp_path / "snap.zip"
     assert set(b.files) == {"history_aftsmco.csv", "history_pid.csv", "history_smc.csv",
@@ -45,11 +45,11 @@ def test_bundle_files_and_content(compare_run, tmp_path) -> None:
 
     s = json.loads((b.folder / "settings.json").read_text())
     assert s["app"]["compare"] is True
-    assert [sc["controller"] for sc in s["scenarios"]] == ["aftsmco", "pid", "smc"]
-    sc = s["scenarios"][0]
+    assert [sc["controller"] for sc in s["lanes"]] == ["aftsmco", "pid", "smc"]
+    sc = s["lanes"][0]
     for key in ("version", "gains", "mechanism", "plant", "disturbance", "sim", "trajectory"):
         assert key in sc
-    assert "seed" in sc["sim"] and s["export"]["scenarios"] == ["aftsmco", "pid", "smc"]
+    assert "seed" in sc["sim"] and s["export"]["lanes"] == ["aftsmco", "pid", "smc"]
     assert set(s["figures"]) == {"aftsmco", "pid", "smc"}
 
     for name in ("errors.png", "forces.png", "xy_path.png"):
@@ -68,7 +68,7 @@ def test_bundle_files_and_content(compare_run, tmp_path) -> None:
 
 def test_second_bundle_does_not_overwrite(compare_run, tmp_path) -> None:
     r = compare_run
-    args = (r.results()[:1], scenario_names(r)[:1], r.settings(), r.params)
+    args = (r.results()[:1], lane_names(r)[:1], r.settings(), r.params)
     b1 = write_bundle(tmp_path, *args, make_replay=False, stamp="same")
     b2 = write_bundle(tmp_path, *args, make_replay=False, stamp="same")
     assert b1.folder != b2.folder and b1.zip_path.exists() and b2.zip_path.exists()

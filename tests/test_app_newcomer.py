@@ -10,7 +10,7 @@ import re
 
 import numpy as np
 import pytest
-from app_support import scenario_names, wait_for
+from app_support import lane_names, wait_for
 
 from puu2r_viz.app.panel._view import CENTRE, PANEL_PX, place_camera
 from puu2r_viz.colors import controller_color, hex_color
@@ -32,13 +32,13 @@ def test_compare_runs_the_picked_controllers(app) -> None:
     run.compare_with["ctc"].value = True
     assert r.snapshot().compare_controllers == ("pid", "ctc", "aftsmco")
     run.compare.value = True
-    assert wait_for(lambda: scenario_names(r) == ["aftsmco", "pid", "ctc"])
+    assert wait_for(lambda: lane_names(r) == ["aftsmco", "pid", "ctc"])
     assert wait_for(lambda: set(app.panel.ghosts) >= {"pid", "ctc"})
     with pytest.raises(ValueError, match="nosuch"):
         r.set_compare_controllers(["pid", "nosuch"])
     assert r.snapshot().compare_controllers == ("pid", "ctc", "aftsmco")  # nothing changed
     run.compare.value = False
-    assert wait_for(lambda: scenario_names(r) == ["aftsmco"])
+    assert wait_for(lambda: lane_names(r) == ["aftsmco"])
 
 
 def test_reset_and_compare_restart_clear_the_plots(app) -> None:
@@ -63,7 +63,7 @@ def test_one_colour_per_controller_everywhere(app) -> None:
     p["run"].compare.value = True
     try:
         assert wait_for(lambda: p["run"].cmp_plot is not None, timeout=60)
-        names = scenario_names(r)
+        names = lane_names(r)
         want = {n: hex_color(controller_color(n)) for n in names}
         strokes = [s["stroke"] for s in p["run"].cmp_plot.handle.series[1:]]
         assert strokes == [want[n] for n in names]  # the primary too, not black
@@ -73,7 +73,7 @@ def test_one_colour_per_controller_everywhere(app) -> None:
         table = p["run"].figures.content
         for n in names:
             rgb = "rgb({},{},{})".format(*controller_color(n))
-            label = next(s.label for s in r.snapshot().scenarios if s.name == n)
+            label = next(s.label for s in r.snapshot().lanes if s.name == n)
             row = next(line for line in table.splitlines() if label in line)
             assert rgb in row, (n, row)
         assert wait_for(lambda: tuple(p.view.trace.colors.reshape(-1)[:3])

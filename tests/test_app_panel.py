@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from app_support import (
     WsClient,
+    lane_names,
     playing,
     primary_sim,
     running_gains,
-    scenario_names,
     thread_alive,
     wait_for,
 )
@@ -134,7 +134,7 @@ def test_controller_switch_keeps_running(app) -> None:
     assert {k[0] for k in p["controller"].gain_inputs} == {"lam", "k", "boundary"}
     assert wait_for(lambda: r.snapshot().t > t0 + 0.2)
     snap = r.snapshot()
-    assert snap.controller == "smc" and snap.scenarios[0].alive and snap.state == "running"
+    assert snap.controller == "smc" and snap.lanes[0].alive and snap.state == "running"
 
 
 def test_menu_runs_the_new_families_with_sliders_from_their_gains(app) -> None:
@@ -152,7 +152,7 @@ def test_menu_runs_the_new_families_with_sliders_from_their_gains(app) -> None:
             assert h.min <= np.log10(d) - 1.99 and h.max >= np.log10(d) + 1.99, field
         assert wait_for(lambda t0=t0: r.snapshot().t > t0 + 0.2)
         snap = r.snapshot()
-        assert snap.controller == name and snap.scenarios[0].alive
+        assert snap.controller == name and snap.lanes[0].alive
 
 
 def test_plant_disturbance_and_impulse_controls(app) -> None:
@@ -197,11 +197,11 @@ def test_plant_tab_hardware_preset_and_options_run_live(app) -> None:
     t0 = r.snapshot().t
     assert wait_for(lambda: r.snapshot().t > t0 + 0.2)
     snap = r.snapshot()
-    assert snap.state == "running" and snap.scenarios[0].alive
+    assert snap.state == "running" and snap.lanes[0].alive
     r.pause()
     h = primary_sim(r).history
     read, true = h.get("X_meas", 1)[0, 0], h.get("X", 1)[0, 0]  # one step: its start
-    np.testing.assert_array_equal(r.snapshot().scenarios[0].X_meas, read)
+    np.testing.assert_array_equal(r.snapshot().lanes[0].X_meas, read)
     assert 0 < np.abs(read - true)[:3].max() < 1e-5  # 1 um counts through cond(J)
     delay = dict(zip((f.name for f in HARDWARE), tab.hardware, strict=True))["delay_steps"]
     delay.value = 3.0
@@ -275,11 +275,11 @@ def test_compare_mode_draws_ghosts(app) -> None:
     p, r = app.panel, app.runner
     _select_controller(p, "aftsmco")
     p["run"].compare.value = True
-    assert scenario_names(r) == ["aftsmco", "pid", "smc"]
+    assert lane_names(r) == ["aftsmco", "pid", "smc"]
     assert wait_for(lambda: set(p.ghosts) >= {"pid", "smc"} and p["run"].cmp_plot is not None)
     assert wait_for(lambda: "PID" in p["run"].figures.content and "SMC" in p["run"].figures.content)
     p["run"].compare.value = False
-    assert scenario_names(r) == ["aftsmco"]
+    assert lane_names(r) == ["aftsmco"]
 
 
 def test_export_from_the_panel(app) -> None:
@@ -294,7 +294,7 @@ def test_export_from_the_panel(app) -> None:
     assert {"history.csv", "settings.json", "errors.png", "forces.png", "xy_path.png",
             "replay.html"} <= names
     settings = json.loads((bundle.folder / "settings.json").read_text())
-    assert settings["scenarios"][0]["controller"] == r.controller
+    assert settings["lanes"][0]["controller"] == r.controller
     with zipfile.ZipFile(bundle.zip_path) as zf:
         assert len(zf.namelist()) == len(bundle.files)
     assert "Last export" in p["export"].export_info.content
@@ -473,7 +473,7 @@ def test_view_tab_workspace_overlay_and_plot_window(app) -> None:
     n = len(v.cloud.points)
     assert 0 < n <= int(np.prod(GRID))  # one bounded node
     # the overlay shows exactly the reachable grid points (a second route: the margins)
-    X = np.asarray(r.snapshot().scenarios[0].X)
+    X = np.asarray(r.snapshot().lanes[0].X)
     grid = workspace_grid(X)
     m = workspace_margins(r.params, grid)
     reach = m.reachable & np.all(m.stroke >= 0, axis=-1)
@@ -501,7 +501,7 @@ def test_status_shows_milliseconds_after_a_step_and_says_a_stop_once(app) -> Non
     p["run"].run_buttons.value = "Play"
     # a stop whose message begins with its kind says the kind once
     snap = r.snapshot()
-    sc = dataclasses.replace(snap.scenarios[0], alive=False, stop=StopReason(
+    sc = dataclasses.replace(snap.lanes[0], alive=False, stop=StopReason(
         "diverged", 1.0, "diverged at t = 1.000 s: tracking error 51 mm"))
     state, head = _headline([sc], RunFlags(True, False, None, 1.0, 1.0))
     assert state == "stopped" and head.count("diverged") == 1, head
@@ -598,7 +598,7 @@ def test_menu_offers_the_config_preset_and_a_user_controller(app_server, tmp_pat
     assert r.gains() == want
     _select_controller(p, "menu_pd")
     assert r.controller == "menu_pd" and r.gains().kp[0] == 9000.0
-    assert r.step(3) == 3 and r.snapshot().scenarios[0].alive
+    assert r.step(3) == 3 and r.snapshot().lanes[0].alive
 
 
 def test_config_naming_a_preset_and_app_controller_option(app_server, tmp_path) -> None:

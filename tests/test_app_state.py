@@ -10,9 +10,9 @@ import time
 import numpy as np
 import pytest
 from app_support import (
+    lane_names,
     primary_sim,
     running_gains,
-    scenario_names,
     simulators,
     thread_alive,
     wait_for,
@@ -66,7 +66,7 @@ def test_single_steps_and_reset(paused) -> None:
     paused.reset()
     snap = paused.snapshot()
     assert snap.t == 0.0 and snap.run_id == run_id + 1
-    assert snap.scenarios[0].figures["steps"] == 0
+    assert snap.lanes[0].figures["steps"] == 0
 
 
 def test_gain_change_reaches_controller_at_next_step(paused) -> None:
@@ -136,11 +136,11 @@ def test_switch_controller_mid_run_keeps_running() -> None:
         assert wait_for(lambda: r.snapshot().t > t_before + 0.3)
         snap = r.snapshot()
         assert snap.state == "running" and snap.controller == "pid"
-        assert snap.scenarios[0].name == "pid" and snap.scenarios[0].alive
+        assert snap.lanes[0].name == "pid" and snap.lanes[0].alive
         r.set_controller("smc")
         t_mid = r.snapshot().t
         assert wait_for(lambda: r.snapshot().t > t_mid + 0.2)
-        assert r.snapshot().scenarios[0].alive and thread_alive(r)
+        assert r.snapshot().lanes[0].alive and thread_alive(r)
     with pytest.raises(ValueError, match="unknown controller"):
         SimulationRunner(controller="nope")
 
@@ -158,9 +158,9 @@ def test_unreachable_target_refused_and_reference_kept(paused) -> None:
     assert paused.trajectory is not old
     paused.step(3000)
     snap = paused.snapshot()
-    np.testing.assert_allclose(snap.scenarios[0].ref, target, atol=1e-12)
-    np.testing.assert_allclose(snap.scenarios[0].X, target, atol=2e-3)
-    assert snap.scenarios[0].alive
+    np.testing.assert_allclose(snap.lanes[0].ref, target, atol=1e-12)
+    np.testing.assert_allclose(snap.lanes[0].X, target, atol=2e-3)
+    assert snap.lanes[0].alive
     path = paused.reference_path()
     np.testing.assert_allclose(path[-1], target[:3], atol=1e-12)
 
@@ -171,9 +171,9 @@ def test_trajectory_selection(paused) -> None:
     assert paused.snapshot().t == 0.0
     assert paused.reference_path().shape == (400, 3)
     paused.step(200)
-    ref = paused.snapshot().scenarios[0].ref
+    ref = paused.snapshot().lanes[0].ref
     paused.set_trajectory("hold")  # holds where the reference is, no restart
-    np.testing.assert_allclose(paused.snapshot().scenarios[0].ref, ref)
+    np.testing.assert_allclose(paused.snapshot().lanes[0].ref, ref)
     assert paused.snapshot().t == pytest.approx(0.2)
     with pytest.raises(ValueError):
         paused.set_trajectory("zigzag")
@@ -208,13 +208,13 @@ def test_divergence_stops_with_reason_and_reset_works() -> None:
         r.step(2000)
         snap = r.snapshot()
         assert snap.state == "stopped", snap.status
-        assert "Reset" in snap.status and not snap.scenarios[0].alive
+        assert "Reset" in snap.status and not snap.lanes[0].alive
         assert r.step(10) == 0
         r.set_gains(PIDGains())
         r.reset()
         r.play()
         assert wait_for(lambda: r.snapshot().t > 0.2)
-        assert r.snapshot().state == "running" and r.snapshot().scenarios[0].alive
+        assert r.snapshot().state == "running" and r.snapshot().lanes[0].alive
 
 
 def test_finite_run_finishes_or_loops(paused) -> None:
@@ -245,16 +245,16 @@ def test_history_is_bounded() -> None:
     assert len(h) <= 502 and h.count == 2000
     res = r.results()[0]
     assert len(res.t) == len(h)
-    assert r.snapshot().scenarios[0].figures["steps"] == 2000
+    assert r.snapshot().lanes[0].figures["steps"] == 2000
 
 
 def test_compare_mode_lockstep_same_disturbance(paused) -> None:
     paused.set_compare(True)
-    assert scenario_names(paused) == ["pid", "smc", "aftsmco"]
+    assert lane_names(paused) == ["pid", "smc", "aftsmco"]
     paused.impulse([1.0, 0, 0, 0], width=0.01)
     paused.step(300)
     snap = paused.snapshot()
-    assert [s.t for s in snap.scenarios] == [pytest.approx(0.3)] * 3
+    assert [s.t for s in snap.lanes] == [pytest.approx(0.3)] * 3
     pd = paused.plot_data(seconds=1.0, points=1000)
     fd = [pd[n]["F_d"] for n in pd["order"]]
     np.testing.assert_allclose(fd[0], fd[1])
@@ -262,13 +262,13 @@ def test_compare_mode_lockstep_same_disturbance(paused) -> None:
     assert np.abs(fd[0][:, 0]).max() > 90  # the impulse: 1 N s over 10 ms = 100 N on top
     # the selected controller inside the set becomes primary without a restart
     paused.set_controller("smc")
-    assert scenario_names(paused)[0] == "smc" and paused.snapshot().t == pytest.approx(0.3)
+    assert lane_names(paused)[0] == "smc" and paused.snapshot().t == pytest.approx(0.3)
     # one outside the set joins, restarting the comparison
     paused.set_controller("ctc")
-    assert scenario_names(paused) == ["ctc", "pid", "smc", "aftsmco"]
+    assert lane_names(paused) == ["ctc", "pid", "smc", "aftsmco"]
     assert paused.snapshot().t == 0.0
     paused.set_compare(False)
-    assert scenario_names(paused) == ["ctc"]
+    assert lane_names(paused) == ["ctc"]
 
 
 def test_plant_and_disturbance_reach_every_scenario(paused) -> None:
@@ -280,7 +280,7 @@ def test_plant_and_disturbance_reach_every_scenario(paused) -> None:
     sims = simulators(paused)
     assert all(s.plants == [plant] and s.disturbance.config == dist for s in sims)
     paused.step(50)
-    assert paused.snapshot().scenarios[0].alive
+    assert paused.snapshot().lanes[0].alive
     with pytest.raises(TypeError):
         paused.set_plant(dist)  # type: ignore[arg-type]
 
@@ -289,7 +289,7 @@ def test_metrics_match_the_recorded_history(paused) -> None:
     paused.step(1500)
     res = paused.results()[0]
     e, tau = res["error"][:, 0], res["tau"][:, 0]
-    fig = paused.snapshot().scenarios[0].figures
+    fig = paused.snapshot().lanes[0].figures
     assert fig["jc"] == pytest.approx(np.sqrt(np.mean(np.sum(e**2, 1))), rel=1e-9)
     late = res.t >= 1.0
     assert fig["jc_after_1s"] == pytest.approx(np.sqrt(np.mean(np.sum(e[late] ** 2, 1))))
@@ -375,21 +375,21 @@ def test_presets_by_name_in_and_out_of_compare_mode(paused) -> None:
     assert (r.controller, r.snapshot().preset) == ("smc", "smc_robust")
     assert running_gains(r) == PRESETS["smc_robust"].gains
     r.set_compare(True)
-    assert scenario_names(r) == ["smc", "pid", "aftsmco"]
+    assert lane_names(r) == ["smc", "pid", "aftsmco"]
     assert running_gains(r, "smc") == PRESETS["smc_robust"].gains  # the compared SMC too
     r.step(10)
     r.set_controller("tsm_sized")  # outside the set: joins it with the preset's gains
-    assert scenario_names(r) == ["tsm", "pid", "smc", "aftsmco"] and r.snapshot().t == 0.0
+    assert lane_names(r) == ["tsm", "pid", "smc", "aftsmco"] and r.snapshot().t == 0.0
     assert running_gains(r, "tsm") == PRESETS["tsm_sized"].gains
     assert r.snapshot().preset == "tsm_sized"
     r.step(10)
     r.set_controller("smc_bl")  # inside the set: primary, its gains live, no restart
-    assert scenario_names(r)[0] == "smc" and r.snapshot().t == pytest.approx(0.01)
+    assert lane_names(r)[0] == "smc" and r.snapshot().t == pytest.approx(0.01)
     assert running_gains(r, "smc") == PRESETS["smc_bl"].gains
     r.set_gains(replace_gain(r.gains(), "k", 0, 30.0))
     assert r.snapshot().preset == "smc" and r.settings()["app"]["preset"] == "smc"
     r.set_compare(False)
-    assert scenario_names(r) == ["smc"]
+    assert lane_names(r) == ["smc"]
     with SimulationRunner(controller="smc_bl", playing=False) as s:
         assert s.snapshot().preset == "smc_bl" and s.gains() == PRESETS["smc_bl"].gains
 
@@ -408,15 +408,15 @@ def test_set_params_builds_whole_or_changes_nothing(paused) -> None:
     assert after.params is before.params and paused.params is before.params
     assert (after.t, after.steps, after.run_id, after.traj_id) == (
         before.t, before.steps, before.run_id, before.traj_id)
-    assert [s.name for s in after.scenarios] == [s.name for s in before.scenarios]
+    assert [s.name for s in after.lanes] == [s.name for s in before.lanes]
     assert paused.step(5) == 5  # still runs on the old mechanism
     good = dataclasses.replace(paused.params, stroke_max=0.6)
     paused.set_params(good)
     snap = paused.snapshot()
     assert snap.params is good and snap.t == 0.0 and snap.run_id == before.run_id + 1
     assert snap.traj_id != before.traj_id and snap.trajectory == before.trajectory
-    assert [s.name for s in snap.scenarios] == [s.name for s in before.scenarios]
-    assert all(s["mechanism"] == good.to_dict() for s in paused.settings()["scenarios"])
+    assert [s.name for s in snap.lanes] == [s.name for s in before.lanes]
+    assert all(s["mechanism"] == good.to_dict() for s in paused.settings()["lanes"])
     assert paused.step(5) == 5
 
 
@@ -435,7 +435,7 @@ def test_a_trajectory_registered_after_the_app_import_is_offered_and_followed(pa
         paused.step(50)
         snap = paused.snapshot()
         assert snap.trajectory == "slow_circle"
-        np.testing.assert_allclose(snap.scenarios[0].ref, slow.sample(snap.t)[0], atol=1e-12)
+        np.testing.assert_allclose(snap.lanes[0].ref, slow.sample(snap.t)[0], atol=1e-12)
     finally:
         del TRAJECTORIES["slow_circle"]
     with pytest.raises(ValueError, match="unknown trajectory"):

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import pytest
-from app_support import primary_sim, running_gains, scenario_names, thread_alive
+from app_support import lane_names, primary_sim, running_gains, thread_alive
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from robustness_support import FAST, NAMES, assert_history_finite, pose, value, wait_for
@@ -77,7 +77,7 @@ def _apply(r: SimulationRunner, cmd: tuple) -> None:
             new = replace_gain(old, fname, axis, v)
             r.set_gains(new, name)
             assert r.gains(name) is new
-            if name in scenario_names(r):
+            if name in lane_names(r):
                 assert running_gains(r, name) == new  # whole, and what the controller runs
         elif kind == "controller":
             r.set_controller(cmd[1])
@@ -117,10 +117,10 @@ def _apply(r: SimulationRunner, cmd: tuple) -> None:
                 a.pop("time"), b.pop("time")
             assert a == b, f"{cmd} was refused ({exc}) but changed {key}"
         assert r.trajectory is traj_before, f"{cmd} was refused but changed the reference"
-        assert [s["plant"] for s in before["scenarios"]] == \
-               [s["plant"] for s in after["scenarios"]]
-        assert [s["disturbance"] for s in before["scenarios"]] == \
-               [s["disturbance"] for s in after["scenarios"]]
+        assert [s["plant"] for s in before["lanes"]] == \
+               [s["plant"] for s in after["lanes"]]
+        assert [s["disturbance"] for s in before["lanes"]] == \
+               [s["disturbance"] for s in after["lanes"]]
 
 
 def _fresh(r: SimulationRunner) -> None:
@@ -150,7 +150,7 @@ def test_arbitrary_commands_never_break_the_runner(runner, cmds) -> None:
     assert snap.state in ("running", "paused", "finished", "stopped"), snap.status
     assert snap.fault is None, snap.fault
     if snap.state == "stopped":
-        assert any(s.stop is not None and s.stop.message for s in snap.scenarios)
+        assert any(s.stop is not None and s.stop.message for s in snap.lanes)
     assert_history_finite(r)
     assert math.isfinite(snap.condition) or snap.state == "stopped"
     # whatever happened, a reset with sane settings runs again (absurd but finite plant or
@@ -250,5 +250,5 @@ def test_absurd_velocity_noise_stops_with_a_finite_history() -> None:
     r.set_plant(PlantConfig(noise_vel=(1.8124289100127386e100,) * 4))
     r.step(200)  # each scenario's own noise stream (issue 10): it stops at 71 ms now
     snap = r.snapshot()
-    assert snap.state == "stopped" and snap.scenarios[0].stop is not None
+    assert snap.state == "stopped" and snap.lanes[0].stop is not None
     assert_history_finite(r)

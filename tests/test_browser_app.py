@@ -148,7 +148,7 @@ def test_switching_controller_from_the_page_keeps_running(page, app) -> None:
     assert wait_for(lambda: app.runner.controller == "smc")
     assert wait_for(lambda: app.runner.snapshot().t > t0 + 0.5)
     snap = app.runner.snapshot()
-    assert snap.state == "running" and snap.scenarios[0].alive
+    assert snap.state == "running" and snap.lanes[0].alive
     page.get_by_text("Gains of SMC").wait_for(timeout=30_000)
     select(page, app.panel["controller"].controller, "AFTSMCO (aftsmco)")
     assert wait_for(lambda: app.runner.controller == "aftsmco")

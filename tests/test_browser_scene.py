@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 import viser
-from app_support import scenario_names
+from app_support import lane_names
 from browser_support import png_to_array
 
 from puu2r_viz.app._scene import MechanismView, configure_scene
@@ -79,7 +79,7 @@ def test_offline_replay_keeps_its_colours(chromium, tmp_path) -> None:  # noqa: 
     r = SimulationRunner(playing=False, controller="aftsmco", history_seconds=1.0)
     r.step(300)
     path = tmp_path / "replay.html"
-    path.write_text(replay_html(r.params, r.results(), scenario_names(r)))
+    path.write_text(replay_html(r.params, r.results(), lane_names(r)))
     page = chromium.new_page(viewport={"width": 800, "height": 560})
     try:
         page.goto(path.as_uri())

@@ -69,9 +69,9 @@ def replanned(plan: CyclePlan | None, params: MechanismParams, plant: PlantConfi
     return planned_cycle(params, plant, dt, plan.spec, plant.payload, plan.limits)
 
 
-def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
+def cycle_settings(traj: Any, lanes: Any) -> dict[str, Any]:
     """For ``settings()`` (the export's settings.json): the running cycle (its spec, limits,
-    payload, figures, arrival windows) and per scenario its place-point figures; {} for
+    payload, figures, arrival windows) and per lane its place-point figures; {} for
     another reference."""
     if not isinstance(traj, PickPlaceCycle):
         return {}
@@ -81,7 +81,7 @@ def cycle_settings(traj: Any, scenarios: Any) -> dict[str, Any]:
                       "force_limit_N": plan.params.force_limit,
                       "arrivals": [list(w) for w in traj.arrivals()]},
             "arrivals": {sc.name: [dataclasses.asdict(a) for a in sc.arrivals(traj)]
-                         for sc in scenarios}}
+                         for sc in lanes}}
 
 
 __all__ = ["check_planned", "cycle_params", "cycle_settings", "fits", "plan_limits",

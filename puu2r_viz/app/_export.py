@@ -1,6 +1,6 @@
 """Snapshot export: a bundle of files from the recorded history, and its zip.
 
-A bundle is a folder ``exports/<stamp>/`` with the history CSV (one per scenario), every
+A bundle is a folder ``exports/<stamp>/`` with the history CSV (one per lane), every
 setting as JSON, PNG plots (errors, forces, XY path), the PNG of the 3-D view (when a
 browser gave one) and a self-contained HTML replay of the 3-D motion (viser's scene
 serializer). Files are written under a temporary (hidden, unique) name and renamed when
@@ -84,7 +84,7 @@ def replay_html(params: MechanismParams, results: Sequence[RunResult], names: Se
                 fps: float = 30.0) -> str:
     """A self-contained HTML page replaying the recorded 3-D motion (viser's serializer).
 
-    The first scenario is drawn as the mechanism, the others as coloured ghosts, the
+    The first lane is drawn as the mechanism, the others as coloured ghosts, the
     desired pose as a blue ghost, with the desired and actual tool paths. Built on a
     private, client-less viser server so the live scene is untouched.
     """
@@ -195,7 +195,7 @@ def plot_files(results: Sequence[RunResult], names: Sequence[str],
 def _settings_json(settings: dict[str, Any], results: Sequence[RunResult],
                    names: Sequence[str]) -> str:
     meta = dict(settings)
-    meta["export"] = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "scenarios": list(names),
+    meta["export"] = {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "lanes": list(names),
                       "recorded": [[float(r.t[0]), float(r.t[-1])] if len(r.t) else None
                                    for r in results],
                       "stops": [[None if s is None else vars(s) for s in r.stops]
@@ -268,7 +268,7 @@ def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Seque
     """Write one export bundle and its zip into ``out_dir``.
 
     Args:
-        results: per scenario, the recorded history (primary first); names: their ids.
+        results: per lane, the recorded history (primary first); names: their ids.
         settings: every setting, written as settings.json.
         view_png: the 3-D view as PNG (from ``client.get_render``), if any; written with a
             legend of its colours.
@@ -280,7 +280,7 @@ def write_bundle(out_dir: str | Path, results: Sequence[RunResult], names: Seque
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stamp = safe_name(stamp or time.strftime("run-%Y%m%d-%H%M%S"))
-    names = [safe_name(n, "scenario") for n in names]
+    names = [safe_name(n, "lane") for n in names]
     final, zpath = _reserve(out, stamp)
     tmp: Path | None = None
     try:

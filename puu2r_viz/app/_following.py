@@ -1,4 +1,4 @@
-"""The trajectory every scenario of the app follows: which one (an id of
+"""The trajectory every lane of the app follows: which one (an id of
 ``sim.TRAJECTORIES`` or the app's dragged ``TARGET``), the dragged target, and how each
 selection or drag becomes a checked ``Trajectory``."""
 
@@ -67,7 +67,7 @@ def _own_plan(name: str, planned: Trajectory) -> Trajectory:
 
 
 class ActiveTrajectory:
-    """The trajectory every scenario follows (not thread-safe: the runner holds its lock).
+    """The trajectory every lane follows (not thread-safe: the runner holds its lock).
 
     Attributes:
         traj: the trajectory. name: its id (``sim.TRAJECTORIES`` or ``TARGET``).

@@ -24,7 +24,7 @@ from ..control import (
     make_controller,
 )
 from ..model import MechanismParams
-from ._scenarios import Scenarios
+from ._lanes import Lanes
 
 COMPARE_CONTROLLERS: tuple[str, ...] = ("pid", "smc", "aftsmco")
 """The controllers compare mode runs side by side by default (the paper's comparison); the
@@ -102,7 +102,7 @@ class GainBook:
 class ControllerChoice:
     """Which controllers run, with which gains: the primary family and the menu's preset,
     compare mode and the controllers it compares, the gain book. Not thread-safe: the
-    runner calls it under its lock. A command changes the ``Scenarios`` it is given and
+    runner calls it under its lock. A command changes the ``Lanes`` it is given and
     returns the controller ids to rebuild them from (the run restarts) or None.
 
     Attributes:
@@ -136,12 +136,12 @@ class ControllerChoice:
         return tuple(names)
 
     def names(self) -> list[str]:
-        """The controller ids of the scenarios to run, the primary one first."""
+        """The controller ids of the lanes to run, the primary one first."""
         if not self.compare:
             return [self.controller]
         return [self.controller] + [n for n in self.compare_set if n != self.controller]
 
-    def set_controller(self, name: str, sc: Scenarios) -> list[str] | None:
+    def set_controller(self, name: str, sc: Lanes) -> list[str] | None:
         """See ``SimulationRunner.set_controller`` (ValueError: unknown, nothing changed)."""
         key, family, gains = resolve_choice(name, self.book.presets)
         if gains is not None:
@@ -152,7 +152,7 @@ class ControllerChoice:
         self._chosen = key
         return rebuild
 
-    def _switch(self, name: str, sc: Scenarios) -> list[str] | None:
+    def _switch(self, name: str, sc: Lanes) -> list[str] | None:
         self.controller = name
         if not self.compare:
             sc.primary.sim.set_controller(self.book.controller(name, sc.params))
@@ -164,14 +164,14 @@ class ControllerChoice:
         sc.items.insert(0, sc.items.pop(names.index(name)))
         return None
 
-    def set_gains(self, gains: Gains, name: str, sc: Scenarios) -> None:
-        """Replace a controller's gains whole, in the book and every scenario running it."""
+    def set_gains(self, gains: Gains, name: str, sc: Lanes) -> None:
+        """Replace a controller's gains whole, in the book and every lane running it."""
         name = check_controller(name)
         self.book.check(name, gains)
         sc.set_gains(name, gains)
         self.book[name] = gains
 
-    def set_compare(self, on: bool, sc: Scenarios) -> list[str] | None:
+    def set_compare(self, on: bool, sc: Lanes) -> list[str] | None:
         """See ``SimulationRunner.set_compare``."""
         if bool(on) == self.compare:
             return None

@@ -1,5 +1,5 @@
 """The run's state machine: playing, paused, finished (end of a finite reference), stopped
-(a scenario left the workspace or diverged) or faulted (a step raised); the loop restart.
+(a lane left the workspace or diverged) or faulted (a step raised); the loop restart.
 Not thread-safe: the runner calls it under its lock."""
 
 from __future__ import annotations
@@ -7,13 +7,13 @@ from __future__ import annotations
 import collections
 import logging
 
-from ._scenarios import Scenarios
+from ._lanes import Lanes
 
 log = logging.getLogger("puu2r_viz.app")
 
 
 class RunState:
-    """Flags of the run and the stepping rule over ``Scenarios``.
+    """Flags of the run and the stepping rule over ``Lanes``.
 
     Attributes:
         playing: the pacing thread may step. finished: a finite run reached its end (not
@@ -22,8 +22,8 @@ class RunState:
         events: (level, text) messages for the GUI (stops, failures), newest last.
     """
 
-    def __init__(self, scenarios: Scenarios, metrics_every: int, loop: bool, playing: bool):
-        self.sc, self.metrics_every = scenarios, metrics_every
+    def __init__(self, lanes: Lanes, metrics_every: int, loop: bool, playing: bool):
+        self.sc, self.metrics_every = lanes, metrics_every
         self.loop, self.playing = loop, playing
         self.finished = False
         self.fault: str | None = None
@@ -40,15 +40,15 @@ class RunState:
         return out
 
     def reset(self) -> None:
-        """Every scenario back to t = 0; flags cleared; a new run id."""
+        """Every lane back to t = 0; flags cleared; a new run id."""
         self.sc.reset()
         self.finished = False
         self.fault = None
         self.run_id += 1
 
-    def attach(self, scenarios: Scenarios) -> None:
-        """Step these scenarios from now on (another mechanism's); a reset."""
-        self.sc = scenarios
+    def attach(self, lanes: Lanes) -> None:
+        """Step these lanes from now on (another mechanism's); a reset."""
+        self.sc = lanes
         self.reset()
 
     def runnable(self) -> bool:
@@ -59,7 +59,7 @@ class RunState:
         self.playing = False
 
     def advance(self, n: int) -> int:
-        """Step every live scenario n times; returns the steps done. Stops at a scenario's
+        """Step every live lane n times; returns the steps done. Stops at a lane's
         stop, at the end of a finite reference (then loops or finishes), and on any
         exception (recorded as the fault: the pacing thread must survive)."""
         if self.fault is not None or self.finished or not self.sc.alive():

@@ -29,8 +29,8 @@ STOP_KINDS = {"diverged": "diverged", "nonfinite": "diverged", "workspace": "out
 
 
 @dataclass(frozen=True)
-class ScenarioState:
-    """One scenario at one instant (copies). X, ref (4,) (m, rad); tau (4,) (N); X_meas
+class LaneState:
+    """One lane at one instant (copies). X, ref (4,) (m, rad); tau (4,) (N); X_meas
     (4,) the pose its controller read last (m, rad: noise, encoders; X on an ideal plant);
     carried: the payload the reference has picked, on the platform now (kg); arrivals: the
     place-point figures of every arrival of a cycle whose dwell has ended."""
@@ -59,7 +59,7 @@ class Snapshot:
         headline: what the state means for people (e.g. 'running at 0.52x (asked 1x)', a
             stop reason with 'press Reset', the fault).
         warnings: e.g. ('saturated', 'near singularity', 'near stroke limit').
-        scenarios: the primary scenario first. speed: asked factor; achieved: measured.
+        lanes: the primary lane first. speed: asked factor; achieved: measured.
         run_id: changes on every reset (clear traces). traj_id: changes with the reference.
         steps: control steps so far (changes while running). margins: of the primary pose.
         controller: the primary family id; preset: its name in the controller menu (a
@@ -78,7 +78,7 @@ class Snapshot:
     state: str
     headline: str
     warnings: tuple[str, ...]
-    scenarios: tuple[ScenarioState, ...]
+    lanes: tuple[LaneState, ...]
     controller: str
     preset: str
     presets: Mapping[str, Preset]
@@ -120,7 +120,7 @@ class RunFlags:
     achieved: float
 
 
-def _headline(scs: list[ScenarioState], flags: RunFlags) -> tuple[str, str]:
+def _headline(scs: list[LaneState], flags: RunFlags) -> tuple[str, str]:
     """(state, headline) of the run."""
     p = scs[0]
     if flags.fault is not None:
@@ -146,13 +146,13 @@ def _headline(scs: list[ScenarioState], flags: RunFlags) -> tuple[str, str]:
     return state, head
 
 
-def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunFlags, *,
+def make_snapshot(params: MechanismParams, scs: list[LaneState], flags: RunFlags, *,
                   controller: str, preset: str, presets: Mapping[str, Preset],
                   menu: tuple[str, ...], trajectory: str, trajectory_info: str, compare: bool,
                   compare_controllers: tuple[str, ...], run_id: int, traj_id: int, steps: int,
                   loop: bool, plant: PlantConfig, disturbance: DisturbanceConfig,
                   gains: Gains, cycle: CyclePlan | None = None) -> Snapshot:
-    """The snapshot of copied scenario states: margins and warnings of the primary pose,
+    """The snapshot of copied lane states: margins and warnings of the primary pose,
     the state and its headline; the other arguments are the ``Snapshot`` fields of their
     names."""
     p = scs[0]
@@ -168,7 +168,7 @@ def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunF
         warnings.append("near stroke limit")
     state, head = _headline(scs, flags)
     return Snapshot(t=max(s.t for s in scs), state=state, headline=head,
-                    warnings=tuple(warnings), scenarios=tuple(scs), condition=cond,
+                    warnings=tuple(warnings), lanes=tuple(scs), condition=cond,
                     constraint=cons, min_stroke=min_stroke, fault=flags.fault,
                     speed=flags.speed, achieved=flags.achieved, controller=controller,
                     preset=preset, presets=presets, menu=menu, trajectory=trajectory,
@@ -179,4 +179,4 @@ def make_snapshot(params: MechanismParams, scs: list[ScenarioState], flags: RunF
 
 
 __all__ = ["COND_WARN", "CONSTRAINT_WARN", "STOP_KINDS", "STROKE_WARN", "RunFlags",
-           "ScenarioState", "Snapshot", "make_snapshot"]
+           "LaneState", "Snapshot", "make_snapshot"]

@@ -1,6 +1,6 @@
 """The app's state: simulators, a pacing thread, commands from the GUI and snapshots for it.
 
-``SimulationRunner`` owns one ``Simulator`` per scenario (one, or PID, SMC and AFTSMCO side
+``SimulationRunner`` owns one ``Simulator`` per lane (one, or PID, SMC and AFTSMCO side
 by side in compare mode, stepped in lockstep in one thread on the same reference and
 disturbance). A background thread paces simulated time to wall time times a speed factor.
 Every command (play, gains, plant, trajectory, ...) and every read takes the one lock, so
@@ -37,10 +37,10 @@ from ._gains import (
     check_controller,
     replace_gain,
 )
+from ._lanes import Lanes
 from ._pacing import Pacer
 from ._runstate import RunState
-from ._scenarios import Scenarios
-from ._snapshot import RunFlags, ScenarioState, Snapshot, make_snapshot
+from ._snapshot import LaneState, RunFlags, Snapshot, make_snapshot
 
 Array = NDArray[np.float64]
 log = logging.getLogger("puu2r_viz.app")
@@ -70,8 +70,8 @@ def checked_impulse(impulse: Array, width: float) -> tuple[Array, float]:
 class SimulationRunner:
     """Simulators plus the thread that runs them in (scaled) real time. It owns its parts
     and calls them under its lock: the run state machine (``RunState``), which controllers
-    run with which gains (``ControllerChoice``), the scenarios on their trajectory, plant
-    and disturbance (``Scenarios``, ``ActiveTrajectory``) and the pacing thread (``Pacer``,
+    run with which gains (``ControllerChoice``), the lanes on their trajectory, plant
+    and disturbance (``Lanes``, ``ActiveTrajectory``) and the pacing thread (``Pacer``,
     named ``puu2r-sim-<id in hex>``). What the GUI shows is read with ``snapshot()``.
 
     Args:
@@ -83,7 +83,7 @@ class SimulationRunner:
         gains: per controller id, gains replacing the defaults. presets: named presets the
             menu offers beyond ``control.PRESETS`` (a config's ``best``).
         sim_config: timing, seed, stopping rules. speed: 0.1-4 (simulated s per wall s).
-        history_seconds: ring-buffer length per scenario (bounded memory on endless runs).
+        history_seconds: ring-buffer length per lane (bounded memory on endless runs).
         loop: restart a finished finite trajectory (else pause). playing: play on ``start()``.
     """
 
@@ -101,7 +101,7 @@ class SimulationRunner:
         capacity = int(round(history_seconds / self.sim_config.dt)) + 2
         self._speed = clamp_speed(speed)
         plant = plant or PlantConfig()
-        self._sc = Scenarios(self.params, self.sim_config, capacity, ActiveTrajectory(
+        self._sc = Lanes(self.params, self.sim_config, capacity, ActiveTrajectory(
                              self.params, trajectory, plant, self.sim_config), plant,
                              paper_disturbance() if disturbance is None else disturbance,
                              self._choice.book.controller)
@@ -128,7 +128,7 @@ class SimulationRunner:
         self.close()
 
     def _rebuild(self, names: list[str] | None) -> None:
-        """The scenarios of ``names`` (a command's answer) from t = 0; None: no change."""
+        """The lanes of ``names`` (a command's answer) from t = 0; None: no change."""
         if names is not None:
             self._sc.build(names)
             self._run.reset()
@@ -198,7 +198,7 @@ class SimulationRunner:
         return CONTROLLERS[check_controller(name or self._choice.controller)].gains_type()
 
     def set_gains(self, gains: Gains, name: str | None = None) -> None:
-        """Replace a controller's gains whole; every scenario running it takes them at its
+        """Replace a controller's gains whole; every lane running it takes them at its
         next control step (its internal state is kept)."""
         with self._lock:
             self._choice.set_gains(gains, name or self._choice.controller, self._sc)
@@ -212,7 +212,7 @@ class SimulationRunner:
     def set_compare(self, on: bool) -> None:
         """Compare mode: the picked controllers (``set_compare_controllers``, plus the primary
         one) side by side on the same reference and disturbance, restarted together at
-        t = 0. Off: the primary scenario goes on alone."""
+        t = 0. Off: the primary lane goes on alone."""
         with self._lock:
             self._rebuild(self._choice.set_compare(on, self._sc))
 
@@ -282,20 +282,20 @@ class SimulationRunner:
         return self._sc.following.traj
 
     def set_plant(self, plant: PlantConfig, planned: Trajectory | None = None) -> None:
-        """The true plant (payload, mass mismatch, noise) of every scenario; ``planned``: the
+        """The true plant (payload, mass mismatch, noise) of every lane; ``planned``: the
         cycle planned for it outside the lock, run with it from t = 0 (``_cycle``)."""
         with self._lock:
             if self._sc.set_plant(plant, planned):
                 self._run.reset()
 
     def set_disturbance(self, config: DisturbanceConfig) -> None:
-        """Replace the disturbance of every scenario (the same for all)."""
+        """Replace the disturbance of every lane (the same for all)."""
         with self._lock:
             self._sc.set_disturbance(config)
 
     def impulse(self, impulse: Array, width: float = 0.02) -> None:
         """A rectangular force pulse carrying ``impulse`` (4,) (N s, N m s) now, on every
-        scenario (all or none). ValueError: not 4 finite numbers, or ``width`` outside
+        lane (all or none). ValueError: not 4 finite numbers, or ``width`` outside
         1 ms to 1 s."""
         imp, w = checked_impulse(impulse, width)
         with self._lock:
@@ -333,12 +333,12 @@ class SimulationRunner:
                 disturbance=sc.disturbance, gains=choice.book[choice.controller])
 
     def plot_data(self, seconds: float = 5.0, points: int = 500) -> dict[str, Any]:
-        """See ``Scenarios.plot_data``: the last ``seconds``, about ``points`` samples."""
+        """See ``Lanes.plot_data``: the last ``seconds``, about ``points`` samples."""
         with self._lock:
             return self._sc.plot_data(seconds, points)
 
     def results(self) -> list[RunResult]:
-        """Every scenario's recorded history (the ring buffer) and settings, primary first."""
+        """Every lane's recorded history (the ring buffer) and settings, primary first."""
         with self._lock:
             return self._sc.results()
 
@@ -353,21 +353,21 @@ class SimulationRunner:
                         "preset": self._choice.preset, "time": self._sc.time(),
                         "target": None if target is None else target.tolist()},
                 "gains": self._choice.book.to_dict(),
-                "scenarios": [sc.sim.settings() for sc in self._sc.items],
+                "lanes": [sc.sim.settings() for sc in self._sc.items],
                 **self._sc.figures(),
             }
 
     def history_span(self) -> tuple[float, float]:
-        """(first, last) recorded time (s) of the primary scenario; (0, 0) if empty."""
+        """(first, last) recorded time (s) of the primary lane; (0, 0) if empty."""
         with self._lock:
             return self._sc.history_span()
 
     def recorded_poses(self, t: float) -> list[tuple[str, Array, Array, NDArray[np.bool_]]]:
-        """For the replay scrubber: per scenario (name, X, X_d, saturated) recorded nearest
+        """For the replay scrubber: per lane (name, X, X_d, saturated) recorded nearest
         to time t (s)."""
         with self._lock:
             return self._sc.recorded_poses(t)
 
 
-__all__ = ["COMPARE_CONTROLLERS", "ScenarioState", "SimulationRunner", "Snapshot",
+__all__ = ["COMPARE_CONTROLLERS", "LaneState", "SimulationRunner", "Snapshot",
            "WorkspaceError", "replace_gain"]

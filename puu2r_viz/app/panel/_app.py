@@ -84,7 +84,7 @@ class AppPanel:
         """Scene updates sent so far (for the measured rate)."""
         self._frame_times: list[float] = []
         self._trace_of = ""
-        """The scenario whose colour the actual path is drawn in."""
+        """The lane whose colour the actual path is drawn in."""
         self._plots_empty = False
         configure_scene(server)
         self._scene_lock = threading.RLock()
@@ -147,9 +147,9 @@ class AppPanel:
             self._draw_locked(snap)
 
     def _draw_locked(self, snap: Snapshot) -> None:
-        p = snap.scenarios[0]
+        p = snap.lanes[0]
         pts, ref_pts = self._points(p.X), self._points(p.ref)
-        others = snap.scenarios[1:]
+        others = snap.lanes[1:]
         used = {s.name for s in others}
         ghost_pts = [(self._ghost(s.name), self._points(s.X), s) for s in others]
         with self.server.atomic():

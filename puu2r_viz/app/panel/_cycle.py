@@ -70,14 +70,14 @@ def plan_md(plan: CyclePlan) -> str:
 
 
 def arrivals_md(snap: Snapshot) -> str:
-    """The place-point errors of a cycle (markdown): per scenario and arrival, the position
+    """The place-point errors of a cycle (markdown): per lane and arrival, the position
     error on arrival, at the end of the dwell and the time to settle inside 0.1 mm; '' when
     no cycle runs."""
     if snap.cycle is None:
         return ""
     rows = ["| | | arrival | e on arrival mm | e after dwell mm | settle ms |",
             "|---|---|---|---|---|---|"]
-    for s in snap.scenarios:
+    for s in snap.lanes:
         for a in s.arrivals:
             settle = "> dwell" if math.isinf(a.settle_ms) else f"{a.settle_ms:.0f}"
             rows.append(f"| {swatch(controller_color(s.name))} | {s.label} | {a.end} at "

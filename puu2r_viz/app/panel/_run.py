@@ -23,7 +23,7 @@ RUN_COMMANDS = ("Play", "Pause", "Step", "Reset")
 
 
 def figures_md(snap: Snapshot) -> str:
-    """The figures table of every scenario (markdown), each row with the colour it is
+    """The figures table of every lane (markdown), each row with the colour it is
     drawn in (its controller's colour: the actual path, the compare ghost), and the
     span of time the figures cover."""
     rows = ["| | | Jc | Jc t>1s | max e xyz mm | max e alpha mrad | chatter N |",
@@ -32,7 +32,7 @@ def figures_md(snap: Snapshot) -> str:
     def num(v: float | None, scale: float, digits: int) -> str:
         return "-" if v is None else f"{v * scale:.{digits}f}"
 
-    for s in snap.scenarios:
+    for s in snap.lanes:
         f = s.figures
         me = f["max_error_mm"]
         label = s.label + ("" if s.alive else " (stopped)")
@@ -41,7 +41,7 @@ def figures_md(snap: Snapshot) -> str:
         rows.append(f"| {swatch(colour)} | {label} | {num(f['jc'], 1e3, 3)} | "
                     f"{num(f['jc_after_1s'], 1e3, 3)} | {num(xyz, 1, 2)} | "
                     f"{num(me[3], 1, 1)} | {f['chattering']:.3f} |")
-    t_end = max(s.t for s in snap.scenarios) if snap.scenarios else 0.0
+    t_end = max(s.t for s in snap.lanes) if snap.lanes else 0.0
     return (f"<small>Over t = 0 to {t_end:.2f} s of this run; Jc x 1000 (SI: m, rad)"
             "</small>\n\n" + "\n".join(rows))
 
@@ -148,13 +148,13 @@ class RunTab(Component):
         is_target = name == TARGET
         self.target_hint.visible = is_target
         if is_target:
-            self._accepted_target = self.runner.snapshot().scenarios[0].ref.copy()
+            self._accepted_target = self.runner.snapshot().lanes[0].ref.copy()
             self._place_gizmo(self._accepted_target)
         self.gizmo.visible = is_target
         self.ctx.redraw()
 
     def _build_gizmo(self) -> None:
-        pose = self.runner.snapshot().scenarios[0].ref.copy()
+        pose = self.runner.snapshot().lanes[0].ref.copy()
         self.gizmo = self.ctx.server.scene.add_transform_controls(
             "/target", scale=0.3, position=tuple(pose[:3]), wxyz=tuple(vtf.SO3.from_z_radians(
                 pose[3]).wxyz), depth_test=False, visible=False, line_width=4.0,
@@ -213,7 +213,7 @@ class RunTab(Component):
             self.cmp_plot, self._cmp_names = None, ()
 
     def _show_cmp_plot(self, order: tuple[str, ...]) -> None:
-        """The compare plot of these scenarios: made once per order (a few at most), the
+        """The compare plot of these lanes: made once per order (a few at most), the
         others hidden."""
         if self.cmp_plot is not None:
             self.cmp_plot.handle.visible = False

@@ -234,9 +234,9 @@ class ViewTab(Component):
 
     def refresh(self, snap: Snapshot) -> None:
         if self.follow_platform.value:
-            self._follow(np.asarray(snap.scenarios[0].X[:3], float))
+            self._follow(np.asarray(snap.lanes[0].X[:3], float))
         if self.show_measured.value:
-            Xm = np.asarray(snap.scenarios[0].X_meas, float)
+            Xm = np.asarray(snap.lanes[0].X_meas, float)
             if np.all(np.isfinite(Xm)):
                 with self.ctx.server.atomic():
                     self.measured.position = tuple(Xm[:3])
@@ -286,7 +286,7 @@ class ViewTab(Component):
 
     def _update_cloud(self, seen: Any) -> Any:
         snap = self.runner.snapshot()
-        params, X = snap.params, np.asarray(snap.scenarios[0].X)
+        params, X = snap.params, np.asarray(snap.lanes[0].X)
         by = self.colour_by.value
         key = (id(params), tuple(np.round(X[:3] / 0.005)), round(float(X[3]), 2), by)
         if key == seen:

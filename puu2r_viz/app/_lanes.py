@@ -1,7 +1,11 @@
-"""The scenarios the runner steps in lockstep: one simulator each, its running metrics, on
+"""The lanes the runner steps in lockstep: one simulator each, its running metrics, on
 one trajectory, plant and disturbance; the commands that change those for all, and the
 reads of their recorded histories (plots, replay, export). Not thread-safe: the runner
-calls everything here under its lock."""
+calls everything here under its lock.
+
+A lane is one controller's run in the app (compare mode runs several side by side); a
+study's ``Scenario`` (``studies``) is the condition of a run (experiment, plant,
+disturbance), a different thing."""
 
 from __future__ import annotations
 
@@ -28,13 +32,13 @@ from ..sim import (
 )
 from ._cycle import check_planned, cycle_settings, replanned
 from ._following import CYCLE, TARGET, ActiveTrajectory
-from ._snapshot import ScenarioState
+from ._snapshot import LaneState
 
 Array = NDArray[np.float64]
 
 
 @dataclass
-class Scenario:
+class Lane:
     """One simulator (controller ``name``) and its metrics; ``counted``: steps in them."""
 
     name: str
@@ -79,25 +83,25 @@ class Scenario:
         m = traj.carried_mass(np.array([self.sim.t]))
         return 0.0 if m is None else float(m[0])
 
-    def state(self, traj: Trajectory) -> ScenarioState:
+    def state(self, traj: Trajectory) -> LaneState:
         """A copy of the current instant (the reference sampled from ``traj``)."""
         sim = self.sim
         h = sim.history
         X_meas = h.get("X_meas", 1)[0, 0].copy() if len(h) else sim.X[0].copy()
-        return ScenarioState(
+        return LaneState(
             self.name, CONTROLLERS[self.name].label, sim.t, sim.X[0].copy(),
             traj.sample(sim.t)[0], sim.tau[0].copy(), sim.saturated[0].copy(),
             bool(sim.alive[0]), sim.stops[0], self.metrics.figures(), X_meas,
             carried=self.carried(traj), arrivals=self.arrivals(traj))
 
 
-class Scenarios:
-    """The scenarios of a run, primary first, on one trajectory, plant and disturbance.
+class Lanes:
+    """The lanes of a run, primary first, on one trajectory, plant and disturbance.
 
     Args:
         params: the nominal mechanism. config: timing and stopping rules.
         capacity: ring-buffer length (steps) of every simulator.
-        following: the trajectory. plant, disturbance: those of every scenario.
+        following: the trajectory. plant, disturbance: those of every lane.
         controllers: (controller id, mechanism) -> a new controller with the gains in use.
     """
 
@@ -108,36 +112,36 @@ class Scenarios:
         self.params, self.config, self.capacity = params, config, capacity
         self.following, self.plant, self.disturbance = following, plant, disturbance
         self._controllers = controllers
-        self.items: list[Scenario] = []
+        self.items: list[Lane] = []
 
-    def make(self, name: str) -> Scenario:
-        """A new scenario of controller ``name`` at t = 0 (not added)."""
+    def make(self, name: str) -> Lane:
+        """A new lane of controller ``name`` at t = 0 (not added)."""
         sim = Simulator(self.params, self._controllers(name, self.params), self.following.traj,
                         plant=self.plant, disturbance=self.disturbance, config=self.config,
                         capacity=self.capacity)
-        return Scenario(name, sim)
+        return Lane(name, sim)
 
     def build(self, names: Sequence[str]) -> None:
-        """The scenarios of controllers ``names`` (primary first), all at t = 0."""
+        """The lanes of controllers ``names`` (primary first), all at t = 0."""
         self.items = [self.make(n) for n in names]
 
-    def on(self, params: MechanismParams) -> Scenarios:
-        """The same scenarios (controllers, trajectory, settings) on another mechanism, as
+    def on(self, params: MechanismParams) -> Lanes:
+        """The same lanes (controllers, trajectory, settings) on another mechanism, as
         new objects at t = 0; these are left as they are (WorkspaceError: unreachable)."""
-        other = Scenarios(params, self.config, self.capacity, self.following.on(params),
+        other = Lanes(params, self.config, self.capacity, self.following.on(params),
                           self.plant, self.disturbance, self._controllers)
         other.build(self.names())
         return other
 
     @property
-    def primary(self) -> Scenario:
+    def primary(self) -> Lane:
         return self.items[0]
 
     def names(self) -> list[str]:
         return [sc.name for sc in self.items]
 
     def time(self) -> float:
-        """The latest simulated time of any scenario (s)."""
+        """The latest simulated time of any lane (s)."""
         return max(sc.sim.t for sc in self.items)
 
     def alive(self) -> bool:
@@ -151,7 +155,7 @@ class Scenarios:
             sc.reset()
 
     def step(self) -> None:
-        """One control step of every live scenario."""
+        """One control step of every live lane."""
         for sc in self.items:
             if sc.sim.alive.all():
                 sc.sim.step()
@@ -202,7 +206,7 @@ class Scenarios:
                 sc.sim.set_trajectory(traj, restart_time=restart_time)
 
     def set_plant(self, plant: PlantConfig, planned: Trajectory | None = None) -> bool:
-        """The plant of every scenario (and the cycle ``planned`` for it, if given: see
+        """The plant of every lane (and the cycle ``planned`` for it, if given: see
         ``SimulationRunner.set_plant``); returns whether the run restarts."""
         if not isinstance(plant, PlantConfig):
             raise TypeError(f"expected PlantConfig, got {type(plant).__name__}")
@@ -227,16 +231,16 @@ class Scenarios:
             sc.sim.disturbance.add_impulse(sc.sim.t, impulse, width)
 
     def set_gains(self, name: str, gains: Gains) -> None:
-        for sc in self.items:  # one scenario per controller: whole or not at all
+        for sc in self.items:  # one lane per controller: whole or not at all
             if sc.name == name:
                 sc.sim.controller.set_gains(gains)
 
     # ------------------------------------------------------------------ reads
-    def states(self) -> list[ScenarioState]:
+    def states(self) -> list[LaneState]:
         return [sc.state(self.following.traj) for sc in self.items]
 
     def figures(self) -> dict[str, Any]:
-        """For ``settings()``: 'figures' (every scenario's running metrics) and, on a cycle,
+        """For ``settings()``: 'figures' (every lane's running metrics) and, on a cycle,
         'cycle' and 'arrivals' (``cycle_settings``)."""
         return {"figures": {sc.name: sc.metrics.figures() for sc in self.items},
                 **cycle_settings(self.following.traj, self.items)}
@@ -248,7 +252,7 @@ class Scenarios:
         """The last ``seconds`` of history, decimated to about ``points`` samples.
 
         Returns:
-            dict with 't' (n,) and per scenario name a dict of (n, 4) arrays
+            dict with 't' (n,) and per lane name a dict of (n, 4) arrays
             'error', 'tau', 'F_d', 'dhat', 'switching' (SI units), plus 'order' (names,
             primary first).
         """
@@ -261,7 +265,7 @@ class Scenarios:
             k = min(n, len(h))
             d = {f: h.get(f, k)[::stride, 0] for f in ("error", "tau", "F_d", "dhat",
                                                        "switching")}
-            if k < n:  # a stopped scenario has a shorter history: pad with NaN
+            if k < n:  # a stopped lane has a shorter history: pad with NaN
                 m = len(out["t"]) - len(d["error"])
                 d = {f: np.concatenate([v, np.full((m, 4), np.nan)]) for f, v in d.items()}
             out[sc.name] = d
@@ -269,7 +273,7 @@ class Scenarios:
         return out
 
     def history_span(self) -> tuple[float, float]:
-        """(first, last) recorded time (s) of the primary scenario; (0, 0) if empty."""
+        """(first, last) recorded time (s) of the primary lane; (0, 0) if empty."""
         h = self.primary.sim.history
         if len(h) == 0:
             return 0.0, 0.0
@@ -277,7 +281,7 @@ class Scenarios:
         return float(t[0]), float(t[-1])
 
     def recorded_poses(self, t: float) -> list[tuple[str, Array, Array, NDArray[np.bool_]]]:
-        """Per scenario (name, X, X_d, saturated) recorded nearest to time t (s)."""
+        """Per lane (name, X, X_d, saturated) recorded nearest to time t (s)."""
         out = []
         for sc in self.items:
             h = sc.sim.history
@@ -291,4 +295,4 @@ class Scenarios:
         return out
 
 
-__all__ = ["Scenario", "Scenarios"]
+__all__ = ["Lane", "Lanes"]
