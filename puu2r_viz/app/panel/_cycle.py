@@ -111,7 +111,8 @@ class CycleTab(Component):
         gui.add_markdown("<small>The pick-and-place cycle (25 mm up, across, down, a dwell, "
                          "and back), timed as fast as the limits allow. A change plans it "
                          "again and runs it from t = 0 (Run > Trajectory: the cycle); the "
-                         "plant picks the payload at the pick and leaves it at the place, "
+                         "plant picks the payload (the Plant tab's payload: one value) at "
+                         "the pick and leaves it at the place, "
                          "unknown to the controllers.</small>")
         spec, limits = self._last
         payload = self.runner.snapshot().plant.payload
