@@ -4,8 +4,10 @@
   slider -> frame         the same click until the page has drawn a frame showing it (the
                           status line's speed, then the next animation frame; page clock)
   typed -> runner         a speed typed at a person's pace (0.3 s a key, no Enter) from its
-                          last key until the runner holds it
-  Enter -> runner         the same, ended with Enter, from the Enter
+                          last key, as the page stamped it, until the runner holds it; with
+                          the gaps between its keys as the page saw them (Playwright waits
+                          for each key to be handled: a starved page makes it type slower)
+  Enter -> runner         the same, ended with Enter, from the Enter's stamp
   page -> panel           a page opened until its panel shows (page clock from navigation)
   page -> first frame     a page opened until it has drawn its scene (the reporter's
                           "drawn", two animation frames after the panel and the scene)
@@ -15,6 +17,7 @@ starting when the first page has drawn its scene), in this process; one headless
 Chromium (software WebGL) drives it through Playwright.
 
 Usage: python benchmarks/app_latency.py [--trials 20] [--loads 20] [--pace 0.3]
+       [--trajectory pick_and_place]
 """
 
 from __future__ import annotations
@@ -116,32 +119,45 @@ def slider_clicks(page, app, n: int) -> tuple[list[float], list[float]]:
     return to_runner, to_frame
 
 
-def typed(page, app, n: int, pace: float, enter: bool) -> list[float]:
+STAMP_KEYS = """() => { if (window.__benchKeys) return; window.__benchKeys = [];
+  document.addEventListener('keydown', e => window.__benchKeys.push(
+    performance.timeOrigin + e.timeStamp), true); }"""
+"""Records each key's time stamp on the page (epoch ms): when the key happened there."""
+
+
+def typed(page, app, n: int, pace: float, enter: bool) -> tuple[list[float], list[float]]:
+    """Latencies (ms) from the last key (or Enter) as the page stamped it until the runner
+    holds the value, and the gaps (ms) between the keys as the page saw them (Playwright
+    waits for each key's handling, so on a starved page its keys come slower than
+    ``pace``)."""
     r, speed = app.runner, app.panel["run"].speed
     box = slider_box(page, speed)
-    out = []
+    page.evaluate(STAMP_KEYS)
+    out, gaps = [], []
     for k in range(n):
         text = ("1.25", "2.5", "3.75", "1.5", "2.25")[k % 5]
         if r.snapshot().speed == float(text):
             text = "0.75"
         box.click()
         box.press("Control+a")
+        page.evaluate("window.__benchKeys.length = 0")
+        # press_sequentially's delay is between each key's down and up: the next key
+        # goes down at once, so the keys go down ``pace`` apart, the last one too
         box.press_sequentially(text[:-1], delay=pace * 1000)
-        page.wait_for_timeout(pace * 1000)
+        box.press(text[-1])
         if enter:
-            box.press(text[-1])
             page.wait_for_timeout(pace * 1000)
-            t0 = time.perf_counter()
             box.press("Enter")
-        else:
-            t0 = time.perf_counter()
-            box.press(text[-1])
         v = float(text)
-        t1 = wait(lambda v=v: r.snapshot().speed == v)
-        out.append((t1 - t0) * 1e3)
+        wait(lambda v=v: r.snapshot().speed == v)
+        t1 = time.time() * 1e3
+        stamps = page.evaluate("window.__benchKeys")
+        typed_keys = stamps[:len(text)]
+        gaps += [b - a for a, b in zip(typed_keys, typed_keys[1:], strict=False)]
+        out.append(t1 - stamps[-1])
         wait(lambda: not app.panel.ctx.pending(speed))
         page.wait_for_timeout(300)
-    return out
+    return out, gaps
 
 
 def main() -> int:
@@ -149,6 +165,8 @@ def main() -> int:
     ap.add_argument("--trials", type=int, default=20, help="trials of each input (20)")
     ap.add_argument("--loads", type=int, default=20, help="page loads (20)")
     ap.add_argument("--pace", type=float, default=0.3, help="s between typed keys (0.3)")
+    ap.add_argument("--trajectory", default="pick_and_place",
+                    help="the reference running meanwhile (pick_and_place)")
     ap.add_argument("--record", action="store_true",
                     help="also write the table to docs/benchmarks/parts/app_latency.md")
     a = ap.parse_args()
@@ -157,7 +175,7 @@ def main() -> int:
 
     start_load = load()
     app = start_app("127.0.0.1", 0, export_dir="/tmp/puu2r_bench_exports",
-                    play_on_connect=True, trajectory="pick_and_place")
+                    play_on_connect=True, trajectory=a.trajectory)
     try:
         with sync_playwright() as pw:
             browser = launch_chromium(pw)
@@ -167,8 +185,8 @@ def main() -> int:
             page.wait_for_function("window.__puu2rInput && window.__puu2rInput.ready",
                                    timeout=180_000)
             s_runner, s_frame = slider_clicks(page, app, a.trials)
-            t_runner = typed(page, app, a.trials, a.pace, enter=False)
-            e_runner = typed(page, app, a.trials, a.pace, enter=True)
+            t_runner, t_gaps = typed(page, app, a.trials, a.pace, enter=False)
+            e_runner, _ = typed(page, app, a.trials, a.pace, enter=True)
             version = browser.version
             browser.close()
     finally:
@@ -181,12 +199,15 @@ def main() -> int:
     print(line("slider -> runner", s_runner))
     print(line("slider -> frame", s_frame))
     print(line(f"typed -> runner ({a.pace:g} s/key)", t_runner))
+    print(line("  its keys' gaps", t_gaps))
     print(line("Enter -> runner", e_runner))
     print(line("page -> panel", panel))
     print(line("page -> first frame", frame))
     if a.record:
         named = [("slider -> runner", s_runner), ("slider -> frame", s_frame),
-                 (f"typed -> runner after the last key ({a.pace:g} s a key)", t_runner),
+                 (f"typed -> runner after the last key ({a.pace:g} s a key asked)",
+                  t_runner),
+                 ("gaps between those keys as the page saw them", t_gaps),
                  ("Enter -> runner", e_runner), ("page -> panel", panel),
                  ("page -> first frame", frame)]
         rows = [(n, f"{statistics.median(x):.0f} ms", f"{p95(x):.0f} ms", len(x))

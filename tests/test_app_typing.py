@@ -218,6 +218,32 @@ def test_refused_on_enter_is_quoted_and_stays_until_the_box_is_left(app, client,
         r.set_params(good)
 
 
+def test_the_clamp_viser_sends_after_the_box_is_left_is_never_taken(app, client, notes,
+                                                                    monkeypatch) -> None:
+    """viser's box clamps an out-of-range number on blur and sends it: after '3' (of a
+    100-500 mm range), Enter and Tab, the page sends 100; the reporter marks it 'left'."""
+    from puu2r_viz.app.panel import _typing
+
+    monkeypatch.setattr(_typing, "SETTLE_MAX", 0.5)  # the server's fallback pause: 0.5 s
+    monkeypatch.setattr(_typing, "PAGE_GRACE", 0.0)
+    g, r = app.panel["geometry"], app.runner
+    w, good = g.inputs["W"], r.params
+    low = float(w.min)
+    assert low > 3.0 and low * 1e-3 != good.W
+    try:
+        client.key(w, 3.0)
+        client.report(f"c {w._impl.uuid} 3")  # Enter: refused, quoted
+        assert wait_for(lambda: notes)
+        client.report(f"c {w._impl.uuid} 3")  # the person leaves the box
+        client.report(f"v {w._impl.uuid} left")
+        client.send_value(w, low)  # viser's clamp
+        assert wait_for(lambda: w.value == pytest.approx(good.W * 1e3))
+        # never tried: neither taken nor refused (100 mm would be refused, a singular cycle)
+        assert not wait_for(lambda: len(notes) > 1 or r.params is not good, timeout=3.0), notes
+    finally:
+        r.set_params(good)
+
+
 def test_refused_without_the_reporter_waits_then_the_box_shows_what_runs(
         app, client, notes, monkeypatch) -> None:
     monkeypatch.setattr(app.panel.ctx.typing, "restore_seconds", 3.0)

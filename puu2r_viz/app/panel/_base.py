@@ -441,6 +441,9 @@ class Component:
         target, source = getattr(event, "target", None), typing.source(event)
         if source == "track":
             typing.newest(target)(lambda: apply(event))
+        elif source == "left":  # viser's clamp on blur, not the person's number
+            typing.release(target)
+            self.restore(target, getattr(target, "value", None))
         elif source == "program":
             done = typing.entering(target)
             try:

@@ -4,7 +4,9 @@
  * input reports Enter or leaving the box. This script watches the page's own events and,
  * through viser's websocket worker, sends small reports to a channel uuid that no GUI
  * element has (viser's own handler ignores them; the app's message handler reads them):
- *   "v UUID box|track|?"  just before each value message of control UUID: where it came from
+ *   "v UUID box|track|left|?"  just before each value message of control UUID: where it
+ *                        came from ("left": sent after the person left the box, not what
+ *                        it showed then: viser's clamp on blur)
  *   "k UUID"             a key edited UUID's box (also '.', which sends no value)
  *   "c UUID TEXT"        Enter or leaving the box: TEXT is what the box shows; commit it
  *   "l UUID"             the box was left without a number in it
@@ -14,7 +16,8 @@
  *                        fractions FX, FY of its width and height (from its top left)
  *   "h"                  this page runs the reporter (sent once its websocket is known)
  *   "r"                  this page has drawn its scene (two frames after the panel)
- * The pause: SETTLE s after a box's last key, or PACE_FACTOR times this page's key gap
+ * Keys are timed by their events' timeStamp (when they happened, not when a busy page
+ * got to them). The pause: SETTLE s after a box's last key, or PACE_FACTOR times this page's key gap
  * (the median of its last PACE_KEYS gaps, or this number's longest) when that is longer,
  * at most SETTLE_MAX; a timer that fires LATE s late (the page was starved) waits RECHECK s
  * more, up to RECHECKS times, so that a key queued meanwhile is seen first.
@@ -22,13 +25,16 @@
  */
 (function () {
   if (window.__puu2rInput) return;
-  var state = (window.__puu2rInput = { installed: performance.now(), ready: null });
+  var state = (window.__puu2rInput = { installed: performance.now(), ready: null, gaps: [] });
   var CH = "__CHANNEL__";
   var proto = Worker.prototype;
   var post = proto.postMessage;
   var worker = null;
-  var source = {}; /* uuid -> "box" | "track": the last action on that control */
+  var source = {}; /* uuid -> "box" | "track" | "left": the last action on that control */
+  var leftText = {}; /* uuid -> what its box showed when the person left it */
   var sent = {}; /* uuid -> the last value sent */
+  var sentAt = {}; /* uuid -> performance.now() when it went out */
+  var keyAt = {}; /* uuid -> performance.now() when its box's last key was handled */
   var waiting = {}; /* uuid -> a report ("c" or "s" with its text) waiting for its value */
   var boxes = {}; /* uuid -> its number box element */
   var timers = {}; /* uuid -> the typing pause's timer */
@@ -47,9 +53,10 @@
     if (worker) raw(worker, text);
   }
   function whenOut(u, kind, text) {
-    /* report kind+text once the box's value has gone out (viser throttles it 50 ms) */
+    /* report kind+text once the box's value has gone out (viser throttles it 50 ms): a
+     * value sent after the box's last key is that key's (viser may have rounded it) */
     var x = Number(text);
-    if (sent[u] === x || sent[u] === undefined) {
+    if (sent[u] === x || sent[u] === undefined || outSinceKey(u)) {
       say(kind + " " + u + " " + text);
       return;
     }
@@ -61,6 +68,9 @@
         say(kind + " " + u + " " + text);
       }
     }, 400);
+  }
+  function outSinceKey(u) {
+    return sentAt[u] !== undefined && sentAt[u] >= (keyAt[u] || 0);
   }
   function median(xs) {
     var s = xs.slice().sort(function (a, b) { return a - b; });
@@ -76,10 +86,11 @@
     delete timers[u];
   }
   function arm(u) {
-    /* (re)start u's typing pause: its end is reported unless a key or value comes first */
+    /* (re)start u's typing pause from its last key's time stamp: its end is reported
+     * unless a key or value comes first */
     stop(u);
     var wait = pauseOf(u);
-    var due = performance.now() + wait;
+    var due = (lastKey[u] === undefined ? performance.now() : lastKey[u]) + wait;
     var rechecks = 0;
     function fire() {
       var late = performance.now() - due;
@@ -96,16 +107,20 @@
       if (text !== "" && isFinite(Number(text)))
         whenOut(u, "s", text + " " + (wait / 1000));
     }
-    timers[u] = setTimeout(fire, wait);
+    timers[u] = setTimeout(fire, Math.max(0, due - performance.now()));
   }
-  function keyed(u) {
-    var now = performance.now();
+  function keyed(u, stamp) {
+    /* stamp: the key event's timeStamp, when the key happened (a starved page handles
+     * its queued keys late, in a burst: their handling times would shrink the gaps) */
+    keyAt[u] = performance.now();
+    var now = Math.min(stamp, keyAt[u]);
     var last = lastKey[u];
     if (last === undefined || now - last > GAP_MAX) {
       longest[u] = 0;
     } else {
       gaps.push(now - last);
       if (gaps.length > KEYS) gaps.shift();
+      state.gaps = gaps.slice();
       longest[u] = Math.max(longest[u] || 0, now - last);
     }
     lastKey[u] = now;
@@ -122,11 +137,16 @@
     var u = m.uuid;
     if (m.type !== "GuiUpdateMessage" || u === CH || !m.updates || !("value" in m.updates))
       return post.apply(this, arguments);
-    raw(this, "v " + u + " " + (source[u] || "?"));
+    var src = source[u] || "?";
+    /* a value sent after the box was left, other than what it showed, is viser's own
+     * (it clamps an out-of-range number on blur): not the person's */
+    if (src === "left" && Number(leftText[u]) === m.updates.value) src = "box";
+    raw(this, "v " + u + " " + src);
     var out = post.apply(this, arguments);
     sent[u] = m.updates.value;
+    sentAt[u] = performance.now();
     var w = waiting[u];
-    if (w !== undefined && Number(w.text.split(" ")[0]) === sent[u]) {
+    if (w !== undefined && (Number(w.text.split(" ")[0]) === sent[u] || outSinceKey(u))) {
       raw(this, w.kind + " " + u + " " + w.text);
       delete waiting[u];
     }
@@ -165,7 +185,7 @@
     if (ev.key === "Enter") commit(u, t);
     else if (ev.key.length === 1 || ev.key === "Backspace" || ev.key === "Delete") {
       say("k " + u);
-      keyed(u);
+      keyed(u, ev.timeStamp);
     }
   }, true);
   document.addEventListener("paste", function (ev) {
@@ -173,13 +193,17 @@
     if (u) {
       source[u] = "box";
       boxes[u] = ev.target;
-      keyed(u);
+      keyed(u, ev.timeStamp);
     }
   }, true);
   document.addEventListener("focusout", function (ev) {
     var t = ev.target;
     var u = isBox(t) ? uuidOf(t) : null;
-    if (u && source[u] === "box") commit(u, t);
+    if (u && source[u] === "box") {
+      commit(u, t);
+      source[u] = "left";
+      leftText[u] = String(t.value).trim();
+    }
   }, true);
   document.addEventListener("pointerdown", function (ev) {
     var t = ev.target;

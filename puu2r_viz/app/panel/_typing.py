@@ -21,6 +21,9 @@ scene. The rule:
   which let a prefix run. The page's timer also waits again when it fires late (the page
   was starved: a key may be queued behind it). The server times the pause only for a
   client without the reporter, and as a fallback (``PAGE_GRACE`` past ``SETTLE_MAX``);
+- a value the page sends after the person left the box, other than what the box showed
+  (viser clamps an out-of-range number on blur: '3' in a 100-2000 mm box becomes 100), is
+  not the person's: it is never taken and the box shows what runs;
 - a typed value that would be refused is refused (the notification quotes it) on a
   commit, or after the longer ``refuse`` pause; it stays in its box until the person
   leaves the box (or ``RESTORE_SECONDS`` pass without a key), then the box shows what runs.
@@ -44,11 +47,12 @@ log = logging.getLogger("puu2r_viz.app")
 
 CHANNEL = "puu2r-input-reports"
 """The uuid the page's reporter sends to (no GUI element has it)."""
-SETTLE_SECONDS = 0.9
+SETTLE_SECONDS = 0.75
 """The pause after the last key before a typed number is taken (s), at a person's pace
-(keys 0.3-0.5 s apart): within the second after the last key, with room for the jitter of
-a busy machine's key delivery (0.7 s let a prefix through at load 14). Programmatic
-assignments (``handle.value = v``) apply at once."""
+(keys 0.3-0.5 s apart): within the second after the last key. The page times it from its
+keys' own time stamps, so a busy machine's late key delivery does not shorten the gaps
+(timed on the keys' arrival at the server, 0.7 s had let a prefix through at load 14).
+Programmatic assignments (``handle.value = v``) apply at once."""
 PACE_FACTOR = 1.6
 """The pause as a multiple of the client's key gap (its median, or the longest gap of the
 number being typed, whichever is longer)."""
@@ -235,7 +239,7 @@ class TypedInput:
             c = self._client(client_id)
             c.reporter = True
             if kind == "v":
-                c.source[uuid] = arg if arg in ("box", "track") else "?"
+                c.source[uuid] = arg if arg in ("box", "track", "left") else "?"
                 self._arrived[uuid] = now
             elif kind == "k":
                 c.key(uuid, now)
@@ -288,7 +292,9 @@ class TypedInput:
 
     # ------------------------------------------------------------------ the rule
     def source(self, event: Any) -> str:
-        """'track' (take it now), 'typed' (hold it) or 'program' (no client: take it now)."""
+        """'track' (take it now), 'typed' (hold it), 'program' (no client: take it now) or
+        'left' (sent by the page after the person left the box, other than what it showed:
+        viser's clamp of an out-of-range number; never taken, the box shows what runs)."""
         target = getattr(event, "target", None)
         value = getattr(target, "value", None)
         client = getattr(event, "client", None)
@@ -298,7 +304,7 @@ class TypedInput:
         with self._lock:
             c = self._clients.get(getattr(client, "client_id", None))
             src = c.source.get(_uuid(target), "?") if c is not None else "?"
-        return "track" if src == "track" else "typed"
+        return src if src in ("track", "left") else "typed"
 
     def pauses(self, client_id: Any, target: Any) -> tuple[float, float, float, str]:
         """(last key time, settle, refuse pauses (s), done) of the number in ``target``;
