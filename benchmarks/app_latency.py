@@ -212,12 +212,17 @@ def main() -> int:
                  ("page -> first frame", frame)]
         rows = [(n, f"{statistics.median(x):.0f} ms", f"{p95(x):.0f} ms", len(x))
                 for n, x in named if x]
-        report.record("app_latency", "The app's latency", ("from -> to", "median", "p95", "n"),
+        cycle = a.trajectory == "pick_and_place"
+        report.record("app_latency" if cycle else f"app_latency_{a.trajectory}",
+                      "The app's latency" + ("" if cycle else f" ({a.trajectory} running)"),
+                      ("from -> to", "median", "p95", "n"),
                       rows, load_before=load0, goal="slider -> runner 150 ms median, 400 ms "
                       "p95; typed -> runner within 1 s of the last key; page -> panel and "
                       "first frame within 3 s (idle machine)",
                       notes=f"One headless Chromium {version} with software WebGL as the "
-                      "client, the pick-and-place cycle running.")
+                      f"client, the {a.trajectory} reference running. Playwright waits for "
+                      "each key to be handled, so on a starved page its keys come slower "
+                      "than asked: the gaps row says how they came.")
     return 0
 
 

@@ -128,6 +128,28 @@ def test_a_click_on_a_design_in_the_figure_runs_it(app, result) -> None:
     d.choice.value = design_label(result.record(0))
 
 
+def test_the_pointer_over_a_design_names_it_and_runs_nothing(app, result) -> None:
+    """The page's hover reports ('m'): over design 1's mark the text below the figure
+    names design 1 with its dimensions (from the study's record, in mm); off every mark,
+    or off the image, it says nothing; the running design does not change."""
+    r, d = app.runner, app.panel["design"]
+    d.choice.value = design_label(result.record(0))
+    assert wait_for(lambda: d.running() == 0)
+    h, w = d.image.image.shape[:2]
+    typing, before = d.ctx.typing, r.params
+    x1, y1 = [(x, y) for n, x, y in d.marks if n == 1][-1]
+    typing.report("page", f"m {w}x{h} {(x1 + 2) / w:.5f} {y1 / h:.5f}")
+    want = f"W = {DIMS[1]['W'] * 1e3:.1f} mm"
+    assert wait_for(lambda: "Design 1 " in d.hover.content and want in d.hover.content)
+    typing.report("page", f"m {w}x{h} 0.001 0.001")  # the figure's corner
+    assert wait_for(lambda: d.hover.content == "")
+    typing.report("page", f"m {w}x{h} {(x1 + 2) / w:.5f} {y1 / h:.5f}")
+    assert wait_for(lambda: "Design 1 " in d.hover.content)
+    typing.report("page", "m")  # the pointer left the image
+    assert wait_for(lambda: d.hover.content == "")
+    assert r.params is before and d.running() == 0
+
+
 @pytest.mark.slow
 def test_read_design_gives_back_what_the_study_wrote(tmp_path, app_server) -> None:
     out = tmp_path / "study"

@@ -79,8 +79,9 @@ def test_the_layout_switches_to_the_roof_and_its_tilt_is_typed(page, app) -> Non
 
 
 def test_a_click_on_a_design_in_the_figure_runs_it(page, app, result) -> None:
-    """The paper's star clicked in the front's figure: its design runs (the layout test
-    before left the parallel layout running, no design of the study)."""
+    """The pointer over the paper's star in the front's figure names its design, and a
+    click there runs it (the layout test before left the parallel layout running, no
+    design of the study)."""
     d, r = app.panel["design"], app.runner
     ui.open_tab(page, "Design")
     figure = page.locator("img[src^='blob:']").first
@@ -88,6 +89,11 @@ def test_a_click_on_a_design_in_the_figure_runs_it(page, app, result) -> None:
     assert wait_for(lambda: figure.evaluate("i => i.naturalWidth") == w, timeout=60)
     x, y = [(x, y) for n, x, y in d.marks if n == 0][0]  # the star of the GCI panel
     box = figure.bounding_box()
+    page.mouse.move(box["x"] + 5, box["y"] + 5)
+    page.mouse.move(box["x"] + x / w * box["width"], box["y"] + y / h * box["height"],
+                    steps=4)
+    page.get_by_text("Under the pointer: Design 0 ").first.wait_for(timeout=60_000)
+    assert r.params.layout != "pinwheel"  # hovering runs nothing
     figure.click(position={"x": x / w * box["width"], "y": y / h * box["height"]},
                  timeout=60_000)
     assert wait_for(lambda: r.params.layout == "pinwheel"

@@ -7,7 +7,7 @@ controllers' nominal model take it, the run restarts at t = 0), the scene is reb
 payload. A design on which the reference is unreachable is refused with the reason, and
 nothing changes. A design is picked from the dropdown or by a click on its mark in the
 front's figure (the page's reporter tells where the image was clicked; the nearest mark
-within ``PICK_PIXELS`` is taken).
+within ``PICK_PIXELS`` is taken); the pointer over a mark names its design below the figure.
 """
 
 from __future__ import annotations
@@ -161,7 +161,10 @@ class DesignTab(Component):
         self.info = gui.add_markdown("")
         self.image = gui.add_image(np.full((2, 2, 3), 255, np.uint8), format="png",
                                    visible=False)
+        self.hover = gui.add_markdown("")
+        self._hovered: int | None = None
         self.ctx.typing.image_callbacks.append(self._on_front_click)
+        self.ctx.typing.hover_callbacks.append(self._on_front_hover)
         with gui.add_folder("Run a design study", expand_by_default=self._initial is None):
             gui.add_markdown(STUDY_INTRO)
             self.study_layout = gui.add_dropdown(
@@ -190,6 +193,8 @@ class DesignTab(Component):
         """Show ``result``'s front and offer its designs (the running one marked)."""
         with self._lock:
             self.result = result
+            self._hovered = None
+            self.hover.content = ""
             self._by_label = {design_label(r, result.objectives): r
                               for r in design_choices(result)}
             self._keys = {int(r["number"]): _key(result.params(r))
@@ -283,6 +288,18 @@ class DesignTab(Component):
         except Exception as exc:  # noqa: BLE001  a refusal (ValueError) or any failure: said
             self.ctx.notify(event, "Design refused", f"design {rec['number']}: {exc}",
                             color="red")
+
+    def _on_front_hover(self, client_id: Any, shape: tuple[int, int] | None, fx: float,
+                        fy: float) -> None:
+        """The pointer over a GUI image (None: it left): name the design under it."""
+        rec = None if shape is None else self.design_at(shape, fx, fy)
+        number = None if rec is None else int(rec["number"])
+        if number == self._hovered:
+            return
+        self._hovered = number
+        self.hover.content = "" if rec is None else (
+            f"<small>Under the pointer: {md_text(design_text(self.result, rec))} "
+            "Click to run it.</small>")
 
     def _show(self, number: int | None) -> None:
         if number != self.shown:

@@ -14,6 +14,8 @@
  *                        ended (timed here, where the keys happen, not where they arrive)
  *   "i WxH FX FY"        a click on a GUI image of natural size W x H pixels, at the
  *                        fractions FX, FY of its width and height (from its top left)
+ *   "m WxH FX FY" / "m"  the pointer moved over a GUI image (same fields as "i"; at most
+ *                        one report every HOVER s) / left it
  *   "h"                  this page runs the reporter (sent once its websocket is known)
  *   "r"                  this page has drawn its scene (two frames after the panel)
  * Keys are timed by their events' timeStamp (when they happened, not when a busy page
@@ -44,6 +46,7 @@
   var SETTLE = __SETTLE__ * 1000, PACE = __PACE_FACTOR__, MAX = __SETTLE_MAX__ * 1000;
   var GAP_MAX = __GAP_MAX__ * 1000, KEYS = __PACE_KEYS__;
   var LATE = __LATE__ * 1000, RECHECK = __RECHECK__ * 1000, RECHECKS = __RECHECKS__;
+  var HOVER_MS = __HOVER__ * 1000;
 
   function raw(w, text) {
     post.call(w, { type: "send", message: {
@@ -213,14 +216,36 @@
     if (u) source[u] = "track";
   }, true);
 
-  document.addEventListener("click", function (ev) {
+  function imageAt(ev) {
+    /* "WxH FX FY" of a pointer event on a GUI image (a blob: one), or null */
     var t = ev.target;
-    if (!t || t.tagName !== "IMG" || !t.naturalWidth || !/^blob:/.test(t.src || "")) return;
+    if (!t || t.tagName !== "IMG" || !t.naturalWidth || !/^blob:/.test(t.src || "")) return null;
     var r = t.getBoundingClientRect();
-    if (!(r.width > 0 && r.height > 0)) return;
-    say("i " + t.naturalWidth + "x" + t.naturalHeight + " "
+    if (!(r.width > 0 && r.height > 0)) return null;
+    return t.naturalWidth + "x" + t.naturalHeight + " "
         + ((ev.clientX - r.left) / r.width).toFixed(5) + " "
-        + ((ev.clientY - r.top) / r.height).toFixed(5));
+        + ((ev.clientY - r.top) / r.height).toFixed(5);
+  }
+  document.addEventListener("click", function (ev) {
+    var at = imageAt(ev);
+    if (at) say("i " + at);
+  }, true);
+  var hoverAt = null, hoverSent = 0, hoverTimer = null;
+  function hoverSay() {
+    hoverTimer = null;
+    hoverSent = performance.now();
+    say(hoverAt ? "m " + hoverAt : "m");
+  }
+  function hover(at) {
+    /* the pointer over a GUI image: at most one report every HOVER_MS, the last one kept */
+    if (at === hoverAt) return;
+    hoverAt = at;
+    if (hoverTimer) return;
+    hoverTimer = setTimeout(hoverSay, Math.max(0, HOVER_MS - (performance.now() - hoverSent)));
+  }
+  document.addEventListener("mousemove", function (ev) {
+    var at = imageAt(ev);
+    if (at || hoverAt) hover(at);
   }, true);
 
   function ready() {

@@ -39,6 +39,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -76,6 +77,8 @@ PAGE_LATE = 0.2
 more (at most ``PAGE_RECHECKS`` times) so that keys queued meanwhile are seen first."""
 PAGE_RECHECK = 0.25
 PAGE_RECHECKS = 3
+HOVER_SECONDS = 0.15
+"""The page reports the pointer's moves over a GUI image at most this often (s)."""
 INFLIGHT_SECONDS = 1.0
 """How long a value message counts as being taken (s) if no callback follows it (viser
 calls none for an unchanged value): the box is not written into meanwhile."""
@@ -98,7 +101,8 @@ def reporter_html() -> str:
     for name, value in (("CHANNEL", CHANNEL), ("SETTLE", SETTLE_SECONDS),
                         ("PACE_FACTOR", PACE_FACTOR), ("SETTLE_MAX", SETTLE_MAX),
                         ("GAP_MAX", GAP_MAX), ("PACE_KEYS", PACE_KEYS), ("LATE", PAGE_LATE),
-                        ("RECHECK", PAGE_RECHECK), ("RECHECKS", PAGE_RECHECKS)):
+                        ("RECHECK", PAGE_RECHECK), ("RECHECKS", PAGE_RECHECKS),
+                        ("HOVER", HOVER_SECONDS)):
         js = js.replace(f"__{name}__", str(value))
     return (f'<img alt="" src="data:," style="display:none" '
             f'onerror="{html.escape(js, quote=True)}">')
@@ -166,6 +170,9 @@ class TypedInput:
     image_callbacks
         ``cb(client_id, (height, width), fx, fy)``, in a thread, per click on a GUI image
         (``_image_click``).
+    hover_callbacks
+        the same for the pointer over a GUI image, ``cb(client_id, None, 0, 0)`` when it
+        left; in the order the page sent them, one thread.
     """
 
     def __init__(self) -> None:
@@ -173,6 +180,9 @@ class TypedInput:
         self.restore_seconds = RESTORE_SECONDS
         self.ready_callbacks: list[Callable[[], None]] = []
         self.image_callbacks: list[Callable[[Any, tuple[int, int], float, float], None]] = []
+        self.hover_callbacks: list[Callable[[Any, tuple[int, int] | None, float, float],
+                                            None]] = []
+        self._hovers = ThreadPoolExecutor(1, thread_name_prefix="puu2r-hover")  # in order
         self._ready = False
         self._lock = threading.Lock()
         self._clients: dict[Any, _Client] = {}
@@ -262,6 +272,11 @@ class TypedInput:
             elif kind == "i" and (click := _image_click(uuid, arg)):  # "i WxH FX FY"
                 for cb in list(self.image_callbacks):
                     _timer(0.0, lambda cb=cb: cb(client_id, *click))
+            elif kind == "m":  # "m WxH FX FY" over an image, "m" off it
+                at = _image_click(uuid, arg) if uuid else (None, 0.0, 0.0)
+                if at is not None:
+                    for cb in list(self.hover_callbacks):
+                        self._hovers.submit(cb, client_id, *at)
             elif kind == "r":
                 ready, self._ready = not self._ready, True
                 if ready:  # in their order, in one thread
