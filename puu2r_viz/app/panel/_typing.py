@@ -156,14 +156,12 @@ def _image_click(size: str, at: str) -> tuple[tuple[int, int], float, float] | N
     return (h, w), fx, fy
 
 
-class TypedInput:
-    """The commit rule for values sent by the page (see the module); thread safe.
+class _PageReports:
+    """The page's reports that are not about typing: its scene drawn ('r'), a click on a
+    GUI image ('i') and the pointer over one ('m'). Called under ``TypedInput``'s lock.
 
     Attributes
     ----------
-    settle_seconds
-        the shortest pause (s), ``SETTLE_SECONDS``; 0 applies every value
-        at once. restore_seconds: ``RESTORE_SECONDS``.
     ready_callbacks
         called once, in order, in a thread of their own, when the first
         page has drawn its scene.
@@ -172,18 +170,52 @@ class TypedInput:
         (``_image_click``).
     hover_callbacks
         the same for the pointer over a GUI image, ``cb(client_id, None, 0, 0)`` when it
-        left; in the order the page sent them, one thread.
+        left; in the order the page sent them, in one thread of their own.
     """
 
     def __init__(self) -> None:
-        self.settle_seconds = SETTLE_SECONDS
-        self.restore_seconds = RESTORE_SECONDS
         self.ready_callbacks: list[Callable[[], None]] = []
         self.image_callbacks: list[Callable[[Any, tuple[int, int], float, float], None]] = []
         self.hover_callbacks: list[Callable[[Any, tuple[int, int] | None, float, float],
                                             None]] = []
         self._hovers = ThreadPoolExecutor(1, thread_name_prefix="puu2r-hover")  # in order
         self._ready = False
+
+    @property
+    def ready(self) -> bool:
+        """Whether a page has reported its scene drawn."""
+        return self._ready
+
+    def _page_report(self, client_id: Any, kind: str, uuid: str, arg: str) -> None:
+        if kind == "i" and (click := _image_click(uuid, arg)):  # "i WxH FX FY"
+            for cb in list(self.image_callbacks):
+                _timer(0.0, lambda cb=cb: cb(client_id, *click))
+        elif kind == "m":  # "m WxH FX FY" over an image, "m" off it
+            at = _image_click(uuid, arg) if uuid else (None, 0.0, 0.0)
+            if at is not None:
+                for cb in list(self.hover_callbacks):
+                    self._hovers.submit(cb, client_id, *at)
+        elif kind == "r":
+            ready, self._ready = not self._ready, True
+            if ready:  # in their order, in one thread
+                _timer(0.0, lambda: [cb() for cb in list(self.ready_callbacks)])
+
+
+class TypedInput(_PageReports):
+    """The commit rule for values sent by the page (see the module); thread safe.
+
+    Attributes
+    ----------
+    settle_seconds
+        the shortest pause (s), ``SETTLE_SECONDS``; 0 applies every value
+        at once. restore_seconds: ``RESTORE_SECONDS``. The page's other reports:
+        ``_PageReports``.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.settle_seconds = SETTLE_SECONDS
+        self.restore_seconds = RESTORE_SECONDS
         self._lock = threading.Lock()
         self._clients: dict[Any, _Client] = {}
         self._pending: dict[int, int] = {}
@@ -269,18 +301,8 @@ class TypedInput:
                 if waited >= self.settle_seconds - 1e-9:  # the page waited our pause
                     c.settled[uuid] = (value, now)
                     wake = self._wake.get((client_id, uuid))
-            elif kind == "i" and (click := _image_click(uuid, arg)):  # "i WxH FX FY"
-                for cb in list(self.image_callbacks):
-                    _timer(0.0, lambda cb=cb: cb(client_id, *click))
-            elif kind == "m":  # "m WxH FX FY" over an image, "m" off it
-                at = _image_click(uuid, arg) if uuid else (None, 0.0, 0.0)
-                if at is not None:
-                    for cb in list(self.hover_callbacks):
-                        self._hovers.submit(cb, client_id, *at)
-            elif kind == "r":
-                ready, self._ready = not self._ready, True
-                if ready:  # in their order, in one thread
-                    _timer(0.0, lambda: [cb() for cb in list(self.ready_callbacks)])
+            else:
+                self._page_report(client_id, kind, uuid, arg)
         if wake is not None:
             _timer(0.0, wake)
 
@@ -299,11 +321,6 @@ class TypedInput:
         if got is None or not _same(got[0], getattr(target, "value", None)):
             return None
         return now - got[1]
-
-    @property
-    def ready(self) -> bool:
-        """Whether a page has reported its scene drawn."""
-        return self._ready
 
     # ------------------------------------------------------------------ the rule
     def source(self, event: Any) -> str:
