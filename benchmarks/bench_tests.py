@@ -84,6 +84,17 @@ def run_tier(name: str, workers: str, cold: bool, extra: list[str]) -> dict[str,
             "cmd": shlex.join(cmd[1:])}
 
 
+def collected(extra: list[str]) -> int:
+    """How many tests the whole suite has (``pytest --collect-only``; xdist's summary line
+    does not say how many a tier deselected); 0 if unknown."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
+           "-n", "0", *extra]
+    out = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True).stdout
+    found = re.search(r"(\d+) tests? collected", out)
+    return int(found.group(1)) if found else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tier", choices=("fast", "full", "both"), default="both")
@@ -110,12 +121,13 @@ def main(argv: list[str] | None = None) -> int:
         spinner = multiprocessing.Process(target=_spin, daemon=True)
         spinner.start()
     failed = False
+    suite = collected(args.pytest_args)
     try:
         for name in tiers:
             r = run_tier(name, args.workers, args.cold, args.pytest_args)
             c = r["counts"]
             ran = sum(v for k, v in c.items() if k != "deselected")
-            total = ran + c.get("deselected", 0)
+            total = max(ran + c.get("deselected", 0), suite)
             share = f", {100 * ran / total:.0f} % of the {total} tests" if total else ""
             print(f"{name:<9} {r['wall']:7.1f} s wall: {r['summary']}{share}")
             print(f"          python {r['cmd']}")
