@@ -19,15 +19,15 @@
  *   "h"                  this page runs the reporter (sent once its websocket is known)
  *   "r"                  this page has drawn its scene (two frames after the panel)
  * Keys are timed by their events' timeStamp (when they happened, not when a busy page
- * got to them). The pause: SETTLE s after a box's last key, or PACE_FACTOR times this page's key gap
- * (the median of its last PACE_KEYS gaps, or this number's longest) when that is longer,
- * at most SETTLE_MAX; a timer that fires LATE s late (the page was starved) waits RECHECK s
+ * got to them). The pause: SETTLE s after a box's last key, or PACE_FACTOR times this
+ * page's key gap (the median of its last PACE_KEYS gaps, or this number's longest) when
+ * that is longer, at most SETTLE_MAX; a timer that fires LATE s late (the page was starved) waits RECHECK s
  * more, up to RECHECKS times, so that a key queued meanwhile is seen first.
  * It runs once per page (the GUI may mount it again).
  */
 (function () {
   if (window.__puu2rInput) return;
-  var state = (window.__puu2rInput = { installed: performance.now(), ready: null, gaps: [] });
+  var state = (window.__puu2rInput = { installed: performance.now(), ready: null });
   var CH = "__CHANNEL__";
   var proto = Worker.prototype;
   var post = proto.postMessage;
@@ -123,7 +123,6 @@
     } else {
       gaps.push(now - last);
       if (gaps.length > KEYS) gaps.shift();
-      state.gaps = gaps.slice();
       longest[u] = Math.max(longest[u] || 0, now - last);
     }
     lastKey[u] = now;
